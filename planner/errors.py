@@ -232,7 +232,7 @@ class RunNotFound(InputError):
 
 
 class ConstraintNotSatisfied(InputError):
-    """A start or goal is off a task-space constraint by more than its tolerance (says by how much)."""
+    """A start or goal is farther off a task-space constraint than its tolerance, by `residual`."""
 
     def __init__(self, what: str, constraint: str, residual: float, tolerance: float):
         self.what = what

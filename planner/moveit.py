@@ -64,7 +64,7 @@ _REQUEST_KEYS = {
     "cartesian_speed_limited_link",
     "max_cartesian_speed",
 }
-_CONSTRAINTS_KEYS = {
+CONSTRAINTS_KEYS = {
     "name",
     "joint_constraints",
     "position_constraints",
@@ -93,7 +93,8 @@ def read_ros_pose(d: Mapping[str, Any] | None, where: str) -> np.ndarray:
         ) from None
 
 
-def _primitive(prim: Mapping[str, Any], where: str):
+def read_primitive(prim: Mapping[str, Any], where: str):
+    """A `shape_msgs/SolidPrimitive` (box, sphere, cylinder) as a shape."""
     prim = _mapping(prim, where)
     _check_keys(prim, {"type", "dimensions"}, where)
     kind = prim.get("type")
@@ -164,7 +165,7 @@ def _planning_scene(d: Mapping[str, Any], path: str) -> MoveItScene:
             raise InvalidValue(f"{ow} ('{oid}')", f"{len(prims)} primitives but {len(poses)} poses")
         for k, (prim, pose) in enumerate(zip(prims, poses, strict=True)):
             name = oid if len(prims) == 1 else f"{oid}/{k}"
-            shape = _primitive(prim, f"{ow}.primitives[{k}]")
+            shape = read_primitive(prim, f"{ow}.primitives[{k}]")
             T = T_obj @ read_ros_pose(pose, f"{ow}.primitive_poses[{k}]")
             obstacles.append(Obstacle(name, shape, T, colors.get(oid)))
             groups.setdefault(oid, []).append(name)
@@ -243,7 +244,7 @@ def _motion_plan_request(d: Mapping[str, Any], path: str) -> MoveItRequest:
     for i, c in enumerate(d.get("goal_constraints") or []):
         cw = f"{where}: goal_constraints[{i}]"
         c = _mapping(c, cw)
-        _check_keys(c, _CONSTRAINTS_KEYS, cw)
+        _check_keys(c, CONSTRAINTS_KEYS, cw)
         jc = c.get("joint_constraints") or []
         if jc:
             goal: dict[str, float] = {}

@@ -156,12 +156,24 @@ class MeshcatServer:
             raise InvalidValue("port", f"expected a TCP port number, got {port!r}")
         self.host = host
         self._log = tempfile.TemporaryFile()
-        args = [sys.executable, "-u", "-m", "planner.viz", "--serve", "--host", host,
-                "--parent", str(os.getpid())]
+        args = [
+            sys.executable,
+            "-u",
+            "-m",
+            "planner.viz",
+            "--serve",
+            "--host",
+            host,
+            "--parent",
+            str(os.getpid()),
+        ]
         if port is not None:
             args += ["--port", str(port)]
         self.process = subprocess.Popen(
-            args, stdout=subprocess.PIPE, stderr=self._log, stdin=subprocess.DEVNULL,
+            args,
+            stdout=subprocess.PIPE,
+            stderr=self._log,
+            stdin=subprocess.DEVNULL,
             start_new_session=True,  # a Ctrl-C in a notebook must not stop the viewer
         )
         atexit.register(self.close)
@@ -292,11 +304,14 @@ def _serve(argv: Sequence[str]) -> int:
     class Bridge(zs.ZMQWebSocketBridge):
         def make_app(self) -> tornado.web.Application:
             static = {"path": zs.VIEWER_ROOT, "default_filename": zs.VIEWER_HTML}
-            return HostApplication([
-                (r"/static/(?:index\.html)?", IndexHandler),
-                (r"/static/(.*)", zs.StaticFileHandlerNoCache, static),
-                (r"/", zs.WebSocketHandler, {"bridge": self}),
-            ], self.host.strip("[]"))
+            return HostApplication(
+                [
+                    (r"/static/(?:index\.html)?", IndexHandler),
+                    (r"/static/(.*)", zs.StaticFileHandlerNoCache, static),
+                    (r"/", zs.WebSocketHandler, {"bridge": self}),
+                ],
+                self.host.strip("[]"),
+            )
 
         def setup_zmq(self, url: str):
             port = url.rsplit(":", 1)[1]
@@ -308,6 +323,7 @@ def _serve(argv: Sequence[str]) -> int:
     sys.stdout = open(os.devnull, "w")  # nobody reads the pipe from here on
 
     if args.parent:
+
         def check_parent() -> None:
             if os.getppid() != args.parent:
                 bridge.ioloop.stop()
@@ -438,8 +454,9 @@ def _material(rgba: Sequence[float], **kwargs: Any) -> mg.MeshPhongMaterial:
     alpha = float(rgba[3]) if len(rgba) > 3 else 1.0
     if alpha < 1.0:
         kwargs.setdefault("depthWrite", False)  # translucent ghosts must not hide each other
-    return mg.MeshPhongMaterial(color=_rgb_int(rgba), opacity=alpha, transparent=alpha < 1.0,
-                                **kwargs)
+    return mg.MeshPhongMaterial(
+        color=_rgb_int(rgba), opacity=alpha, transparent=alpha < 1.0, **kwargs
+    )
 
 
 def _column_major(T: np.ndarray) -> list[float]:
@@ -449,8 +466,9 @@ def _column_major(T: np.ndarray) -> list[float]:
 class _Object(mg.Mesh):
     """A meshcat mesh object with an intrinsic transform (scale, axis change) of its own."""
 
-    def __init__(self, geometry: mg.Geometry, material: mg.Material,
-                 matrix: np.ndarray | None = None):
+    def __init__(
+        self, geometry: mg.Geometry, material: mg.Material, matrix: np.ndarray | None = None
+    ):
         super().__init__(geometry, material)
         self.matrix = np.eye(4) if matrix is None else np.asarray(matrix, dtype=float)
 
@@ -789,8 +807,9 @@ def path_from_result(result: Any, robot: Robot) -> np.ndarray | None:
             path = path[:, [names.index(n) for n in robot.joint_names]]
     if path.shape[1] != robot.dof:
         names = ", ".join(robot.joint_names)
-        raise InvalidValue("result path", f"expected {robot.dof} columns ({names}), "
-                           f"got {path.shape[1]}")
+        raise InvalidValue(
+            "result path", f"expected {robot.dof} columns ({names}), got {path.shape[1]}"
+        )
     if not np.all(np.isfinite(path)):
         raise InvalidValue("result path", "holds non-finite values")
     return path
@@ -807,8 +826,9 @@ def load_result_file(path: str | os.PathLike) -> dict[str, Any]:
     except (OSError, UnicodeDecodeError, json.JSONDecodeError) as e:
         raise ResultFileError(path, f"not a JSON result file ({e})") from None
     if not isinstance(data, Mapping) or "path" not in data:
-        raise ResultFileError(path, "expected a JSON object with a 'path' "
-                              "(as `planner plan --json` writes)")
+        raise ResultFileError(
+            path, "expected a JSON object with a 'path' (as `planner plan --json` writes)"
+        )
     return dict(data)
 
 
@@ -978,9 +998,14 @@ class Viewer:
             self.root["robot"][n].set_transform(T)
         return np.array([T[:3, 3] for T in poses])
 
-    def _draw_ghosts(self, robot: Robot, start: Any, markers: GoalMarkers,
-                     labelled: Sequence[tuple[str, np.ndarray]],
-                     geometry: Literal["collision", "visual"]) -> np.ndarray:
+    def _draw_ghosts(
+        self,
+        robot: Robot,
+        start: Any,
+        markers: GoalMarkers,
+        labelled: Sequence[tuple[str, np.ndarray]],
+        geometry: Literal["collision", "visual"],
+    ) -> np.ndarray:
         """Draw the start, goal and goal-configuration ghosts; return their positions (K, 3)."""
         model = robot.collision_model if geometry == "collision" else robot.visual_model
         poser = _Poser(robot, model)
@@ -1006,8 +1031,9 @@ class Viewer:
             points.append(np.array([T[:3, 3] for T in poses]))
         return np.concatenate(points)
 
-    def _draw_constraints(self, robot: Robot, constraints: Sequence[Any],
-                          q: np.ndarray) -> list[tuple[str, ConstraintMarker]]:
+    def _draw_constraints(
+        self, robot: Robot, constraints: Sequence[Any], q: np.ndarray
+    ) -> list[tuple[str, ConstraintMarker]]:
         """Draw the frames constraints act on at `q`; return (node, marker) to animate."""
         frames = []
         for i, c in enumerate(constraints):
@@ -1035,8 +1061,9 @@ class Viewer:
             self.root["trace"].set_object(_Object(tube, _material(TRACE_RGBA)))
         return trace
 
-    def _animate(self, visual: _Poser, frames: list[tuple[str, ConstraintMarker]],
-                 duration: float | None) -> None:
+    def _animate(
+        self, visual: _Poser, frames: list[tuple[str, ConstraintMarker]], duration: float | None
+    ) -> None:
         """Key frames of the robot and constraint frames along the path, at constant joint speed."""
         assert self.robot is not None and self.path is not None
         robot = self.robot
@@ -1056,8 +1083,9 @@ class Viewer:
         self.duration = (len(qs) - 1) / FPS
         self.frames = qs
 
-    def _frame_view(self, points: np.ndarray, camera: Sequence[float] | None,
-                    target: Sequence[float] | None) -> None:
+    def _frame_view(
+        self, points: np.ndarray, camera: Sequence[float] | None, target: Sequence[float] | None
+    ) -> None:
         """Aim the camera: given values win, else frame `points` (K, 3) from `VIEW_DIRECTION`."""
         auto_camera, auto_target = _default_view(points)
         self.target = np.asarray(target if target is not None else auto_target, dtype=float)
@@ -1124,9 +1152,11 @@ class Viewer:
 
     def _repr_html_(self) -> str:
         url = _escape(self.url)
-        return ('<div style="height: 480px; width: 100%; resize: both; overflow: hidden">'
-                f'<iframe src="{url}" style="width: 100%; height: 100%; border: none"></iframe>'
-                "</div>")
+        return (
+            '<div style="height: 480px; width: 100%; resize: both; overflow: hidden">'
+            f'<iframe src="{url}" style="width: 100%; height: 100%; border: none"></iframe>'
+            "</div>"
+        )
 
     def __repr__(self) -> str:
         what = f"{self.robot.name}, " if self.robot is not None else ""
@@ -1197,15 +1227,30 @@ def show(
     """
     world, start, goal, constraints, name = _unpack(world_or_scene, start, goal, constraints)
     if not is_loopback(host):
-        warnings.warn(f"the meshcat viewer listens on {host}: anyone who can reach this "
-                      "machine there can watch the scene", stacklevel=2)
+        warnings.warn(
+            f"the meshcat viewer listens on {host}: anyone who can reach this "
+            "machine there can watch the scene",
+            stacklevel=2,
+        )
     path = path_from_result(result, robot)
     server = MeshcatServer(host, port)
     try:
         viewer = Viewer(server)
-        viewer.draw(robot, world, path=path, start=start, goal=goal, constraints=constraints,
-                    goal_configurations=result_goal_configurations(result), duration=duration,
-                    tip_frame=tip_frame, ghosts=ghosts, camera=camera, target=target, name=name)
+        viewer.draw(
+            robot,
+            world,
+            path=path,
+            start=start,
+            goal=goal,
+            constraints=constraints,
+            goal_configurations=result_goal_configurations(result),
+            duration=duration,
+            tip_frame=tip_frame,
+            ghosts=ghosts,
+            camera=camera,
+            target=target,
+            name=name,
+        )
     except BaseException:
         server.close()
         raise
@@ -1235,8 +1280,10 @@ def _unpack(
     elif world_or_scene is None:
         world = World()
     else:
-        raise InvalidValue("world_or_scene", f"expected a World, Problem or SceneSpec, "
-                           f"got {type(world_or_scene).__name__}")
+        raise InvalidValue(
+            "world_or_scene",
+            f"expected a World, Problem or SceneSpec, got {type(world_or_scene).__name__}",
+        )
     return world, start, goal, list(constraints or ()), name
 
 
@@ -1252,10 +1299,19 @@ def save_html(problem: Problem, result: Any, path: str | os.PathLike) -> None:
 # -- rendering saved pages ------------------------------------------------------------
 
 CHROMIUM_FLAGS = (
-    "--headless", "--no-sandbox", "--disable-gpu", "--enable-unsafe-swiftshader",
-    "--disable-quic", "--no-first-run", "--disable-background-networking",
-    "--disable-component-update", "--disable-sync", "--hide-scrollbars",
-    "--force-device-scale-factor=1", "--enable-logging=stderr", "--v=0",
+    "--headless",
+    "--no-sandbox",
+    "--disable-gpu",
+    "--enable-unsafe-swiftshader",
+    "--disable-quic",
+    "--no-first-run",
+    "--disable-background-networking",
+    "--disable-component-update",
+    "--disable-sync",
+    "--hide-scrollbars",
+    "--force-device-scale-factor=1",
+    "--enable-logging=stderr",
+    "--v=0",
 )
 
 
@@ -1263,8 +1319,12 @@ def find_chromium() -> str | None:
     """The headless browser used by `screenshot`: $PLANNER_CHROMIUM, else chromium on PATH."""
     import shutil
 
-    for name in (os.environ.get("PLANNER_CHROMIUM"), "chromium", "chromium-browser",
-                 "google-chrome"):
+    for name in (
+        os.environ.get("PLANNER_CHROMIUM"),
+        "chromium",
+        "chromium-browser",
+        "google-chrome",
+    ):
         if name and (found := shutil.which(name)):
             return found
     return None
@@ -1297,12 +1357,19 @@ def screenshot(
     if os.path.exists(png):
         os.remove(png)
     with tempfile.TemporaryDirectory(prefix="planner-chromium-") as profile:
-        cmd = [browser, *CHROMIUM_FLAGS, f"--user-data-dir={profile}",
-               f"--window-size={size[0]},{size[1]}", "--virtual-time-budget=2000",
-               f"--screenshot={png}", url]
+        cmd = [
+            browser,
+            *CHROMIUM_FLAGS,
+            f"--user-data-dir={profile}",
+            f"--window-size={size[0]},{size[1]}",
+            "--virtual-time-budget=2000",
+            f"--screenshot={png}",
+            url,
+        ]
         try:
-            done = subprocess.run(cmd, capture_output=True, text=True, timeout=timeout,
-                                  stdin=subprocess.DEVNULL)
+            done = subprocess.run(
+                cmd, capture_output=True, text=True, timeout=timeout, stdin=subprocess.DEVNULL
+            )
         except subprocess.TimeoutExpired:
             raise PlannerError(f"Chromium did not render {page} in {timeout:g} s") from None
     log = done.stdout + done.stderr
@@ -1406,8 +1473,11 @@ def problem_of_run(db_path: str | os.PathLike, run: StoredRun) -> Problem:
         if scene and not os.path.isabs(scene):
             scene = os.path.join(os.path.dirname(os.path.abspath(db_path)), scene)
         if not os.path.isfile(scene):
-            raise ResultsDatabaseError(db_path, f"run {run.run_id}: no experiment spec (benchMeta) "
-                                       f"and problem '{run.problem_id}' is not a scene file")
+            raise ResultsDatabaseError(
+                db_path,
+                f"run {run.run_id}: no experiment spec (benchMeta) "
+                f"and problem '{run.problem_id}' is not a scene file",
+            )
         from planner.scene import load_scene
 
         return load_scene(scene).problem
@@ -1424,8 +1494,11 @@ def problem_of_run(db_path: str | os.PathLike, run: StoredRun) -> Problem:
         for ref in problem_set.problems:
             if ref.problem_id == run.problem_id:
                 return ProblemLoader(cache_size=1).problem(ref, spec.goal)
-    raise ResultsDatabaseError(db_path, f"run {run.run_id}: problem '{run.problem_id}' of set "
-                               f"'{run.problem_set}' is not in the stored spec's problems")
+    raise ResultsDatabaseError(
+        db_path,
+        f"run {run.run_id}: problem '{run.problem_id}' of set "
+        f"'{run.problem_set}' is not in the stored spec's problems",
+    )
 
 
 if __name__ == "__main__" and "--serve" in sys.argv[1:]:

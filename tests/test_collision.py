@@ -134,8 +134,14 @@ def test_mesh_obstacles_in_both_backends(panda):
     from planner.robot import erd_share_dir
 
     stl = os.path.join(
-        erd_share_dir(), "example-robot-data", "robots", "xarm_description", "meshes", "xarm7",
-        "visual", "link_base.stl",
+        erd_share_dir(),
+        "example-robot-data",
+        "robots",
+        "xarm_description",
+        "meshes",
+        "xarm7",
+        "visual",
+        "link_base.stl",
     )
     q = panda.neutral()
     hand = panda.frame_pose(q, "panda_hand")[:3, 3]
@@ -145,4 +151,5 @@ def test_mesh_obstacles_in_both_backends(panda):
         assert not chk.is_valid(q)
         assert any(b == "part" for _, b in chk.colliding_pairs(q))
     far = World((Obstacle("part", Mesh(stl), pose_from_xyz_rpy([2.0, 0, 0], [0, 0, 0])),))
-    assert make_checker(panda, far).is_valid(q) and make_checker(panda, far, "python-fcl").is_valid(q)
+    assert make_checker(panda, far).is_valid(q)
+    assert make_checker(panda, far, "python-fcl").is_valid(q)

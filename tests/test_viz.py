@@ -127,21 +127,32 @@ def test_pose_goals_constraint_frames_and_ik_families_are_drawn(planned):
     bounds = np.array([[-0.05, 0.05], [-0.1, 0.1], [0.0, 0.0], [0, 0], [0, 0], [-np.pi, np.pi]])
     T_w = np.eye(4)
     T_w[:3, 3] = [0.7, 0.0, 0.6]
-    goal = goals.GoalSet((goals.PoseGoal("panda_hand", T_goal),
-                          goals.TSRGoal("panda_hand", T_w, bounds)))
-    keep_axis = axis.AxisConstraint(robot, "panda_hand", [0.0, 0.0, 2.0], [0.0, 0.0, -1.0],
-                                    angle=0.5)
+    goal = goals.GoalSet(
+        (goals.PoseGoal("panda_hand", T_goal), goals.TSRGoal("panda_hand", T_w, bounds))
+    )
+    keep_axis = axis.AxisConstraint(
+        robot, "panda_hand", [0.0, 0.0, 2.0], [0.0, 0.0, -1.0], angle=0.5
+    )
     held = point.PointConstraint(robot, "panda_link7", T_goal[:3, 3], radius=2.0)
     both = stack.StackedConstraint([keep_axis, held])
-    reported = {"path": result.path.tolist(), "goal_configurations": [  # as plan() reports them
-        {"q": q_goal.tolist(), "family": "+-+"}, {"q": (q_goal + 0.01).tolist(), "family": "+-+"},
-        {"q": (q_goal - 0.01).tolist(), "family": "alt1:--+"}]}
-    with viz.show(robot, World(), reported, goal=goal, constraints=[both], duration=1.0,
-                  print_url=False) as viewer:
+    reported = {
+        "path": result.path.tolist(),
+        "goal_configurations": [  # as plan() reports them
+            {"q": q_goal.tolist(), "family": "+-+"},
+            {"q": (q_goal + 0.01).tolist(), "family": "+-+"},
+            {"q": (q_goal - 0.01).tolist(), "family": "alt1:--+"},
+        ],
+    }
+    with viz.show(
+        robot, World(), reported, goal=goal, constraints=[both], duration=1.0, print_url=False
+    ) as viewer:
         commands = page_commands(viewer.static_html())
     drawn = objects(commands)
-    transforms = {c["path"]: np.reshape(c["matrix"], (4, 4)).T for c in commands
-                  if c["type"] == "set_transform"}  # meshcat sends matrices column-major
+    transforms = {
+        c["path"]: np.reshape(c["matrix"], (4, 4)).T
+        for c in commands
+        if c["type"] == "set_transform"
+    }  # meshcat sends matrices column-major
 
     # The pose goal's target frame and the TSR's frame (triads), the TSR's position box.
     assert drawn["/meshcat/planner/goal/pose_0"]["object"]["type"] == "LineSegments"
@@ -305,7 +316,8 @@ def test_view_plays_a_run_written_by_planner_bench(cli, tmp_path):
     from planner.bench.runs import execute_run
 
     spec_file = tmp_path / "spec.yaml"
-    spec_file.write_text(textwrap.dedent(f"""\
+    spec_file.write_text(
+        textwrap.dedent(f"""\
         name: viz-test
         problems:
           - scenes: {SCENE}
@@ -313,7 +325,8 @@ def test_view_plays_a_run_written_by_planner_bench(cli, tmp_path):
         seeds: [3]
         time_limit: 5
         simplify_time: 0.3
-        """))
+        """)
+    )
     spec = load_spec(str(spec_file))
     sets = expand_sources(spec)
     db = ResultsDB(str(tmp_path / "results.db"), spec, sets)
@@ -326,8 +339,9 @@ def test_view_plays_a_run_written_by_planner_bench(cli, tmp_path):
     (run_id,) = con.execute("SELECT MAX(id) FROM runs").fetchone()
     con.close()
     out = tmp_path / "bench.html"
-    code, _, err = cli("view", str(tmp_path / "results.db"), "--run", str(run_id),
-                       "--html", str(out))
+    code, _, err = cli(
+        "view", str(tmp_path / "results.db"), "--run", str(run_id), "--html", str(out)
+    )
     assert code == 0, err
     from planner.scene import load_scene
 

@@ -123,8 +123,11 @@ def renders(tmp_path_factory):
         t_late = 0.5 * viewer.duration
         q_late = viewer.configuration_at(t_late)
     shots = {}
-    for name, t, hide in (("start", 0.0, ()), ("late", t_late, ()),
-                          ("background", 0.0, EVERYTHING)):
+    for name, t, hide in (
+        ("start", 0.0, ()),
+        ("late", t_late, ()),
+        ("background", 0.0, EVERYTHING),
+    ):
         png = folder / f"{name}.png"
         viz.screenshot(page, png, t=t, hide=hide, size=SIZE)
         shots[name] = np.asarray(Image.open(png).convert("RGB"))
@@ -144,8 +147,11 @@ def test_screenshots_show_robot_obstacles_and_motion(renders):
     robot_start = mask(robot_triangles(robot, result.path[0]))
     robot_late = mask(robot_triangles(robot, q_late))
     ghosts = robot_start | mask(robot_triangles(robot, result.path[-1]))
-    obstacles = {o.name: mask(box_triangles(o.shape.size, o.pose)) for o in world.obstacles
-                 if isinstance(o.shape, Box)}
+    obstacles = {
+        o.name: mask(box_triangles(o.shape.size, o.pose))
+        for o in world.obstacles
+        if isinstance(o.shape, Box)
+    }
     assert len(obstacles) == len(world.obstacles) == 8
     drawn = robot_start | robot_late | ghosts | np.logical_or.reduce(list(obstacles.values()))
 
@@ -188,9 +194,18 @@ class DevTools:
     def __init__(self, folder):
         self.log = open(folder / "chromium.log", "w+")
         self.proc = subprocess.Popen(
-            [viz.find_chromium(), *viz.CHROMIUM_FLAGS, f"--user-data-dir={folder / 'profile'}",
-             "--window-size=640,400", "--remote-debugging-port=0", "about:blank"],
-            stdout=subprocess.DEVNULL, stderr=self.log, stdin=subprocess.DEVNULL)
+            [
+                viz.find_chromium(),
+                *viz.CHROMIUM_FLAGS,
+                f"--user-data-dir={folder / 'profile'}",
+                "--window-size=640,400",
+                "--remote-debugging-port=0",
+                "about:blank",
+            ],
+            stdout=subprocess.DEVNULL,
+            stderr=self.log,
+            stdin=subprocess.DEVNULL,
+        )
         self.ids = 0
 
     async def connect(self, timeout: float = 30.0) -> None:
@@ -264,7 +279,9 @@ async def live_state(folder, url: str, expected: int, names: list[str]) -> dict:
             assert time.monotonic() < deadline, "the live page did not get the whole scene"
             await asyncio.sleep(0.25)
         await asyncio.sleep(0.5)
-        return await chrome.evaluate(f"const names = {json.dumps(names)};" + """(() => {
+        return await chrome.evaluate(
+            f"const names = {json.dumps(names)};"
+            + """(() => {
             const find = (p) => viewer.scene_tree.find(p).object;
             const positions = {};
             for (const n of names) {
@@ -276,6 +293,7 @@ async def live_state(folder, url: str, expected: int, names: list[str]) -> dict:
                     actions: viewer.animator.actions.length,
                     time: viewer.animator.actions[0].time, grid: find(["Grid"]).visible,
                     target: [t.x, t.y, t.z], positions};
-        })()""")
+        })()"""
+        )
     finally:
         chrome.close()

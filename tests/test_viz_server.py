@@ -23,8 +23,9 @@ def non_loopback_addresses() -> list[tuple[socket.AddressFamily, str]]:
     """This machine's addresses other than loopback and link-local (from `ip`, else routing)."""
     found: list[tuple[socket.AddressFamily, str]] = []
     try:
-        out = subprocess.run(["ip", "-o", "addr", "show"], capture_output=True, text=True,
-                             timeout=10).stdout
+        out = subprocess.run(
+            ["ip", "-o", "addr", "show"], capture_output=True, text=True, timeout=10
+        ).stdout
     except (OSError, subprocess.SubprocessError):
         out = ""
     for line in out.splitlines():
@@ -104,10 +105,13 @@ def test_other_host_is_reachable_and_warns(panda):
 
 
 def test_server_stops_when_its_owner_dies():
-    code = ("from planner import viz; s = viz.MeshcatServer(); print(s.port, flush=True); "
-            "import time; time.sleep(60)")
-    owner = subprocess.Popen([sys.executable, "-c", code], stdout=subprocess.PIPE, text=True,
-                             cwd=ROOT)
+    code = (
+        "from planner import viz; s = viz.MeshcatServer(); print(s.port, flush=True); "
+        "import time; time.sleep(60)"
+    )
+    owner = subprocess.Popen(
+        [sys.executable, "-c", code], stdout=subprocess.PIPE, text=True, cwd=ROOT
+    )
     try:
         port = int(owner.stdout.readline())
         assert reachable(socket.AF_INET, "127.0.0.1", port)
@@ -122,13 +126,23 @@ def test_server_stops_when_its_owner_dies():
 
 def test_cli_prints_the_url_serves_on_loopback_and_stops_on_ctrl_c(tmp_path):
     result = tmp_path / "result.json"
-    path = [[0.981, 0.381, -0.849, -2.047, -2.89, 2.438, 0.879],
-            [-0.207, 0.222, -0.269, -1.571, -1.126, 3.666, -1.223]]
+    path = [
+        [0.981, 0.381, -0.849, -2.047, -2.89, 2.438, 0.879],
+        [-0.207, 0.222, -0.269, -1.571, -1.126, 3.666, -1.223],
+    ]
     result.write_text(json.dumps({"solved": True, "path": path}))
-    cmd = [sys.executable, "-m", "planner", "view", os.path.join(SCENES, "panda_shelf.yaml"),
-           "--path", str(result)]
-    proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
-                            cwd=ROOT)
+    cmd = [
+        sys.executable,
+        "-m",
+        "planner",
+        "view",
+        os.path.join(SCENES, "panda_shelf.yaml"),
+        "--path",
+        str(result),
+    ]
+    proc = subprocess.Popen(
+        cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, cwd=ROOT
+    )
     try:
         url = proc.stdout.readline().strip()
         assert url.startswith("http://127.0.0.1:") and "/static/#target=" in url, url

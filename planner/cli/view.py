@@ -23,17 +23,26 @@ def register(sub: argparse._SubParsersAction) -> None:
         "viewer (its URL is printed; Ctrl-C stops it), or written to one self-contained HTML "
         "page with --html. A results database from `planner bench` plays one run (--run).",
     )
-    p.add_argument("source", metavar="SCENE.yaml|RESULTS.db",
-                   help="native scene YAML, or a results database (with --run)")
+    p.add_argument(
+        "source",
+        metavar="SCENE.yaml|RESULTS.db",
+        help="native scene YAML, or a results database (with --run)",
+    )
     p.add_argument("--path", metavar="RESULT.json", help="a `planner plan --json` result to play")
-    p.add_argument("--run", dest="run_id", type=int, metavar="ID",
-                   help="run id in a results database")
-    p.add_argument("--html", metavar="OUT",
-                   help="write a self-contained HTML page instead of serving")
-    p.add_argument("--host", default="127.0.0.1",
-                   help="address the live viewer listens on (default 127.0.0.1: this machine only)")
-    p.add_argument("--port", type=int,
-                   help="live viewer port (default: the first free one from 7000)")
+    p.add_argument(
+        "--run", dest="run_id", type=int, metavar="ID", help="run id in a results database"
+    )
+    p.add_argument(
+        "--html", metavar="OUT", help="write a self-contained HTML page instead of serving"
+    )
+    p.add_argument(
+        "--host",
+        default="127.0.0.1",
+        help="address the live viewer listens on (default 127.0.0.1: this machine only)",
+    )
+    p.add_argument(
+        "--port", type=int, help="live viewer port (default: the first free one from 7000)"
+    )
     p.add_argument("--duration", type=float, help="[s] playback time (default: about 1 rad/s)")
     p.add_argument("--open", action="store_true", help="open the live page in the default browser")
     p.set_defaults(run=run)
@@ -55,13 +64,17 @@ def load_inputs(args: argparse.Namespace):
         if args.run_id is None:
             raise InvalidValue("arguments", f"{args.source} is a results database: give --run ID")
         if args.path:
-            raise InvalidValue("arguments",
-                               "--path plays a result file on a scene, not on a database")
+            raise InvalidValue(
+                "arguments", "--path plays a result file on a scene, not on a database"
+            )
         stored = viz.read_run(args.source, args.run_id)
         problem = viz.problem_of_run(args.source, stored)
         if stored.path is None:
-            print(f"run {stored.run_id} returned no path ({stored.outcome or 'no outcome'}): "
-                  "showing the problem only", file=sys.stderr)
+            print(
+                f"run {stored.run_id} returned no path ({stored.outcome or 'no outcome'}): "
+                "showing the problem only",
+                file=sys.stderr,
+            )
             return problem, None
         return problem, {"path": stored.path, "joint_names": stored.joint_names}
     if args.run_id is not None:
@@ -77,8 +90,11 @@ def load_inputs(args: argparse.Namespace):
     except InvalidValue as e:
         raise ResultFileError(args.path, str(e)) from None
     if path is None:
-        print(f"{args.path} holds no path ({result.get('status', 'not solved')}): showing the "
-              "scene only", file=sys.stderr)
+        print(
+            f"{args.path} holds no path ({result.get('status', 'not solved')}): showing the "
+            "scene only",
+            file=sys.stderr,
+        )
         return problem, None
     return problem, result
 
@@ -88,22 +104,34 @@ def run(args: argparse.Namespace) -> int:
     from planner import viz
 
     if args.duration is not None and not args.duration > 0:
-        raise InvalidValue("--duration",
-                           f"must be a positive number of seconds, got {args.duration}")
+        raise InvalidValue(
+            "--duration", f"must be a positive number of seconds, got {args.duration}"
+        )
     problem, result = load_inputs(args)
     if args.html:
-        with viz.show(problem.robot, problem, result, duration=args.duration,
-                      print_url=False) as viewer:
+        with viz.show(
+            problem.robot, problem, result, duration=args.duration, print_url=False
+        ) as viewer:
             viewer.save_html(args.html)
         print(f"wrote {args.html}", file=sys.stderr)
         return 0
     if not viz.is_loopback(args.host):
-        print(f"planner view: warning: listening on {args.host}: anyone who can reach this "
-              "machine on that address can watch the scene", file=sys.stderr)
+        print(
+            f"planner view: warning: listening on {args.host}: anyone who can reach this "
+            "machine on that address can watch the scene",
+            file=sys.stderr,
+        )
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")  # the warning is printed above, in one line
-        viewer = viz.show(problem.robot, problem, result, duration=args.duration,
-                          host=args.host, port=args.port, print_url=False)
+        viewer = viz.show(
+            problem.robot,
+            problem,
+            result,
+            duration=args.duration,
+            host=args.host,
+            port=args.port,
+            print_url=False,
+        )
     try:
         print(viewer.url, flush=True)
         print("press Ctrl-C to stop", file=sys.stderr, flush=True)

@@ -1,0 +1,43 @@
+"""Task-space constraints: one class per file on one base (`compute_error`, `compute_jacobian`)."""
+
+from __future__ import annotations
+
+from planner.constraints.axis import AxisConstraint
+from planner.constraints.base import Constraint, Kinematics
+from planner.constraints.function import FunctionConstraint
+from planner.constraints.line import LineConstraint
+from planner.constraints.orientation import OrientationConstraint
+from planner.constraints.plane import PlaneConstraint
+from planner.constraints.point import PointConstraint
+from planner.constraints.regions import BallRegion, BoxRegion, Equality, Region
+from planner.constraints.relative_pose import RelativePoseConstraint
+from planner.constraints.spec import (
+    TYPES,
+    ConstraintList,
+    constraint_from_spec,
+    constraints_from_spec,
+)
+from planner.constraints.stack import StackedConstraint
+from planner.constraints.tsr import TsrConstraint
+
+__all__ = [
+    "TYPES",
+    "AxisConstraint",
+    "BallRegion",
+    "BoxRegion",
+    "Constraint",
+    "ConstraintList",
+    "Equality",
+    "FunctionConstraint",
+    "Kinematics",
+    "LineConstraint",
+    "OrientationConstraint",
+    "PlaneConstraint",
+    "PointConstraint",
+    "Region",
+    "RelativePoseConstraint",
+    "StackedConstraint",
+    "TsrConstraint",
+    "constraint_from_spec",
+    "constraints_from_spec",
+]

@@ -1,0 +1,292 @@
+"""Benchmark constrained planning: every scene x space x projection variant over N seeds.
+
+Scenes: the bundled constrained scenes (scenes/panda_glass_upright.yaml,
+panda_table_slide.yaml, panda_wipe_upright.yaml) and, when ../shared/mbm/panda is
+there, the MotionBenchMaker shelf (bookshelf_small) and cage problems with the hand's
+axis kept within 2 degrees of straight down (start and goal re-solved upright by IK at
+the request's hand positions, raised by up to 15 cm where the upright hand does not fit
+there; problems where that fails are skipped). Run k of an MBM
+family plans its k-th upright problem with seed k; run k of a bundled scene plans it
+with seed k.
+
+Per run: solved, wall time of `plan()` (planning + simplification; a failure counts as
+the time limit), the maximum constraint residual along the path interpolated at
+0.005 rad, the minimum hull distance of the moving links to the obstacles along the path
+(at 0.01 rad steps, leaving out 0.1 rad around the start and the goal, which no
+projection may move; hulls contain the meshes, so this is a lower bound), and the
+independent python-fcl re-check at 0.005 rad. Prints one table row per scene x space x
+projection; `--json OUT` writes those records (`success_rate`, `median_time`,
+`p95_time`, `max_residual`, `min_clearance`, ...) and the runs.
+
+    flock /tmp/planner-bench.lock python scripts/bench_constrained.py --seeds 20 --json out.json
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import sys
+import time
+from dataclasses import asdict, dataclass
+
+import numpy as np
+
+sys.path.insert(0, os.path.join(os.path.dirname(__file__), ".."))
+
+from planner.clearance import MovingClearanceQuery  # noqa: E402
+from planner.collision import make_checker  # noqa: E402
+from planner.constrained import PROJECTIONS, SPACES, ConstrainedSettings, plan_constrained  # noqa: E402
+from planner.constraints import AxisConstraint  # noqa: E402
+from planner.errors import PlannerError  # noqa: E402
+from planner.ik import IkSettings, IkSolver  # noqa: E402
+from planner.motion import interpolate_path  # noqa: E402
+from planner.planning import PlanSettings  # noqa: E402
+from planner.problem import Problem  # noqa: E402
+from planner.scene import load_scene, plan_settings  # noqa: E402
+from planner.verify import recheck_path  # noqa: E402
+
+ROOT = os.path.join(os.path.dirname(__file__), "..")
+SCENES = ["panda_glass_upright", "panda_table_slide", "panda_wipe_upright"]
+MBM_FAMILIES = {"mbm_shelf_upright": "bookshelf_small_panda", "mbm_cage_upright": "cage_panda"}
+MBM_FRAME = "panda_hand"
+MBM_CONE = np.deg2rad(2.0)  # [rad] the hand's z axis within 2 degrees of straight down
+MBM_RAISE = (0.0, 0.05, 0.10, 0.15)  # [m] candidate raises of an end's hand position
+END_ZONE = 0.1  # [rad] states this close to the start or goal do not count for min_clearance
+
+
+@dataclass
+class Run:
+    scene: str
+    space: str
+    projection: str
+    seed: int
+    problem: str
+    solved: bool
+    time: float  # [s] plan() wall time; the time limit when unsolved
+    planning_time: float
+    simplify_time: float
+    max_residual: float | None
+    min_clearance: float | None  # [m] hull distance, moving links to obstacles
+    recheck: bool | None
+    path_length: float | None
+    within_tolerance: bool | None = None
+    error: str = ""
+
+
+def _upright_target(robot, q: np.ndarray) -> np.ndarray:
+    """The hand pose of q with its z axis turned straight down (x kept horizontal)."""
+    T = robot.frame_pose(q, MBM_FRAME)
+    x = T[:3, 0].copy()
+    x[2] = 0.0
+    x = x / np.linalg.norm(x) if np.linalg.norm(x) > 1e-6 else np.array([1.0, 0.0, 0.0])
+    z = np.array([0.0, 0.0, -1.0])
+    out = np.eye(4)
+    out[:3, :3] = np.column_stack([x, np.cross(z, x), z])
+    out[:3, 3] = T[:3, 3]
+    return out
+
+
+def mbm_upright_problems(root: str, family: str, count: int, seed: int = 0) -> list[Problem]:
+    """Up to `count` problems of an MBM family with upright start and goal (IK), in order."""
+    from planner.mbm import MbmSuite
+
+    suite = MbmSuite(root)
+    robot = suite.robot
+    ik = IkSolver(robot, MBM_FRAME, IkSettings(time_budget=0.05, seed=seed))
+    rng = np.random.default_rng(seed)
+    out = []
+    for index in suite.indices(family):
+        if len(out) >= count:
+            break
+        p = suite.problem(family, index)
+        checker = make_checker(robot, p.world)
+        ends = []
+        for q in (p.start, p.goal.q):
+            found = None
+            for dz in MBM_RAISE:  # the hand's position, raised until the upright hand fits
+                T = _upright_target(robot, q)
+                T[2, 3] += dz
+                for k in range(6):
+                    res = ik.solve(T, q if k == 0 else robot.random_configuration(rng))
+                    if res.solved and robot.within_limits(res.q) and checker.is_valid(res.q):
+                        found = res.q
+                        break
+                if found is not None:
+                    break
+            ends.append(found)
+        if ends[0] is None or ends[1] is None:
+            continue
+        cone = AxisConstraint(
+            robot, MBM_FRAME, [0, 0, 1], [0, 0, -1], angle=MBM_CONE, name="hand_down"
+        )
+        out.append(Problem(robot, p.world, ends[0], ends[1], name=p.name, constraints=[cone]))
+    return out
+
+
+def interior_clearance(query: MovingClearanceQuery, robot, path: np.ndarray) -> float:
+    """Smallest hull distance [m] of a moving link to an obstacle along the path's interior.
+
+    States within `END_ZONE` of the start or the goal (joint-space L2) are left out: the
+    ends are given, and no projection may move them.
+    """
+    states = interpolate_path(robot, path, 0.01)
+    d0 = np.linalg.norm(robot.difference(states[0], states), axis=1)
+    d1 = np.linalg.norm(robot.difference(states[-1], states), axis=1)
+    inner = states[(d0 > END_ZONE) & (d1 > END_ZONE)]
+    found = [query.nearest(q) for q in inner]
+    return float(min((c.distance for c in found if c is not None), default=np.inf))
+
+
+def run_one(scene, problem, settings, cset, checker, query) -> Run:
+    robot = problem.robot
+    run = dict(
+        scene=scene,
+        space=cset.space,
+        projection=cset.projection,
+        seed=settings.seed,
+        problem=problem.name,
+        solved=False,
+        time=settings.time_limit,
+        planning_time=0.0,
+        simplify_time=0.0,
+        max_residual=None,
+        min_clearance=None,
+        recheck=None,
+        path_length=None,
+    )
+    t0 = time.perf_counter()
+    try:
+        r = plan_constrained(problem, settings, checker=checker, constrained=cset)
+    except PlannerError as e:
+        return Run(**run, error=str(e))
+    wall = time.perf_counter() - t0
+    run.update(planning_time=r.planning_time, simplify_time=r.simplify_time)
+    if not r.solved:
+        return Run(**run, error=r.message)
+    run.update(
+        solved=True,
+        time=wall,
+        max_residual=r.extras["max_residual"],
+        min_clearance=interior_clearance(query, robot, r.path),
+        recheck=recheck_path(robot, problem.world, r.path, step=0.005).valid,
+        path_length=r.path_length,
+    )
+    return Run(**run, within_tolerance=r.extras["within_tolerance"])
+
+
+def summarise(runs: list[Run]) -> dict:
+    solved = [r for r in runs if r.solved]
+    times = np.array([r.time for r in runs])
+    return {
+        "scene": runs[0].scene,
+        "space": runs[0].space,
+        "projection": runs[0].projection,
+        "runs": len(runs),
+        "solved": len(solved),
+        "success_rate": len(solved) / len(runs),
+        "median_time": float(np.median(times)),
+        "p95_time": float(np.percentile(times, 95)),
+        "max_residual": max((r.max_residual for r in solved), default=None),
+        "min_clearance": min((r.min_clearance for r in solved), default=None),
+        "median_min_clearance": float(np.median([r.min_clearance for r in solved]))
+        if solved
+        else None,
+        "recheck_passed": sum(bool(r.recheck) for r in solved),
+        "within_tolerance": all(bool(r.within_tolerance) for r in solved),
+        "median_path_length": float(np.median([r.path_length for r in solved])) if solved else None,
+    }
+
+
+def main() -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--seeds", type=int, default=20, help="runs per scene x space x projection")
+    ap.add_argument("--json", metavar="OUT", help="write the summary records and the runs here")
+    ap.add_argument("--scenes", nargs="*", default=None, help="subset of scenes (default: all)")
+    ap.add_argument("--spaces", nargs="*", default=list(SPACES), help="constrained spaces")
+    ap.add_argument(
+        "--projections", nargs="*", default=list(PROJECTIONS), help="projection variants"
+    )
+    ap.add_argument("--time-limit", type=float, default=10.0, help="[s] per run")
+    ap.add_argument(
+        "--mbm", default=os.path.join(ROOT, "..", "shared", "mbm", "panda"), help="MBM Panda folder"
+    )
+    args = ap.parse_args()
+
+    cases: list[tuple[str, list[Problem], PlanSettings]] = []
+    wanted = args.scenes
+    for name in SCENES:
+        if wanted and name not in wanted:
+            continue
+        spec = load_scene(os.path.join(ROOT, "scenes", f"{name}.yaml"))
+        cases.append((name, [spec.problem], plan_settings(spec, time_limit=args.time_limit)))
+    if os.path.isfile(os.path.join(args.mbm, "panda.urdf")):
+        for name, family in MBM_FAMILIES.items():
+            if wanted and name not in wanted:
+                continue
+            problems = mbm_upright_problems(args.mbm, family, args.seeds)
+            if problems:
+                cases.append((name, problems, PlanSettings(time_limit=args.time_limit)))
+    else:
+        print(f"(no MBM data at {args.mbm}: MBM scenes skipped)", file=sys.stderr)
+
+    records, all_runs = [], []
+    header = (
+        f"{'scene':20s} {'space':13s} {'projection':10s} {'solved':>7s} {'median s':>9s} "
+        f"{'p95 s':>7s} {'max resid':>10s} {'min clear mm':>12s} {'med clear mm':>12s} "
+        f"{'recheck':>8s}"
+    )
+    print(header)
+    print("-" * len(header))
+    for name, problems, base in cases:
+        robot = problems[0].robot
+        checkers = {id(p.world): make_checker(robot, p.world) for p in problems}
+        queries = {id(p.world): MovingClearanceQuery(robot, p.world) for p in problems}
+        for space in args.spaces:
+            for projection in args.projections:
+                cset = ConstrainedSettings(space=space, projection=projection)
+                runs = []
+                for k in range(args.seeds):
+                    p = problems[k % len(problems)]
+                    settings = PlanSettings(
+                        planner=base.planner,
+                        time_limit=args.time_limit,
+                        seed=k,
+                        simplify=base.simplify,
+                        simplify_time=base.simplify_time,
+                        planner_settings=base.planner_settings,
+                        motion=base.motion,
+                    )
+                    runs.append(
+                        run_one(
+                            name, p, settings, cset, checkers[id(p.world)], queries[id(p.world)]
+                        )
+                    )
+                rec = summarise(runs)
+                records.append(rec)
+                all_runs += runs
+                mr = "-" if rec["max_residual"] is None else f"{rec['max_residual']:.2e}"
+                mc = "-" if rec["min_clearance"] is None else f"{1e3 * rec['min_clearance']:.1f}"
+                md = (
+                    "-"
+                    if rec["median_min_clearance"] is None
+                    else f"{1e3 * rec['median_min_clearance']:.1f}"
+                )
+                print(
+                    f"{name:20s} {space:13s} {projection:10s} "
+                    f"{rec['solved']:>3d}/{rec['runs']:<3d} "
+                    f"{rec['median_time']:9.3f} {rec['p95_time']:7.3f} {mr:>10s} "
+                    f"{mc:>12s} {md:>12s} "
+                    f"{rec['recheck_passed']:>4d}/{rec['solved']:<3d}",
+                    flush=True,
+                )
+    if args.json:
+        with open(args.json, "w", encoding="utf-8") as f:
+            json.dump({"records": records, "runs": [asdict(r) for r in all_runs]}, f, indent=1)
+            f.write("\n")
+        print(f"wrote {args.json}", file=sys.stderr)
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
