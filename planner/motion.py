@@ -223,7 +223,15 @@ class CertifiedSegmentValidator:
     Splitting stops when an interval's bound falls below `tolerance` [m]: with
     `tolerance` ~ 1e-4 the segment is certified up to that motion; with the planning
     step it is a discrete check that skips stretches of clear space.
+
+    Where the hulls cannot give a midpoint its margin but the midpoint is valid, the
+    margin is asked of the exact geometry, if it is at most `exact_margin` [m]: a hull
+    spans the gap between a hand's fingers, where grasped objects sit, so near a grasp
+    the hulls alone would split down to `tolerance`; larger margins that the hulls miss
+    the exact geometry nearly always misses too, and each such query costs a mesh check.
     """
+
+    exact_margin = 0.02  # [m] largest margin asked of the exact geometry
 
     def __init__(self, robot: Robot, checker, weights: np.ndarray, tolerance: float):
         if not tolerance > 0:
@@ -274,7 +282,7 @@ class CertifiedSegmentValidator:
                 continue  # ca + need >= b/2 and need + cb >= b/2: both halves certified
             if not self.is_valid(qm):
                 return False
-            if self._with_margins(qm, need, exact=True):
+            if need.max() <= self.exact_margin and self._with_margins(qm, need, exact=True):
                 continue  # the hulls were too coarse here; the exact geometry has the room
             queue.append((ta, tm, ca, zero))
             queue.append((tm, tb, zero, cb))

@@ -14,7 +14,8 @@ the time limit), the maximum constraint residual along the path interpolated at
 0.005 rad, the minimum hull distance of the moving links to the obstacles along the path
 (at 0.01 rad steps, leaving out 0.1 rad around the start and the goal, which no
 projection may move; hulls contain the meshes, so this is a lower bound), and the
-independent python-fcl re-check at 0.005 rad. Prints one table row per scene x space x
+independent python-fcl re-check at 0.005 rad, and the path length [rad] (median over
+solved runs). Prints one table row per scene x space x
 projection; `--json OUT` writes those records (`success_rate`, `median_time`,
 `p95_time`, `max_residual`, `min_clearance`, ...) and the runs.
 
@@ -234,7 +235,7 @@ def main() -> int:
     header = (
         f"{'scene':20s} {'space':13s} {'projection':10s} {'solved':>7s} {'median s':>9s} "
         f"{'p95 s':>7s} {'max resid':>10s} {'min clear mm':>12s} {'med clear mm':>12s} "
-        f"{'recheck':>8s}"
+        f"{'recheck':>8s} {'length':>7s}"
     )
     print(header)
     print("-" * len(header))
@@ -272,12 +273,14 @@ def main() -> int:
                     if rec["median_min_clearance"] is None
                     else f"{1e3 * rec['median_min_clearance']:.1f}"
                 )
+                ln = rec["median_path_length"]
                 print(
                     f"{name:20s} {space:13s} {projection:10s} "
                     f"{rec['solved']:>3d}/{rec['runs']:<3d} "
                     f"{rec['median_time']:9.3f} {rec['p95_time']:7.3f} {mr:>10s} "
                     f"{mc:>12s} {md:>12s} "
-                    f"{rec['recheck_passed']:>4d}/{rec['solved']:<3d}",
+                    f"{rec['recheck_passed']:>4d}/{rec['solved']:<3d} "
+                    f"{'-' if ln is None else f'{ln:.2f}':>7s}",
                     flush=True,
                 )
     if args.json:
