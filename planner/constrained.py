@@ -93,7 +93,7 @@ class ConstrainedSettings:
     sample_violation: float = 0.05  # |F| above which a state OMPL projects is taken for a sample
     clearance_sweeps: int = 1  # null-space sweeps over the returned path
     clearance_step: float = 0.05  # [rad] largest joint motion of a state per sweep
-    shortcut_attempts: int = 40  # geodesic shortcuts on the verified path (10: paths 1.5x longer)
+    shortcut_attempts: int = 40  # geodesic shortcuts on the verified path (docs/constraints.md)
     ompl_simplify_fraction: float = 0.5  # of the simplification budget, for OMPL's simplifier
     clearance_margin: float = 0.002  # [m] hull distance to obstacles of states between the ends
 

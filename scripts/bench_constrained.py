@@ -210,6 +210,12 @@ def main() -> int:
     )
     ap.add_argument("--time-limit", type=float, default=10.0, help="[s] per run")
     ap.add_argument(
+        "--shortcut-attempts",
+        type=int,
+        default=ConstrainedSettings.shortcut_attempts,
+        help="geodesic shortcuts on each verified path",
+    )
+    ap.add_argument(
         "--mbm", default=os.path.join(ROOT, "..", "shared", "mbm", "panda"), help="MBM Panda folder"
     )
     args = ap.parse_args()
@@ -245,7 +251,9 @@ def main() -> int:
         queries = {id(p.world): MovingClearanceQuery(robot, p.world) for p in problems}
         for space in args.spaces:
             for projection in args.projections:
-                cset = ConstrainedSettings(space=space, projection=projection)
+                cset = ConstrainedSettings(
+                    space=space, projection=projection, shortcut_attempts=args.shortcut_attempts
+                )
                 runs = []
                 for k in range(args.seeds):
                     p = problems[k % len(problems)]
