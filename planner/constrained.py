@@ -96,11 +96,16 @@ class ConstrainedSettings:
     shortcut_attempts: int = 40  # geodesic shortcuts on the verified path (docs/constraints.md)
     ompl_simplify_fraction: float = 0.5  # of the simplification budget, for OMPL's simplifier
     clearance_margin: float = 0.002  # [m] hull distance to obstacles of states between the ends
+    repair_space: str = "Atlas"  # re-plans a segment failing verification (docs/constraints.md)
 
     def __post_init__(self):
         if self.space not in SPACES:
             raise InvalidValue(
                 "constrained space", f"'{self.space}' is not one of {', '.join(SPACES)}"
+            )
+        if self.repair_space not in SPACES:
+            raise InvalidValue(
+                "repair space", f"'{self.repair_space}' is not one of {', '.join(SPACES)}"
             )
         if self.projection not in PROJECTIONS:
             raise InvalidValue(
@@ -736,12 +741,12 @@ def _repair(
 
 
 def _replan(ctx: _Context, xa: np.ndarray, xb: np.ndarray, time_limit: float) -> np.ndarray | None:
-    """A verified dense path xa -> xb: Projected space (our projection's geodesics), delta / 2."""
+    """A verified dense path xa -> xb, planned in `repair_space` at delta / 2."""
     n = ctx.manifold.n
     ends = ctx.ends
     ctx.ends = [*ends, xa[:n].copy(), xb[:n].copy()]  # states of a checked path: plain validity
     try:
-        solver = _Solver(ctx, "Projected", ctx.delta / 2, "RRTConnect", None)
+        solver = _Solver(ctx, ctx.settings.repair_space, ctx.delta / 2, "RRTConnect", None)
         try:
             if not solver.solve(xa, xb, time_limit):
                 return None

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import os
+import signal
 
 import numpy as np
 import pytest
@@ -40,3 +41,9 @@ def panda():
 @pytest.fixture
 def rng():
     return np.random.default_rng(12345)
+
+
+def default_sigint() -> None:
+    """Popen preexec_fn: SIGINT back to its default, so that the child's Python turns it
+    into KeyboardInterrupt even when this test run ignores it (a background job, nohup)."""
+    signal.signal(signal.SIGINT, signal.SIG_DFL)

@@ -14,7 +14,7 @@ import numpy as np
 import pytest
 
 from planner.bench import load_spec, read_results, run_experiment
-from tests.conftest import ROOT
+from tests.conftest import ROOT, default_sigint
 
 DATA = os.path.join(ROOT, "tests", "data")
 SHELF = os.path.join(ROOT, "scenes", "panda_shelf.yaml")
@@ -183,7 +183,9 @@ def test_interrupted_command_resumes_without_duplicates_or_gaps(tmp_path, sig):
     )
     db = str(tmp_path / "results.db")
     cmd = [sys.executable, "-m", "planner", "bench", str(spec), "--out", db, "--workers", "2"]
-    proc = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
+    proc = subprocess.Popen(
+        cmd, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, preexec_fn=default_sigint
+    )
     deadline = time.monotonic() + 60
     while len(_rows(db)) < 2 and proc.poll() is None and time.monotonic() < deadline:
         time.sleep(0.02)

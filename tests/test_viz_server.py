@@ -16,7 +16,7 @@ import urllib.request
 import pytest
 
 from planner import viz
-from tests.conftest import ROOT, SCENES
+from tests.conftest import ROOT, SCENES, default_sigint
 
 
 def non_loopback_addresses() -> list[tuple[socket.AddressFamily, str]]:
@@ -141,7 +141,12 @@ def test_cli_prints_the_url_serves_on_loopback_and_stops_on_ctrl_c(tmp_path):
         str(result),
     ]
     proc = subprocess.Popen(
-        cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, cwd=ROOT
+        cmd,
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+        cwd=ROOT,
+        preexec_fn=default_sigint,
     )
     try:
         url = proc.stdout.readline().strip()
