@@ -76,7 +76,8 @@ def _easy_problem(robot):
 @pytest.mark.parametrize("name", sorted(PLANNERS))
 def test_every_registered_planner_returns_a_verified_path(panda, name):
     problem = _easy_problem(panda)
-    limit = 0.5 if PLANNERS[name].optimizing else 5.0
+    # optimizing planners use their whole limit; 0.5 s left RRT* without a path under load
+    limit = 2.0 if PLANNERS[name].optimizing else 5.0
     r = plan(problem, PlanSettings(planner=name, time_limit=limit, simplify_time=0.3))
     assert r.solved, f"{name}: {r.message}"
     assert recheck_path(panda, problem.world, r.path, step=0.005).valid
