@@ -40,22 +40,21 @@ STRATEGIES = ("joint", "single", "restarts", "families")
 
 def ik_then_plan(problem, goal: PoseGoal, settings: PlanSettings, *, restarts: bool):
     """IK first (one seed, or restarts until a collision-free solution), then a joint-goal plan."""
-    t0 = time.perf_counter()
     robot = problem.robot
-    checker = make_checker(robot, problem.world)
+    checker = make_checker(robot, problem.world)  # set-up, not timed (as inside plan())
     rng = np.random.default_rng(settings.seed)
-    budget = settings.time_limit if restarts else 5e-3
     solver = IkSolver(
         robot, goal.frame, IkSettings(time_budget=5e-3, restarts=restarts, seed=settings.seed)
     )
+    t0 = time.perf_counter()
     q = None
     seed = robot.neutral()
-    while time.perf_counter() - t0 < budget:
+    while True:  # one IK call (5 ms budget) for "single"; calls until valid for "restarts"
         res = solver.solve(goal.pose, seed, rng=rng)
         if res.solved and robot.within_limits(res.q) and checker.is_valid(res.q):
             q = res.q
             break
-        if not restarts:
+        if not restarts or time.perf_counter() - t0 >= settings.time_limit:
             break
         seed = robot.random_configuration(rng)
     ik_time = time.perf_counter() - t0
