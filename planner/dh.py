@@ -24,9 +24,10 @@ from typing import Any, Literal
 import numpy as np
 import pinocchio as pin
 
-from planner.errors import InvalidValue, MissingKey, UnknownKey
+from planner.errors import InvalidValue, MissingKey
 from planner.robot import Robot
 from planner.urdf import GroupSpec, SrdfInfo
+from planner.yamlio import check_keys, number
 
 Convention = Literal["standard", "modified"]
 RowKind = Literal["revolute", "prismatic", "fixed"]
@@ -284,40 +285,26 @@ def _default_disabled_pairs(model: pin.Model, collision: pin.GeometryModel) -> f
 # -- the scene file's `robot: {dh: ...}` mapping --------------------------------------------
 
 
-def _check_keys(d: Any, known: set[str], where: str) -> None:
-    if not isinstance(d, Mapping):
-        raise InvalidValue(where, f"expected a mapping, got {type(d).__name__}")
-    for k in d:
-        if k not in known:
-            raise UnknownKey(str(k), where, known)
-
-
-def _number(v: Any, where: str) -> float:
-    if isinstance(v, bool) or not isinstance(v, int | float) or not np.isfinite(v):
-        raise InvalidValue(where, f"expected a finite number, got {v!r}")
-    return float(v)
-
-
 def _pose(d: Any, where: str) -> np.ndarray:
     from planner.geometry import pose_from_xyz_rpy
 
     if d is None:
         return np.eye(4)
-    _check_keys(d, POSE_KEYS, where)
+    check_keys(d, POSE_KEYS, where)
     xyz = d.get("xyz", [0.0, 0.0, 0.0])
     rpy = d.get("rpy", [0.0, 0.0, 0.0])
     for k, v in (("xyz", xyz), ("rpy", rpy)):
         if not isinstance(v, Sequence) or isinstance(v, str) or len(v) != 3:
             raise InvalidValue(f"{where}.{k}", f"expected 3 numbers, got {v!r}")
     return pose_from_xyz_rpy(
-        [_number(x, f"{where}.xyz") for x in xyz], [_number(x, f"{where}.rpy") for x in rpy]
+        [number(x, f"{where}.xyz") for x in xyz], [number(x, f"{where}.rpy") for x in rpy]
     )
 
 
 def dh_table_from_spec(spec: Mapping[str, Any]) -> DhTable:
     """A `DhTable` from the scene's `dh:` mapping (see docs/kinematics.md)."""
     where = "robot.dh"
-    _check_keys(spec, DH_KEYS, where)
+    check_keys(spec, DH_KEYS, where)
     if "joints" not in spec:
         raise MissingKey("joints", where)
     convention = spec.get("convention", "modified")
@@ -329,7 +316,7 @@ def dh_table_from_spec(spec: Mapping[str, Any]) -> DhTable:
     rows = []
     for i, r in enumerate(rows_spec):
         w = f"{where}.joints[{i}]"
-        _check_keys(r, ROW_KEYS, w)
+        check_keys(r, ROW_KEYS, w)
         kind = r.get("type", "revolute")
         if kind not in ROW_KINDS:
             raise InvalidValue(f"{w}.type", f"'{kind}' is not one of {ROW_KINDS}")
@@ -339,13 +326,13 @@ def dh_table_from_spec(spec: Mapping[str, Any]) -> DhTable:
             raise InvalidValue(f"{w}.name", f"expected a string, got {name!r}")
         rows.append(
             DhRow(
-                a=_number(r.get("a", 0.0), f"{w}.a"),
-                alpha=_number(r.get("alpha", 0.0), f"{w}.alpha"),
-                d=_number(r.get("d", 0.0), f"{w}.d"),
-                theta=_number(r.get("theta", 0.0), f"{w}.theta"),
+                a=number(r.get("a", 0.0), f"{w}.a"),
+                alpha=number(r.get("alpha", 0.0), f"{w}.alpha"),
+                d=number(r.get("d", 0.0), f"{w}.d"),
+                theta=number(r.get("theta", 0.0), f"{w}.theta"),
                 kind=kind,
-                lower=_number(r.get("lower", default[0]), f"{w}.lower"),
-                upper=_number(r.get("upper", default[1]), f"{w}.upper"),
+                lower=number(r.get("lower", default[0]), f"{w}.lower"),
+                upper=number(r.get("upper", default[1]), f"{w}.upper"),
                 name=name,
             )
         )
@@ -362,7 +349,7 @@ def robot_from_dh_spec(spec: Mapping[str, Any], name: str | None = None) -> Robo
     table = dh_table_from_spec(spec)
     radius = spec.get("link_radius")
     if radius is not None:
-        radius = _number(radius, "robot.dh.link_radius")
+        radius = number(radius, "robot.dh.link_radius")
     group = spec.get("group", "arm")
     if not isinstance(group, str):
         raise InvalidValue("robot.dh.group", f"expected a string, got {group!r}")

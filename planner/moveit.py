@@ -17,7 +17,7 @@ import numpy as np
 from planner.errors import InvalidValue, MissingKey
 from planner.geometry import Box, Cylinder, Obstacle, Sphere, World, pose_from_xyz_quat
 from planner.yamlio import check_keys as _check_keys
-from planner.yamlio import load_document, load_yaml  # noqa: F401 (load_yaml: re-exported)
+from planner.yamlio import load_document, load_yaml, number  # noqa: F401 (load_yaml: re-exported)
 from planner.yamlio import mapping as _mapping
 
 _SCENE_KEYS = {
@@ -258,7 +258,7 @@ def _motion_plan_request(d: Mapping[str, Any], path: str) -> MoveItRequest:
                 )
                 if "joint_name" not in j or "position" not in j:
                     raise MissingKey("joint_name" if "joint_name" not in j else "position", jw)
-                goal[str(j["joint_name"])] = _number(j["position"], f"{jw}.position")
+                goal[str(j["joint_name"])] = number(j["position"], f"{jw}.position")
             joint_goals.append(goal)
         if c.get("position_constraints") or c.get("orientation_constraints"):
             pose_goals.append(
@@ -275,7 +275,7 @@ def _motion_plan_request(d: Mapping[str, Any], path: str) -> MoveItRequest:
     return MoveItRequest(
         group=str(d["group_name"]) if d.get("group_name") else None,
         start_names=names,
-        start_positions=tuple(_number(v, f"{where}: start position") for v in positions),
+        start_positions=tuple(number(v, f"{where}: start position") for v in positions),
         joint_goals=joint_goals,
         pose_goals=pose_goals,
         path_constraints=dict(_mapping(pc, f"{where}: path_constraints")),
@@ -284,14 +284,6 @@ def _motion_plan_request(d: Mapping[str, Any], path: str) -> MoveItRequest:
             float(d["allowed_planning_time"]) if d.get("allowed_planning_time") else None
         ),
     )
-
-
-def _number(v: Any, where: str) -> float:
-    if isinstance(v, bool) or not isinstance(v, int | float):
-        raise InvalidValue(where, f"expected a number, got {v!r}")
-    if not np.isfinite(v):
-        raise InvalidValue(where, f"expected a finite number, got {v!r}")
-    return float(v)
 
 
 def locked_from_request(request: MoveItRequest) -> dict[str, float]:

@@ -87,6 +87,13 @@ def numbers(v: Any, n: int | None, where: str) -> np.ndarray:
     return a
 
 
+def number(v: Any, where: str) -> float:
+    """A finite number (not a bool)."""
+    if isinstance(v, bool) or not isinstance(v, int | float) or not np.isfinite(v):
+        raise InvalidValue(where, f"expected a finite number, got {v!r}")
+    return float(v)
+
+
 def positive(v: Any, where: str) -> float:
     """A positive finite number."""
     if isinstance(v, bool) or not isinstance(v, int | float) or not np.isfinite(v) or v <= 0:

@@ -22,6 +22,7 @@ import json
 import os
 import sys
 import time
+from dataclasses import replace
 
 import numpy as np
 
@@ -64,8 +65,6 @@ def ik_then_plan(problem, goal: PoseGoal, settings: PlanSettings, *, restarts: b
     if remaining <= 0:
         return None, ik_time
     joint = Problem(robot, problem.world, problem.start, q, name=problem.name)
-    from dataclasses import replace
-
     r = plan(joint, replace(settings, time_limit=remaining), checker=checker)
     return r, ik_time + r.planning_time
 

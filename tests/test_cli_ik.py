@@ -14,6 +14,7 @@ from planner.geometry import pose_from_xyz_quat
 from tests.conftest import MBM, needs_mbm
 
 POSE = ["--xyz", "0.45", "0.1", "0.45", "--quat", "1", "0", "0", "0"]  # hand pointing down
+PANDA_IK = ["ik", "--robot", "panda", "--frame", "panda_link8", *POSE]
 
 
 def _check_on_target(panda, q, frame="panda_link8"):
@@ -24,9 +25,7 @@ def _check_on_target(panda, q, frame="panda_link8"):
 
 def test_ik_writes_joint_names_and_solutions(panda, tmp_path, capsys):
     out = tmp_path / "ik.json"
-    assert (
-        main(["ik", "--robot", "panda", "--frame", "panda_link8", *POSE, "--json", str(out)]) == 0
-    )
+    assert main([*PANDA_IK, "--json", str(out)]) == 0
     assert len(capsys.readouterr().out.splitlines()) == 1
     d = json.loads(out.read_text())
     assert d["joint_names"] == panda.joint_names
@@ -38,12 +37,7 @@ def test_ik_writes_joint_names_and_solutions(panda, tmp_path, capsys):
 def test_ik_method_by_name(panda, tmp_path, method):
     out = tmp_path / "ik.json"
     argv = [
-        "ik",
-        "--robot",
-        "panda",
-        "--frame",
-        "panda_link8",
-        *POSE,
+        *PANDA_IK,
         "--method",
         method,
         "--json",
@@ -57,12 +51,7 @@ def test_ik_method_by_name(panda, tmp_path, method):
 def test_ik_families_give_one_solution_per_family(panda, tmp_path, capsys):
     out = tmp_path / "ik.json"
     argv = [
-        "ik",
-        "--robot",
-        "panda",
-        "--frame",
-        "panda_link8",
-        *POSE,
+        *PANDA_IK,
         "--families",
         "--samples",
         "12",

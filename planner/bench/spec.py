@@ -13,13 +13,11 @@ from collections.abc import Mapping
 from dataclasses import dataclass, fields
 from typing import Any
 
-import numpy as np
-
 from planner.errors import InvalidValue, MissingKey
 from planner.planners import PlannerSettings, planner_spec, settings_from_mapping
 from planner.planning import MotionCheckSettings, PlanSettings
 from planner.yamlio import check_keys as _check_keys
-from planner.yamlio import load_document
+from planner.yamlio import load_document, positive
 
 SPEC_KEYS = {
     "name",
@@ -151,7 +149,7 @@ def spec_from_mapping(d: Mapping[str, Any], path: str) -> ExperimentSpec:
     for k in ("problems", "planners"):
         if k not in d:
             raise MissingKey(k, "spec")
-    time_limit = _positive(d.get("time_limit", 10.0), "time_limit")
+    time_limit = positive(d.get("time_limit", 10.0), "time_limit")
     simplify = _bool(d.get("simplify", True), "simplify")
     goal = d.get("goal", "joint")
     if goal not in GOAL_KINDS:
@@ -170,12 +168,12 @@ def spec_from_mapping(d: Mapping[str, Any], path: str) -> ExperimentSpec:
         seeds=_seeds(d),
         time_limit=time_limit,
         simplify=simplify,
-        simplify_time=_positive(d.get("simplify_time", 1.0), "simplify_time"),
+        simplify_time=positive(d.get("simplify_time", 1.0), "simplify_time"),
         goal=goal,
         motion=_motion(d.get("motion")),
         recheck=_recheck(d.get("recheck", True)),
         clearance=_bool(d.get("clearance", False), "clearance"),
-        grace=_positive(d.get("grace", 10.0), "grace"),
+        grace=positive(d.get("grace", 10.0), "grace"),
         fingerprint=hashlib.sha256(json.dumps(d, sort_keys=True, default=str).encode()).hexdigest(),
         description=str(d.get("description") or ""),
     )
@@ -185,12 +183,6 @@ def _list(v: Any, where: str) -> list[Any]:
     if not isinstance(v, list) or not v:
         raise InvalidValue(where, f"expected a non-empty list, got {v!r}")
     return v
-
-
-def _positive(v: Any, where: str) -> float:
-    if isinstance(v, bool) or not isinstance(v, int | float) or not np.isfinite(v) or v <= 0:
-        raise InvalidValue(where, f"expected a positive number, got {v!r}")
-    return float(v)
 
 
 def _count(v: Any, where: str, *, minimum: int) -> int:
@@ -290,7 +282,7 @@ def _planners(entries: list[Any], time_limit: float) -> tuple[PlannerConfig, ...
             )
         if not isinstance(label, str) or not label.strip():
             raise InvalidValue(f"{where}.label", f"expected a non-empty name, got {label!r}")
-        tl = _positive(p["time_limit"], f"{where}.time_limit") if "time_limit" in p else time_limit
+        tl = positive(p["time_limit"], f"{where}.time_limit") if "time_limit" in p else time_limit
         configs.append(PlannerConfig(label, name, settings, tl))
     labels = [c.label for c in configs]
     for label in labels:
@@ -339,4 +331,4 @@ def _recheck(v: Any) -> RecheckSettings:
 
     if backend not in BACKENDS:
         raise BackendNotFound(backend, BACKENDS)
-    return RecheckSettings(True, _positive(v.get("step", 0.005), "recheck.step"), backend)
+    return RecheckSettings(True, positive(v.get("step", 0.005), "recheck.step"), backend)

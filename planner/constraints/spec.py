@@ -17,7 +17,7 @@ from planner.constraints.relative_pose import RelativePoseConstraint
 from planner.constraints.tsr import TsrConstraint
 from planner.errors import InvalidValue, MissingKey
 from planner.robot import Robot
-from planner.yamlio import check_keys, numbers
+from planner.yamlio import check_keys, number, numbers
 
 
 class ConstraintList(list):
@@ -39,8 +39,8 @@ def _angle(d: Mapping[str, Any], name: str, where: str, default: float = 0.0) ->
     if name in d and f"{name}_deg" in d:
         raise InvalidValue(where, f"give {name} or {name}_deg, not both")
     if f"{name}_deg" in d:
-        return float(np.deg2rad(_number(d[f"{name}_deg"], f"{where}.{name}_deg")))
-    return _number(d.get(name, default), f"{where}.{name}")
+        return float(np.deg2rad(number(d[f"{name}_deg"], f"{where}.{name}_deg")))
+    return number(d.get(name, default), f"{where}.{name}")
 
 
 def _angles(d: Mapping[str, Any], name: str, n: int, where: str) -> np.ndarray | None:
@@ -51,12 +51,6 @@ def _angles(d: Mapping[str, Any], name: str, n: int, where: str) -> np.ndarray |
     if name in d:
         return numbers(d[name], n, f"{where}.{name}")
     return None
-
-
-def _number(v: Any, where: str) -> float:
-    if isinstance(v, bool) or not isinstance(v, int | float) or not np.isfinite(v):
-        raise InvalidValue(where, f"expected a finite number, got {v!r}")
-    return float(v)
 
 
 def _pose(v: Any, where: str) -> np.ndarray:
@@ -71,7 +65,7 @@ _COMMON = {"type", "name", "tolerance"}
 def _common(d: Mapping[str, Any], where: str) -> dict[str, Any]:
     out: dict[str, Any] = {"name": str(d.get("name") or "")}
     if "tolerance" in d:
-        out["tolerance"] = _number(d["tolerance"], f"{where}.tolerance")
+        out["tolerance"] = number(d["tolerance"], f"{where}.tolerance")
     return out
 
 
@@ -142,7 +136,7 @@ def _line(robot: Robot, d, where):
         numbers(d["point"], 3, f"{where}.point"),
         numbers(d["direction"], 3, f"{where}.direction"),
         offset=numbers(d.get("offset", [0, 0, 0]), 3, f"{where}.offset"),
-        radius=_number(d.get("radius", 0.0), f"{where}.radius"),
+        radius=number(d.get("radius", 0.0), f"{where}.radius"),
         **_common(d, where),
     )
 
@@ -161,7 +155,7 @@ def _point(robot: Robot, d, where):
         offset=numbers(d.get("offset", [0, 0, 0]), 3, f"{where}.offset"),
         lower=numbers(d["lower"], 3, f"{where}.lower") if "lower" in d else None,
         upper=numbers(d["upper"], 3, f"{where}.upper") if "upper" in d else None,
-        radius=_number(d["radius"], f"{where}.radius") if "radius" in d else None,
+        radius=number(d["radius"], f"{where}.radius") if "radius" in d else None,
         **_common(d, where),
     )
 
