@@ -29,7 +29,7 @@ import json
 import os
 import sys
 import time
-from dataclasses import asdict, dataclass
+from dataclasses import asdict, dataclass, replace
 
 import numpy as np
 
@@ -257,15 +257,7 @@ def main() -> int:
                 runs = []
                 for k in range(args.seeds):
                     p = problems[k % len(problems)]
-                    settings = PlanSettings(
-                        planner=base.planner,
-                        time_limit=args.time_limit,
-                        seed=k,
-                        simplify=base.simplify,
-                        simplify_time=base.simplify_time,
-                        planner_settings=base.planner_settings,
-                        motion=base.motion,
-                    )
+                    settings = replace(base, seed=k)  # base carries --time-limit
                     runs.append(
                         run_one(
                             name, p, settings, cset, checkers[id(p.world)], queries[id(p.world)]
