@@ -3,17 +3,17 @@
 from __future__ import annotations
 
 from planner.collision import CollisionChecker, make_checker
-from planner.dh import DhTable, robot_from_dh
+from planner.model.dh import DhTable, robot_from_dh
 from planner.errors import InputError, PlannerError
-from planner.families import FamilySampler, ik_families
-from planner.geometry import Box, Cylinder, Mesh, Obstacle, Sphere, World
-from planner.goals import GoalSet, PoseGoal, TSRGoal
-from planner.ik import IkSettings, IkSolver, solve_ik
-from planner.planning import MotionCheckSettings, PlanResult, PlanSettings, PlanStatus, plan
-from planner.problem import JointGoal, Problem
-from planner.robot import Robot
-from planner.scene import SceneSpec, load_scene, plan_settings
-from planner.verify import recheck_path
+from planner.kinematics.families import FamilySampler, ik_families
+from planner.world.geometry import Box, Cylinder, Mesh, Obstacle, Sphere, World
+from planner.planning.goals import GoalSet, PoseGoal, TSRGoal
+from planner.kinematics.ik import IkSettings, IkSolver, solve_ik
+from planner.planning.joint_space import MotionCheckSettings, PlanResult, PlanSettings, PlanStatus, plan
+from planner.planning.problem import JointGoal, Problem
+from planner.model.robot import Robot
+from planner.io.scene import SceneSpec, load_scene, plan_settings
+from planner.planning.verify import recheck_path
 
 __version__ = "0.1.0"
 

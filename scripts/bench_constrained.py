@@ -35,17 +35,17 @@ import numpy as np
 
 sys.path.insert(0, os.path.join(os.path.dirname(__file__), ".."))
 
-from planner.clearance import MovingClearanceQuery  # noqa: E402
+from planner.kinematics.clearance import MovingClearanceQuery  # noqa: E402
 from planner.collision import make_checker  # noqa: E402
-from planner.constrained import PROJECTIONS, SPACES, ConstrainedSettings, plan_constrained  # noqa: E402
+from planner.planning.constrained import PROJECTIONS, SPACES, ConstrainedSettings, plan_constrained  # noqa: E402
 from planner.constraints import AxisConstraint  # noqa: E402
 from planner.errors import PlannerError  # noqa: E402
-from planner.ik import IkSettings, IkSolver  # noqa: E402
-from planner.motion import interpolate_path  # noqa: E402
-from planner.planning import PlanSettings  # noqa: E402
-from planner.problem import Problem  # noqa: E402
-from planner.scene import load_scene, plan_settings  # noqa: E402
-from planner.verify import recheck_path  # noqa: E402
+from planner.kinematics.ik import IkSettings, IkSolver  # noqa: E402
+from planner.planning.motion import interpolate_path  # noqa: E402
+from planner.planning.joint_space import PlanSettings  # noqa: E402
+from planner.planning.problem import Problem  # noqa: E402
+from planner.io.scene import load_scene, plan_settings  # noqa: E402
+from planner.planning.verify import recheck_path  # noqa: E402
 
 ROOT = os.path.join(os.path.dirname(__file__), "..")
 SCENES = ["panda_glass_upright", "panda_table_slide", "panda_wipe_upright"]
@@ -90,7 +90,7 @@ def _upright_target(robot, q: np.ndarray) -> np.ndarray:
 
 def mbm_upright_problems(root: str, family: str, count: int, seed: int = 0) -> list[Problem]:
     """Up to `count` problems of an MBM family with upright start and goal (IK), in order."""
-    from planner.mbm import MbmSuite
+    from planner.io.mbm import MbmSuite
 
     suite = MbmSuite(root)
     robot = suite.robot

@@ -22,9 +22,9 @@ import pinocchio as pin
 
 sys.path.insert(0, os.path.join(os.path.dirname(__file__), ".."))
 
-from planner.families import FamilySampler, FamilySettings  # noqa: E402
-from planner.ik import METHODS, IkSettings, IkSolver  # noqa: E402
-from planner.robot import Robot  # noqa: E402
+from planner.kinematics.families import FamilySampler, FamilySettings  # noqa: E402
+from planner.kinematics.ik import METHODS, IkSettings, IkSolver  # noqa: E402
+from planner.model.robot import Robot  # noqa: E402
 
 DEFAULT_FRAMES = {"panda": "panda_link8"}  # the flange
 

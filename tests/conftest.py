@@ -26,14 +26,14 @@ needs_mbm = pytest.mark.skipif(not mbm_available(), reason="../shared/mbm/panda 
 def mbm_suite():
     if not mbm_available():
         pytest.skip("../shared/mbm/panda is not available")
-    from planner.mbm import MbmSuite
+    from planner.io.mbm import MbmSuite
 
     return MbmSuite(MBM)
 
 
 @pytest.fixture(scope="session")
 def panda():
-    from planner.robot import Robot
+    from planner.model.robot import Robot
 
     return Robot.from_name("panda")
 

@@ -131,7 +131,7 @@ def test_missing_sections_and_bad_files(tmp_path):
 
 def test_pose_goal_kind_plans_to_the_goal_configurations_tip_pose(tmp_path):
     try:
-        from planner.goals import PoseGoal
+        from planner.planning.goals import PoseGoal
     except ImportError:
         with pytest.raises(GoalKindUnavailable, match="pose goals are not available yet"):
             load_spec(write(tmp_path, spec_text(goal="pose")))

@@ -10,7 +10,7 @@ import pytest
 
 from planner.cli import main
 from planner.errors import NoIkSolution
-from planner.geometry import pose_from_xyz_quat
+from planner.world.geometry import pose_from_xyz_quat
 from tests.conftest import MBM, needs_mbm
 
 POSE = ["--xyz", "0.45", "0.1", "0.45", "--quat", "1", "0", "0", "0"]  # hand pointing down
@@ -156,7 +156,7 @@ def test_no_ik_solution_carries_its_numbers():
 
 @needs_mbm
 def test_urdf_and_srdf_input(tmp_path):
-    from planner.robot import Robot
+    from planner.model.robot import Robot
 
     urdf, srdf = os.path.join(MBM, "panda.urdf"), os.path.join(MBM, "panda.srdf")
     out = tmp_path / "ik.json"

@@ -7,7 +7,7 @@ import pinocchio as pin
 import pytest
 
 from planner.collision import BackendNotFound, body_pairs, make_checker
-from planner.geometry import Box, Obstacle, Sphere, World, pose_from_xyz_rpy
+from planner.world.geometry import Box, Obstacle, Sphere, World, pose_from_xyz_rpy
 from tests.conftest import needs_mbm
 
 
@@ -130,8 +130,8 @@ def test_unknown_backend():
 def test_mesh_obstacles_in_both_backends(panda):
     import os
 
-    from planner.geometry import Mesh
-    from planner.robot import erd_share_dir
+    from planner.world.geometry import Mesh
+    from planner.model.robot import erd_share_dir
 
     stl = os.path.join(
         erd_share_dir(),

@@ -21,9 +21,9 @@ from planner.constraints import (
     TsrConstraint,
     constraints_from_spec,
 )
-from planner.constraints.moveit import constraints_from_moveit
+from planner.io.moveit_constraints import constraints_from_moveit
 from planner.errors import FrameNotFound, InvalidValue, MissingKey, UnknownKey
-from planner.manifold import Manifold, ProjectionSettings, Projector
+from planner.planning.manifold import Manifold, ProjectionSettings, Projector
 
 TCP = "panda_hand_tcp"
 Q_REF = np.array([0.3, -0.4, 0.2, -2.1, 0.1, 1.9, 0.6])
@@ -398,7 +398,7 @@ def test_batch_residuals_match_one_by_one(panda, name, build):
 
 
 def test_two_arms_holding_one_object_relative_pose():
-    from planner.robot import Robot
+    from planner.model.robot import Robot
 
     joints = [
         f"{s}_{j}" for s in ("left", "right") for j in ("s0", "s1", "e0", "e1", "w0", "w1", "w2")

@@ -12,23 +12,23 @@ import yaml
 
 from planner.cli import main
 from planner.collision import make_checker
-from planner.constrained import PROJECTIONS, SPACES, ConstrainedSettings, plan_constrained
+from planner.planning.constrained import PROJECTIONS, SPACES, ConstrainedSettings, plan_constrained
 from planner.constraints import AxisConstraint, PlaneConstraint
 from planner.errors import ConstraintNotSatisfied, InvalidValue
-from planner.geometry import Box, Obstacle, World, pose_from_xyz_rpy
-from planner.manifold import (
+from planner.world.geometry import Box, Obstacle, World, pose_from_xyz_rpy
+from planner.planning.manifold import (
     Manifold,
     NullSpaceStep,
     NullSpaceStepSettings,
     ProjectionSettings,
     Projector,
 )
-from planner.motion import interpolate_path
-from planner.planning import PlanSettings, plan
-from planner.problem import Problem
-from planner.robot import erd_robot
-from planner.scene import load_scene, plan_settings
-from planner.verify import recheck_path
+from planner.planning.motion import interpolate_path
+from planner.planning.joint_space import PlanSettings, plan
+from planner.planning.problem import Problem
+from planner.model.robot import erd_robot
+from planner.io.scene import load_scene, plan_settings
+from planner.planning.verify import recheck_path
 from tests.conftest import SCENES
 
 GLASS = os.path.join(SCENES, "panda_glass_upright.yaml")
@@ -108,7 +108,7 @@ def test_null_space_step_raises_clearance_and_stays_on_the_manifold(panda, slack
     wall = Obstacle("wall", Box((0.3, 0.02, 0.6)), pose_from_xyz_rpy([0.45, 0.16, 0.3], [0, 0, 0]))
     world = World((wall,))
     checker = make_checker(panda, world)
-    from planner.clearance import ClearanceField
+    from planner.kinematics.clearance import ClearanceField
 
     cone = AxisConstraint(panda, "panda_hand_tcp", [0, 0, 1], [0, 0, -1], angle=np.deg2rad(10))
     M = Manifold(panda, cone, slack=slack)
@@ -300,8 +300,8 @@ def test_moveit_request_with_path_constraints_is_planned_under_them(tmp_path):
         "panda_hand_tcp position",
     ]
     path = np.array(d["path"])
-    from planner.moveit import problem_from_moveit, read_motion_plan_request, read_planning_scene
-    from planner.robot import Robot
+    from planner.io.moveit import problem_from_moveit, read_motion_plan_request, read_planning_scene
+    from planner.model.robot import Robot
 
     robot = Robot(
         erd_robot("panda").urdf,

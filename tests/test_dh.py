@@ -9,7 +9,7 @@ import pinocchio as pin
 import pytest
 
 from planner.collision import make_checker
-from planner.dh import (
+from planner.model.dh import (
     DhRow,
     DhTable,
     dh_forward_kinematics,
@@ -20,7 +20,7 @@ from planner.dh import (
     robot_from_dh_spec,
 )
 from planner.errors import InvalidValue, MissingKey, SceneFileError, UnknownKey
-from planner.geometry import Box, Obstacle, World, pose_from_xyz_rpy
+from planner.world.geometry import Box, Obstacle, World, pose_from_xyz_rpy
 
 P = np.pi / 2
 # Franka Emika's published modified (Craig) DH parameters and joint limits of the Panda:
@@ -191,7 +191,7 @@ def test_dh_scene_spec_and_scene_file(tmp_path):
         goal: [1.0, -0.5, 0.3]
     """)
     )
-    from planner.scene import load_scene
+    from planner.io.scene import load_scene
 
     loaded = load_scene(scene)
     assert loaded.robot.dof == 3
@@ -225,7 +225,7 @@ def test_bad_dh_specs_raise(tmp_path):
         dh_forward_kinematics(franka_table(), np.zeros(6))
     scene = tmp_path / "bad.yaml"
     scene.write_text("robot: {dh: {joints: [{a: 0.1, alpha: x}]}}\nstart: [0]\ngoal: [0]\n")
-    from planner.scene import load_scene
+    from planner.io.scene import load_scene
 
     with pytest.raises(SceneFileError):
         load_scene(scene)

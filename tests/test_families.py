@@ -8,10 +8,10 @@ import numpy as np
 import pytest
 
 from planner.errors import InvalidValue
-from planner.families import FamilySampler, FamilySettings, ik_families
-from planner.geometry import Obstacle, Sphere, World, pose_from_xyz_rpy
-from planner.ik import IkSettings
-from planner.nullspace import limit_margin
+from planner.kinematics.families import FamilySampler, FamilySettings, ik_families
+from planner.world.geometry import Obstacle, Sphere, World, pose_from_xyz_rpy
+from planner.kinematics.ik import IkSettings
+from planner.kinematics.nullspace import limit_margin
 
 FLANGE = "panda_link8"
 SETTINGS = FamilySettings(samples=16, seed=3)

@@ -8,12 +8,12 @@ import numpy as np
 import pytest
 
 from planner.errors import FrameNotFound, GoalUnreachable, InvalidValue, UnknownKey
-from planner.geometry import Box, Obstacle, World, pose_from_xyz_rpy
-from planner.goals import GoalSet, PoseGoal, TSRGoal, pose_goal_from_moveit, pose_goal_from_spec
-from planner.planning import PlanSettings, PlanStatus, plan
-from planner.problem import Problem
-from planner.scene import load_scene
-from planner.verify import recheck_path
+from planner.world.geometry import Box, Obstacle, World, pose_from_xyz_rpy
+from planner.planning.goals import GoalSet, PoseGoal, TSRGoal, pose_goal_from_moveit, pose_goal_from_spec
+from planner.planning.joint_space import PlanSettings, PlanStatus, plan
+from planner.planning.problem import Problem
+from planner.io.scene import load_scene
+from planner.planning.verify import recheck_path
 from tests.conftest import SCENES
 
 
@@ -151,7 +151,7 @@ def test_moveit_position_and_orientation_constraints(shelf):
 
 
 def _quat(R):
-    from planner.geometry import quat_xyzw_from_matrix
+    from planner.world.geometry import quat_xyzw_from_matrix
 
     return quat_xyzw_from_matrix(R)
 

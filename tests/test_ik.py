@@ -6,9 +6,9 @@ import numpy as np
 import pinocchio as pin
 import pytest
 
-from planner.dh import DhRow, DhTable, robot_from_dh
+from planner.model.dh import DhRow, DhTable, robot_from_dh
 from planner.errors import IkMethodNotFound, InvalidValue
-from planner.ik import (
+from planner.kinematics.ik import (
     METHODS,
     DampedLeastSquares,
     IkSettings,
@@ -20,7 +20,7 @@ from planner.ik import (
     make_method,
     solve_ik,
 )
-from planner.robot import Robot
+from planner.model.robot import Robot
 
 FLANGE = "panda_link8"
 

@@ -5,9 +5,9 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from planner.dh import DhRow, DhTable, robot_from_dh
+from planner.model.dh import DhRow, DhTable, robot_from_dh
 from planner.errors import InvalidValue
-from planner.jacobian import (
+from planner.kinematics.jacobian import (
     condition_number,
     finite_difference_jacobian,
     geometric_jacobian,
@@ -18,7 +18,7 @@ from planner.jacobian import (
     sub_manipulator_manipulability,
     yoshikawa,
 )
-from planner.robot import Robot
+from planner.model.robot import Robot
 
 PR2_TORSO_ARM = ["torso_lift_joint"] + [
     f"r_{j}_joint"
@@ -153,7 +153,14 @@ def test_bad_inputs_raise(robots):
 def test_kinematics_modules_export_what_they_define():
     import importlib
 
-    for name in ("jacobian", "dh", "ik", "nullspace", "families", "collision.distance"):
+    for name in (
+        "kinematics.jacobian",
+        "model.dh",
+        "kinematics.ik",
+        "kinematics.nullspace",
+        "kinematics.families",
+        "collision.distance",
+    ):
         module = importlib.import_module(f"planner.{name}")
         for symbol in module.__all__:
             assert getattr(module, symbol) is not None, (name, symbol)

@@ -4,8 +4,8 @@ from __future__ import annotations
 
 import pytest
 
-from planner.planning import PlanSettings, plan
-from planner.verify import recheck_path
+from planner.planning.joint_space import PlanSettings, plan
+from planner.planning.verify import recheck_path
 from tests.conftest import needs_mbm
 
 FAMILIES = [

@@ -7,8 +7,8 @@ import pinocchio as pin
 import pytest
 
 from planner.collision import make_checker
-from planner.geometry import Box, Obstacle, World, pose_from_xyz_rpy
-from planner.motion import (
+from planner.world.geometry import Box, Obstacle, World, pose_from_xyz_rpy
+from planner.planning.motion import (
     CertifiedSegmentValidator,
     SegmentValidator,
     bisection_order,
@@ -85,7 +85,7 @@ def test_pair_weights_bound_the_change_of_every_pair_distance(panda, rng):
 @pytest.fixture(scope="module")
 def thin_board_case():
     """The hand sweeps past a 5 mm board that a coarse discrete check steps over."""
-    from planner.robot import Robot
+    from planner.model.robot import Robot
 
     robot = Robot.from_name("panda")
     qa = np.array([-0.4, 0.3, 0.0, -1.8, 0.0, 2.1, 0.785])

@@ -7,10 +7,10 @@ import pytest
 
 from planner.collision.distance import ClearanceQuery
 from planner.errors import InvalidValue
-from planner.geometry import Obstacle, Sphere, World, pose_from_xyz_rpy
-from planner.ik import IkSettings, IkSolver
-from planner.jacobian import yoshikawa
-from planner.nullspace import (
+from planner.world.geometry import Obstacle, Sphere, World, pose_from_xyz_rpy
+from planner.kinematics.ik import IkSettings, IkSolver
+from planner.kinematics.jacobian import yoshikawa
+from planner.kinematics.nullspace import (
     ClearanceObjective,
     JointLimitObjective,
     ManipulabilityObjective,

@@ -15,12 +15,12 @@ from planner.errors import (
     StateInCollision,
     UnknownKey,
 )
-from planner.geometry import Box, Obstacle, World, pose_from_xyz_rpy
-from planner.planners import PLANNERS, RRTConnectSettings, settings_from_mapping
-from planner.planning import PlanSettings, PlanStatus, plan
-from planner.problem import Problem
-from planner.scene import load_scene
-from planner.verify import recheck_path
+from planner.world.geometry import Box, Obstacle, World, pose_from_xyz_rpy
+from planner.planning.planners import PLANNERS, RRTConnectSettings, settings_from_mapping
+from planner.planning.joint_space import PlanSettings, PlanStatus, plan
+from planner.planning.problem import Problem
+from planner.io.scene import load_scene
+from planner.planning.verify import recheck_path
 from tests.conftest import SCENES
 
 
@@ -153,7 +153,7 @@ def test_exception_in_a_callback_is_raised_not_a_crash(panda, name):
 
 
 def test_continuous_joints_take_the_short_way_round():
-    from planner.robot import Robot
+    from planner.model.robot import Robot
 
     pr2 = Robot.from_name("pr2")  # right arm: forearm and wrist roll are continuous
     i = pr2.joint_names.index("r_wrist_roll_joint")
@@ -169,7 +169,7 @@ def test_continuous_joints_take_the_short_way_round():
 
 
 def test_prismatic_torso_moves_along_the_path():
-    from planner.robot import Robot
+    from planner.model.robot import Robot
 
     tiago = Robot.from_name("tiago")  # no SRDF: adjacent links are not checked against each other
     start = tiago.neutral()
@@ -182,7 +182,7 @@ def test_prismatic_torso_moves_along_the_path():
 
 
 def test_kpiece_on_a_space_with_continuous_joints_and_informed_planners_refused():
-    from planner.robot import Robot
+    from planner.model.robot import Robot
 
     pr2 = Robot.from_name("pr2")
     start = pr2.neutral()

@@ -18,7 +18,7 @@ from planner.errors import (
     RobotNotFound,
     SceneFileError,
 )
-from planner.robot import Robot, erd_robot_names
+from planner.model.robot import Robot, erd_robot_names
 from tests.conftest import MBM, needs_mbm
 
 

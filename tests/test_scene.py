@@ -10,7 +10,7 @@ import pytest
 
 from planner.collision import make_checker
 from planner.errors import SceneFileError
-from planner.scene import load_scene, plan_settings
+from planner.io.scene import load_scene, plan_settings
 from tests.conftest import SCENES
 
 

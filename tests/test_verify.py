@@ -4,8 +4,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from planner.geometry import Box, Obstacle, World, pose_from_xyz_rpy
-from planner.verify import recheck_path
+from planner.world.geometry import Box, Obstacle, World, pose_from_xyz_rpy
+from planner.planning.verify import recheck_path
 
 
 def test_recheck_finds_a_collision_between_two_free_waypoints(panda):

@@ -15,10 +15,10 @@ import pinocchio as pin
 import pytest
 import umsgpack
 
-from planner import viz
+from planner.viz import viewer as viz
 from planner.cli import main
 from planner.errors import ResultFileError, ResultsDatabaseError, RunNotFound
-from planner.geometry import World
+from planner.world.geometry import World
 from tests.conftest import SCENES
 
 SCENE = os.path.join(SCENES, "panda_shelf.yaml")
@@ -54,8 +54,8 @@ def geometry_positions(robot, q: np.ndarray) -> list[np.ndarray]:
 
 @pytest.fixture(scope="module")
 def planned():
-    from planner.planning import plan
-    from planner.scene import load_scene, plan_settings
+    from planner.planning.joint_space import plan
+    from planner.io.scene import load_scene, plan_settings
 
     spec = load_scene(SCENE)
     result = plan(spec.problem, plan_settings(spec))
@@ -117,7 +117,7 @@ def test_animation_plays_the_path(planned, page):
 
 
 def test_pose_goals_constraint_frames_and_ik_families_are_drawn(planned):
-    goals = pytest.importorskip("planner.goals")
+    goals = pytest.importorskip("planner.planning.goals")
     axis = pytest.importorskip("planner.constraints.axis")
     point = pytest.importorskip("planner.constraints.point")
     stack = pytest.importorskip("planner.constraints.stack")
@@ -343,7 +343,7 @@ def test_view_plays_a_run_written_by_planner_bench(cli, tmp_path):
         "view", str(tmp_path / "results.db"), "--run", str(run_id), "--html", str(out)
     )
     assert code == 0, err
-    from planner.scene import load_scene
+    from planner.io.scene import load_scene
 
     robot = load_scene(SCENE).robot
     clips = animation_clips(page_commands(out.read_text()))

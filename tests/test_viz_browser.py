@@ -2,7 +2,7 @@
 
 A saved page: the robot and the obstacles are drawn where the camera sees them, and a later
 animation time shows the robot moved. Regions are computed here, independently of
-`planner.viz`: the robot's collision meshes (which wrap its visual meshes) and the
+`planner.viz.viewer`: the robot's collision meshes (which wrap its visual meshes) and the
 obstacles' faces, posed by Pinocchio and projected through the camera the page was given
 (three.js' perspective, 75 deg vertical).
 
@@ -25,9 +25,9 @@ import pinocchio as pin
 import pytest
 from PIL import Image, ImageDraw
 
-from planner import viz
-from planner.geometry import Box
-from planner.scene import load_scene
+from planner.viz import viewer as viz
+from planner.world.geometry import Box
+from planner.io.scene import load_scene
 from tests.conftest import SCENES
 
 pytestmark = pytest.mark.skipif(viz.find_chromium() is None, reason="chromium is not installed")
@@ -110,8 +110,8 @@ def differs(a: np.ndarray, b: np.ndarray, threshold: int = 30) -> np.ndarray:
 
 @pytest.fixture(scope="module")
 def renders(tmp_path_factory):
-    from planner.planning import plan
-    from planner.scene import plan_settings
+    from planner.planning.joint_space import plan
+    from planner.io.scene import plan_settings
 
     spec = load_scene(os.path.join(SCENES, "panda_shelf.yaml"))
     result = plan(spec.problem, plan_settings(spec))

@@ -19,7 +19,7 @@ from typing import Any
 
 from planner.bench.spec import ExperimentSpec, ProblemSource, RobotRef
 from planner.errors import GoalKindUnavailable, InvalidValue
-from planner.problem import JointGoal, Problem
+from planner.planning.problem import JointGoal, Problem
 
 _SCENE_FILE = re.compile(r"scene(\d+)\.ya?ml$")
 
@@ -144,22 +144,22 @@ def _scene_set(source: ProblemSource, where: str) -> ProblemSet:
 def pose_goal_hook() -> Callable[[Problem], Any]:
     """The function that turns a joint-goal problem's goal into a pose goal.
 
-    `planner.goals.pose_goal_for_problem(problem)` if that module defines it, else the
-    goal configuration's tip pose as a `planner.goals.PoseGoal` (default tolerances);
-    raises `GoalKindUnavailable` when `planner.goals` provides neither.
+    `planner.planning.goals.pose_goal_for_problem(problem)` if that module defines it, else the
+    goal configuration's tip pose as a `planner.planning.goals.PoseGoal` (default tolerances);
+    raises `GoalKindUnavailable` when `planner.planning.goals` provides neither.
     """
     try:
-        goals = importlib.import_module("planner.goals")
+        goals = importlib.import_module("planner.planning.goals")
     except ModuleNotFoundError as e:
-        if e.name != "planner.goals":
+        if e.name != "planner.planning.goals":
             raise
-        raise GoalKindUnavailable("pose", "planner.goals is not built yet") from None
+        raise GoalKindUnavailable("pose", "planner.planning.goals is not built yet") from None
     hook = getattr(goals, "pose_goal_for_problem", None)
     if hook is not None:
         return hook
     pose_goal = getattr(goals, "PoseGoal", None)
     if pose_goal is None:
-        raise GoalKindUnavailable("pose", "planner.goals has no PoseGoal")
+        raise GoalKindUnavailable("pose", "planner.planning.goals has no PoseGoal")
 
     def tip_pose_goal(problem: Problem) -> Any:
         robot = problem.robot
@@ -222,10 +222,10 @@ class ProblemLoader:
 
     def _build(self, ref: ProblemRef) -> Problem:
         if ref.kind == "scene":
-            from planner.scene import load_scene
+            from planner.io.scene import load_scene
 
             return dataclasses.replace(load_scene(ref.scene).problem, name=ref.problem_id)
-        from planner.moveit import (
+        from planner.io.moveit import (
             problem_from_moveit,
             read_motion_plan_request,
             read_planning_scene,
@@ -239,12 +239,12 @@ class ProblemLoader:
 
     def _robot(self, ref: ProblemRef, group: str | None):
         if ref.robot is None:
-            from planner.mbm import MbmSuite
+            from planner.io.mbm import MbmSuite
 
             if ref.mbm_root not in self._suites:
                 self._suites[ref.mbm_root] = MbmSuite(ref.mbm_root)
             return self._suites[ref.mbm_root].robot
-        from planner.robot import Robot
+        from planner.model.robot import Robot
 
         r = ref.robot
         key = (r.urdf, r.srdf, r.package_dirs, r.group or group)

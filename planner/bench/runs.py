@@ -16,9 +16,9 @@ import numpy as np
 from planner.bench.problems import ProblemLoader, ProblemRef
 from planner.bench.spec import RecheckSettings
 from planner.errors import InputError, JointLimitViolation, StateInCollision
-from planner.ompl_bridge import seed_ompl
-from planner.planning import PlanSettings, PlanStatus, plan
-from planner.robot import Robot
+from planner.planning.ompl_bridge import seed_ompl
+from planner.planning.joint_space import PlanSettings, PlanStatus, plan
+from planner.model.robot import Robot
 
 
 @dataclass(frozen=True, order=True)
@@ -176,7 +176,7 @@ def execute_run(task: RunTask, loader: ProblemLoader) -> RunRecord:
             path=path,
         )
         if task.recheck.enabled:
-            from planner.verify import recheck_path
+            from planner.planning.verify import recheck_path
 
             rc = loader.checker(task.problem, task.recheck.backend)
             values["path_valid"] = recheck_path(

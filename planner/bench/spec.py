@@ -14,10 +14,10 @@ from dataclasses import dataclass, fields
 from typing import Any
 
 from planner.errors import InvalidValue, MissingKey
-from planner.planners import PlannerSettings, planner_spec, settings_from_mapping
-from planner.planning import MotionCheckSettings, PlanSettings
-from planner.yamlio import check_keys as _check_keys
-from planner.yamlio import load_document, positive
+from planner.planning.planners import PlannerSettings, planner_spec, settings_from_mapping
+from planner.planning.joint_space import MotionCheckSettings, PlanSettings
+from planner.io.yamlio import check_keys as _check_keys
+from planner.io.yamlio import load_document, positive
 
 SPEC_KEYS = {
     "name",
@@ -93,7 +93,7 @@ class PlannerConfig:
 
 @dataclass(frozen=True)
 class RecheckSettings:
-    """The independent re-check of every returned path (`planner.verify.recheck_path`)."""
+    """The independent re-check of every returned path (`planner.planning.verify.recheck_path`)."""
 
     enabled: bool = True
     step: float = 0.005  # [rad] L2 joint-space step
@@ -157,7 +157,7 @@ def spec_from_mapping(d: Mapping[str, Any], path: str) -> ExperimentSpec:
     if goal == "pose":
         from planner.bench.problems import pose_goal_hook
 
-        pose_goal_hook()  # raises GoalKindUnavailable until planner.goals provides it
+        pose_goal_hook()  # raises GoalKindUnavailable until planner.planning.goals provides it
     sources = _list(d["problems"], "problems")
     planners = _list(d["planners"], "planners")
     return ExperimentSpec(

@@ -11,7 +11,7 @@ from planner.errors import InvalidValue, NoIkSolution
 
 def register(sub: argparse._SubParsersAction) -> None:
     """Add the `ik` sub-command."""
-    from planner.ik import METHODS
+    from planner.kinematics.ik import METHODS
 
     p = sub.add_parser(
         "ik",
@@ -47,7 +47,7 @@ def register(sub: argparse._SubParsersAction) -> None:
 
 
 def _robot(args: argparse.Namespace):
-    from planner.robot import Robot
+    from planner.model.robot import Robot
 
     if args.robot:
         if args.srdf:
@@ -65,8 +65,8 @@ def run(args: argparse.Namespace) -> int:
     from dataclasses import replace
 
     from planner.cli.plan import write_json
-    from planner.geometry import pose_from_xyz_quat
-    from planner.ik import IkSettings, IkSolver, make_method
+    from planner.world.geometry import pose_from_xyz_quat
+    from planner.kinematics.ik import IkSettings, IkSolver, make_method
 
     robot = _robot(args)
     robot.frame_id(args.frame)  # FrameNotFound lists the links
@@ -84,7 +84,7 @@ def run(args: argparse.Namespace) -> int:
     target = T[:3, 3] if args.position_only else T
     solutions: list[dict] = []
     if args.families:
-        from planner.families import FamilySampler, FamilySettings
+        from planner.kinematics.families import FamilySampler, FamilySettings
 
         fs = FamilySettings(
             samples=args.samples, ik=replace(settings, restarts=False), seed=args.seed

@@ -39,14 +39,14 @@ def register(sub: argparse._SubParsersAction) -> None:
 
 def load_problem(args: argparse.Namespace):
     """(problem, PlanSettings) from the parsed arguments."""
-    from planner.planning import MotionCheckSettings, PlanSettings
+    from planner.planning.joint_space import MotionCheckSettings, PlanSettings
 
     if args.scene and (args.urdf or args.moveit_scene or args.moveit_request):
         raise InvalidValue(
             "arguments", "give either SCENE or --urdf/--moveit-scene/--moveit-request"
         )
     if args.scene:
-        from planner.scene import load_scene, plan_settings
+        from planner.io.scene import load_scene, plan_settings
 
         spec = load_scene(args.scene)
         settings = plan_settings(
@@ -62,13 +62,13 @@ def load_problem(args: argparse.Namespace):
         raise InvalidValue(
             "arguments", "need SCENE, or all of --urdf, --moveit-scene and --moveit-request"
         )
-    from planner.moveit import (
+    from planner.io.moveit import (
         locked_from_request,
         problem_from_moveit,
         read_motion_plan_request,
         read_planning_scene,
     )
-    from planner.robot import Robot
+    from planner.model.robot import Robot
 
     request = read_motion_plan_request(args.moveit_request)
     scene = read_planning_scene(args.moveit_scene)
@@ -93,7 +93,7 @@ def load_problem(args: argparse.Namespace):
 
 def _locked_outside_group(args, request, values: dict[str, float]) -> dict[str, float]:
     """The request's start values of movable joints (the robot keeps the ones outside the group)."""
-    from planner.urdf import read_urdf
+    from planner.model.urdf import read_urdf
 
     info = read_urdf(args.urdf, [])
     movable = {
@@ -125,7 +125,7 @@ def write_json(path: str, data: dict[str, Any]) -> None:
 
 def run(args: argparse.Namespace) -> int:
     """Run `planner plan`."""
-    from planner.planning import plan
+    from planner.planning.joint_space import plan
 
     problem, settings = load_problem(args)
     result = plan(problem, settings)
@@ -135,7 +135,7 @@ def run(args: argparse.Namespace) -> int:
         data["problem"] = problem.name
         write_json(args.json, data)
     if args.html:
-        from planner.viz import save_html
+        from planner.viz.viewer import save_html
 
         save_html(problem, result, args.html)
         print(f"wrote {args.html}", file=sys.stderr)

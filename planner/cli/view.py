@@ -58,7 +58,7 @@ def is_database(path: str) -> bool:
 
 def load_inputs(args: argparse.Namespace):
     """(problem, result) from the parsed arguments; result is None without a path to play."""
-    from planner import viz
+    from planner.viz import viewer as viz
 
     if is_database(args.source):
         if args.run_id is None:
@@ -79,7 +79,7 @@ def load_inputs(args: argparse.Namespace):
         return problem, {"path": stored.path, "joint_names": stored.joint_names}
     if args.run_id is not None:
         raise InvalidValue("arguments", f"--run needs a results database, got {args.source}")
-    from planner.scene import load_scene
+    from planner.io.scene import load_scene
 
     problem = load_scene(args.source).problem
     if not args.path:
@@ -101,7 +101,7 @@ def load_inputs(args: argparse.Namespace):
 
 def run(args: argparse.Namespace) -> int:
     """Run `planner view`."""
-    from planner import viz
+    from planner.viz import viewer as viz
 
     if args.duration is not None and not args.duration > 0:
         raise InvalidValue(

@@ -6,8 +6,8 @@ from planner.collision.base import BodyPair, CollisionChecker, body_pairs
 from planner.collision.coal_backend import CoalChecker, Proximity
 from planner.collision.fcl_backend import FclChecker
 from planner.errors import BackendNotFound
-from planner.geometry import World
-from planner.robot import Robot
+from planner.world.geometry import World
+from planner.model.robot import Robot
 
 BACKENDS = {"coal": CoalChecker, "python-fcl": FclChecker}
 

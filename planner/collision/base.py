@@ -7,8 +7,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from planner.geometry import World
-from planner.robot import Robot
+from planner.world.geometry import World
+from planner.model.robot import Robot
 
 
 @dataclass(frozen=True)

@@ -14,8 +14,8 @@ import pinocchio as pin
 
 from planner.collision.base import CollisionChecker
 from planner.errors import InvalidValue, MeshNotFound
-from planner.geometry import Box, Cylinder, Mesh, Obstacle, Shape, Sphere, World
-from planner.robot import Robot
+from planner.world.geometry import Box, Cylinder, Mesh, Obstacle, Shape, Sphere, World
+from planner.model.robot import Robot
 
 
 @dataclass(frozen=True)

@@ -3,7 +3,7 @@
 GJK on the convex hulls of the link meshes is a lower bound of the mesh distance (a hull
 contains its mesh) and far cheaper than mesh distance queries, so it can sit inside a
 null-space loop. One Pinocchio call computes every robot-obstacle pair and returns the
-closest one; its witness points and link feed the point Jacobian of `planner.nullspace`.
+closest one; its witness points and link feed the point Jacobian of `planner.kinematics.nullspace`.
 """
 
 from __future__ import annotations
@@ -15,8 +15,8 @@ import pinocchio as pin
 
 from planner.collision.base import body_pairs
 from planner.collision.coal_backend import coal_shape
-from planner.geometry import World
-from planner.robot import Robot
+from planner.world.geometry import World
+from planner.model.robot import Robot
 
 
 @dataclass(frozen=True)

@@ -14,8 +14,8 @@ import pinocchio as pin
 from planner.collision.base import CollisionChecker
 from planner.collision.coal_backend import coal_shape
 from planner.errors import InvalidValue
-from planner.geometry import Box, Cylinder, Shape, Sphere, World
-from planner.robot import Robot
+from planner.world.geometry import Box, Cylinder, Shape, Sphere, World
+from planner.model.robot import Robot
 
 
 def _fcl_from_coal(geometry: coal.CollisionGeometry, owner: str) -> fcl.CollisionGeometry:

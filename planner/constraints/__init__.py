@@ -11,7 +11,7 @@ from planner.constraints.plane import PlaneConstraint
 from planner.constraints.point import PointConstraint
 from planner.constraints.regions import BallRegion, BoxRegion, Equality, Region
 from planner.constraints.relative_pose import RelativePoseConstraint
-from planner.constraints.spec import (
+from planner.io.constraint_spec import (
     TYPES,
     ConstraintList,
     constraint_from_spec,

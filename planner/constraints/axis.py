@@ -9,8 +9,8 @@ import numpy as np
 from planner.constraints.base import Constraint, Kinematics, perpendicular_basis, unit
 from planner.constraints.regions import BallRegion, Equality
 from planner.errors import InvalidValue
-from planner.jacobian import skew
-from planner.robot import Robot
+from planner.kinematics.jacobian import skew
+from planner.model.robot import Robot
 
 
 class AxisConstraint(Constraint):

@@ -17,8 +17,8 @@ import pinocchio as pin
 
 from planner.constraints.regions import Region
 from planner.errors import InvalidValue
-from planner.jacobian import skew
-from planner.robot import Robot
+from planner.kinematics.jacobian import skew
+from planner.model.robot import Robot
 
 _LWA = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
 

@@ -9,7 +9,7 @@ import numpy as np
 from planner.constraints.base import Constraint, Kinematics
 from planner.constraints.regions import Equality, Region
 from planner.errors import InvalidValue
-from planner.robot import Robot
+from planner.model.robot import Robot
 
 
 class FunctionConstraint(Constraint):

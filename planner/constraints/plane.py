@@ -7,7 +7,7 @@ import numpy as np
 from planner.constraints._point import frame_point, frame_point_jacobian
 from planner.constraints.base import Constraint, Kinematics, unit, vector3
 from planner.constraints.regions import BoxRegion, Equality
-from planner.robot import Robot
+from planner.model.robot import Robot
 
 
 class PlaneConstraint(Constraint):

@@ -8,7 +8,7 @@ from planner.constraints._point import frame_point, frame_point_jacobian
 from planner.constraints.base import Constraint, Kinematics, rotation_matrix, vector3
 from planner.constraints.regions import BallRegion, BoxRegion, Equality, Region
 from planner.errors import InvalidValue
-from planner.robot import Robot
+from planner.model.robot import Robot
 
 
 class PointConstraint(Constraint):

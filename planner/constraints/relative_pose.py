@@ -10,7 +10,7 @@ import pinocchio as pin
 from planner.constraints.base import Constraint, Kinematics, transform
 from planner.constraints.regions import BoxRegion, Equality
 from planner.errors import InvalidValue
-from planner.robot import Robot
+from planner.model.robot import Robot
 
 
 def _se3(T: np.ndarray) -> pin.SE3:

@@ -9,7 +9,7 @@ from planner.constraints._point import frame_point, frame_point_jacobian
 from planner.constraints.base import Constraint, Kinematics, transform
 from planner.constraints.regions import BoxRegion, Equality
 from planner.errors import InvalidValue
-from planner.robot import Robot
+from planner.model.robot import Robot
 
 _WORLD = pin.ReferenceFrame.WORLD
 

@@ -4,7 +4,7 @@ The planning vector `q` (shape `(dof,)`) holds one value per group joint, in the
 joint order: an angle [rad] for revolute and continuous joints, a distance [m] for
 prismatic ones. Joints outside the group are locked at given values (MoveIt semantics:
 the request's start state). Continuous joints are unbounded; their distance and
-interpolation wrap around (see `planner.ompl_bridge`).
+interpolation wrap around (see `planner.planning.ompl_bridge`).
 """
 
 from __future__ import annotations
@@ -28,7 +28,7 @@ from planner.errors import (
     RobotNotFound,
     SceneFileError,
 )
-from planner.urdf import (
+from planner.model.urdf import (
     SrdfInfo,
     UrdfInfo,
     check_meshes,
@@ -572,7 +572,7 @@ class Robot:
 
 def _urdf_info_from_model(model: pin.Model, name: str) -> UrdfInfo:
     """The URDF view (links, movable joints) of a model built in code; it has no meshes."""
-    from planner.urdf import UrdfJoint
+    from planner.model.urdf import UrdfJoint
 
     bodies = [f for f in model.frames if f.type == pin.FrameType.BODY]
     link_of = {}

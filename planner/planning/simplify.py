@@ -14,7 +14,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from planner.robot import Robot
+from planner.model.robot import Robot
 
 SegmentCheck = Callable[..., bool]  # check(qa, qb, *, deadline=None) -> bool
 

@@ -25,9 +25,9 @@ from dataclasses import dataclass
 import numpy as np
 
 from planner.errors import InvalidValue
-from planner.ik import IkSolver
-from planner.jacobian import point_jacobian, yoshikawa
-from planner.robot import Robot
+from planner.kinematics.ik import IkSolver
+from planner.kinematics.jacobian import point_jacobian, yoshikawa
+from planner.model.robot import Robot
 
 
 def pseudo_inverse(
@@ -300,7 +300,7 @@ def null_space_ascent(
     A step is kept only if it raises the objective and the error returns below the
     solver's tolerance within limits; otherwise the step length is halved.
     """
-    from planner.ik import as_target
+    from planner.kinematics.ik import as_target
 
     s = settings or NullSpaceSettings()
     robot = solver.robot

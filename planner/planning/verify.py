@@ -12,9 +12,9 @@ from dataclasses import dataclass
 import numpy as np
 
 from planner.collision import CollisionChecker, make_checker
-from planner.geometry import World
-from planner.motion import interpolate_path
-from planner.robot import Robot
+from planner.world.geometry import World
+from planner.planning.motion import interpolate_path
+from planner.model.robot import Robot
 
 
 @dataclass(frozen=True)

@@ -36,8 +36,8 @@ from dataclasses import dataclass, field, replace
 import numpy as np
 
 from planner.errors import InvalidValue
-from planner.ik import IkSettings, IkSolver, as_target
-from planner.nullspace import (
+from planner.kinematics.ik import IkSettings, IkSolver, as_target
+from planner.kinematics.nullspace import (
     ClearanceObjective,
     JointLimitObjective,
     NullSpaceSettings,
@@ -46,7 +46,7 @@ from planner.nullspace import (
     limit_margin,
     null_space_ascent,
 )
-from planner.robot import Robot
+from planner.model.robot import Robot
 
 
 @dataclass(frozen=True)

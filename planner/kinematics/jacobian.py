@@ -23,7 +23,7 @@ import numpy as np
 import pinocchio as pin
 
 from planner.errors import InvalidValue
-from planner.robot import Robot
+from planner.model.robot import Robot
 
 Reference = Literal["world", "local", "local_world_aligned"]
 _REFERENCES = ("world", "local", "local_world_aligned")

@@ -36,7 +36,7 @@ import numpy as np
 import pinocchio as pin
 
 from planner.errors import IkMethodNotFound, InvalidValue
-from planner.robot import Robot
+from planner.model.robot import Robot
 
 _EIGEN_OPTIONS = eigenpy.DecompositionOptions.ComputeEigenvectors
 _SUCCESS = eigenpy.ComputationInfo.Success

@@ -27,18 +27,18 @@ import ompl.geometric as og
 
 from planner.collision import CollisionChecker, make_checker
 from planner.errors import InvalidValue, JointLimitViolation, PlannerFailure, StateInCollision
-from planner.geometry import min_feature_size
-from planner.motion import (
+from planner.world.geometry import min_feature_size
+from planner.planning.motion import (
     CertifiedSegmentValidator,
     SegmentValidator,
     pair_motion_weights,
     path_length,
     point_speed_bounds,
 )
-from planner.ompl_bridge import Callbacks, JointSpace, MotionValidator, seed_ompl, validity_function
-from planner.planners import PlannerSettings, allocate, planner_spec
-from planner.problem import JointGoal, Problem
-from planner.simplify import SimplifySettings, simplify_path
+from planner.planning.ompl_bridge import Callbacks, JointSpace, MotionValidator, seed_ompl, validity_function
+from planner.planning.planners import PlannerSettings, allocate, planner_spec
+from planner.planning.problem import JointGoal, Problem
+from planner.planning.simplify import SimplifySettings, simplify_path
 
 
 class PlanStatus(enum.Enum):
@@ -261,7 +261,7 @@ def plan(
             robot, problem.world, settings.motion.backend, convex_hulls=settings.motion.convex_hulls
         )
     if problem.constraints:
-        from planner.constrained import plan_constrained  # task-space constraints
+        from planner.planning.constrained import plan_constrained  # task-space constraints
 
         return plan_constrained(problem, settings, checker=checker)
     start = problem.start
@@ -270,7 +270,7 @@ def plan(
     if isinstance(problem.goal, JointGoal):
         check_state(problem, checker, problem.goal.q, "goal")
     else:
-        from planner.goal_sampling import make_goal_sampler  # pose goals
+        from planner.planning.goal_sampling import make_goal_sampler  # pose goals
 
         sampler = make_goal_sampler(problem, checker, settings.goal_sampling, seed=settings.seed)
 
@@ -301,7 +301,7 @@ def _plan_in_context(
     if sampler is None:
         ctx.ss.setGoalState(ctx.js.new_state(problem.goal.q))
     else:
-        from planner.ompl_bridge import SampledGoalRegion
+        from planner.planning.ompl_bridge import SampledGoalRegion
 
         sampler.initial(deadline=t0 + settings.time_limit)
         if not sampler.goals:

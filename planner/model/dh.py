@@ -25,9 +25,9 @@ import numpy as np
 import pinocchio as pin
 
 from planner.errors import InvalidValue, MissingKey
-from planner.robot import Robot
-from planner.urdf import GroupSpec, SrdfInfo
-from planner.yamlio import check_keys, number
+from planner.model.robot import Robot
+from planner.model.urdf import GroupSpec, SrdfInfo
+from planner.io.yamlio import check_keys, number
 
 Convention = Literal["standard", "modified"]
 RowKind = Literal["revolute", "prismatic", "fixed"]
@@ -286,7 +286,7 @@ def _default_disabled_pairs(model: pin.Model, collision: pin.GeometryModel) -> f
 
 
 def _pose(d: Any, where: str) -> np.ndarray:
-    from planner.geometry import pose_from_xyz_rpy
+    from planner.world.geometry import pose_from_xyz_rpy
 
     if d is None:
         return np.eye(4)

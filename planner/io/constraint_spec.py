@@ -16,8 +16,8 @@ from planner.constraints.point import PointConstraint
 from planner.constraints.relative_pose import RelativePoseConstraint
 from planner.constraints.tsr import TsrConstraint
 from planner.errors import InvalidValue, MissingKey
-from planner.robot import Robot
-from planner.yamlio import check_keys, number, numbers
+from planner.model.robot import Robot
+from planner.io.yamlio import check_keys, number, numbers
 
 
 class ConstraintList(list):
@@ -54,7 +54,7 @@ def _angles(d: Mapping[str, Any], name: str, n: int, where: str) -> np.ndarray |
 
 
 def _pose(v: Any, where: str) -> np.ndarray:
-    from planner.scene import read_pose  # the scene format's pose: {xyz, rpy | quat}
+    from planner.io.scene import read_pose  # the scene format's pose: {xyz, rpy | quat}
 
     return read_pose(v, where)
 
@@ -221,7 +221,7 @@ def constraints_from_spec(robot: Robot, spec: Any) -> ConstraintList:
     """The `constraints:` entry of a scene: a list of constraints, or a mapping with `items:`.
 
     The mapping form also holds the constrained planning settings
-    (`planner.constrained.ConstrainedSettings`: `space`, `projection`, ...).
+    (`planner.planning.constrained.ConstrainedSettings`: `space`, `projection`, ...).
     """
     out = ConstraintList()
     items = spec
@@ -229,7 +229,7 @@ def constraints_from_spec(robot: Robot, spec: Any) -> ConstraintList:
         if "items" not in spec:
             raise MissingKey("items", "constraints")
         items = spec["items"]
-        from planner.constrained import constrained_settings_from_mapping
+        from planner.planning.constrained import constrained_settings_from_mapping
 
         out.settings = constrained_settings_from_mapping(
             {k: v for k, v in spec.items() if k != "items"}

@@ -6,9 +6,9 @@ random seeds (and, for TSRs, random poses inside the region), keeps the solution
 are within limits and collision-free, pushes each in the null space of the task away
 from joint limits and obstacles, and labels it with its family. The planner gets the
 first goals before it starts and asks for more while it runs
-(`planner.ompl_bridge.SampledGoalRegion`).
+(`planner.planning.ompl_bridge.SampledGoalRegion`).
 
-Family label (`planner.families`): two solutions of one target pose are in the same
+Family label (`planner.kinematics.families`): two solutions of one target pose are in the same
 family if a self-motion within the joint limits and away from singularities joins
 them. The first solution of a family has its self-motion arc traced (a few ms); a
 later solution near that arc, and joined to it by a null-space walk, is in that family,
@@ -28,18 +28,18 @@ import numpy as np
 
 from planner.collision import CollisionChecker
 from planner.errors import InvalidValue
-from planner.families import FamilySampler, FamilySettings
-from planner.families import _branch_joints as branch_joints
-from planner.goals import PoseGoal, TaskGoal, goal_alternatives
-from planner.ik import IkSettings, IkSolver
-from planner.nullspace import (
+from planner.kinematics.families import FamilySampler, FamilySettings
+from planner.kinematics.families import _branch_joints as branch_joints
+from planner.planning.goals import PoseGoal, TaskGoal, goal_alternatives
+from planner.kinematics.ik import IkSettings, IkSolver
+from planner.kinematics.nullspace import (
     ClearanceObjective,
     JointLimitObjective,
     NullSpaceSettings,
     WeightedSum,
     null_space_ascent,
 )
-from planner.robot import Robot
+from planner.model.robot import Robot
 
 
 @dataclass(frozen=True)
@@ -70,7 +70,7 @@ class GoalConfiguration:
 
 
 class _FamilyIndex:
-    """The families of one fixed target pose, grown solution by solution (`planner.families`)."""
+    """The families of one fixed target pose, grown solution by solution (`planner.kinematics.families`)."""
 
     def __init__(self, sampler: FamilySampler, target):
         self.sampler = sampler
@@ -141,7 +141,7 @@ class GoalSampler:
         self.rng = np.random.default_rng(seed)
         self.goals: list[GoalConfiguration] = []
         self.stats = GoalSamplingStats()
-        self._branch = branch_joints(robot)  # the same joints `planner.families` reports
+        self._branch = branch_joints(robot)  # the same joints `planner.kinematics.families` reports
         objective = JointLimitObjective(robot)
         if checker.world.obstacles:
             from planner.collision.distance import ClearanceQuery
@@ -347,7 +347,7 @@ def make_goal_sampler(
 ) -> GoalSampler:
     """A goal sampler for a problem's pose goal; raise `GoalUnreachable` outside the workspace."""
     from planner.errors import GoalUnreachable
-    from planner.goals import GoalSet, TSRGoal
+    from planner.planning.goals import GoalSet, TSRGoal
 
     goal = problem.goal
     if not isinstance(goal, PoseGoal | TSRGoal | GoalSet):

@@ -16,8 +16,8 @@ import ompl.base as ob
 import ompl.geometric as og
 import ompl.util as ou
 
-from planner.motion import SegmentValidator
-from planner.robot import Robot
+from planner.planning.motion import SegmentValidator
+from planner.model.robot import Robot
 
 ou.setLogLevel(ou.LOG_WARN)
 _BASE_SEED = 20261212
@@ -219,7 +219,7 @@ class MotionValidator(ob.MotionValidator):
 
 
 class SampledGoalRegion(ob.GoalSampleableRegion):
-    """A goal region fed by a goal sampler (`planner.goal_sampling.GoalSampler`).
+    """A goal region fed by a goal sampler (`planner.planning.goal_sampling.GoalSampler`).
 
     OMPL draws the sampled goal configurations one by one (`sampleGoal`, up to
     `maxSampleCount`); `tick()`, called at every motion and state check, runs one more

@@ -25,7 +25,7 @@ correction). Once on the manifold, an optional null-space motion (notes 000, "Th
 Null-space of Jacobian") climbs an objective without leaving it:
 `dx = beta (I - J_F^+ J_F) h` with `h = grad w(q)` (for clearance: the hull distance to
 the nearest obstacle, through its witness point and point Jacobian, plus the joint-range
-cost; `planner.clearance`), then Newton again to remove the second-order drift.
+cost; `planner.kinematics.clearance`), then Newton again to remove the second-order drift.
 """
 
 from __future__ import annotations
@@ -38,8 +38,8 @@ import numpy as np
 from planner.constraints.base import Constraint
 from planner.constraints.regions import BallRegion, BoxRegion, Equality
 from planner.errors import InvalidValue
-from planner.nullspace import Objective, pseudo_inverse
-from planner.robot import Robot
+from planner.kinematics.nullspace import Objective, pseudo_inverse
+from planner.model.robot import Robot
 
 
 class Manifold:
@@ -180,7 +180,7 @@ def damped_least_squares(J: np.ndarray, e: np.ndarray, eps2: float, lam2: float)
     `lambda^2 = (1 - sigma_min^2 / eps^2) lambda_max^2` below `sigma_min < eps` (Chiaverini
     1997), 0 elsewhere: undamped (Gauss-Newton) away from singularities. `sigma_min^2` is
     the smallest eigenvalue of `J J^T`, in closed form for one or two rows.
-    (`planner.ik.DampedLeastSquares` is the same law, specialised to 3 and 6 rows.)
+    (`planner.kinematics.ik.DampedLeastSquares` is the same law, specialised to 3 and 6 rows.)
     """
     A = J.dot(J.T)
     k = A.shape[0]
@@ -316,7 +316,7 @@ class NullSpaceStep:
     `dx = beta N [grad w; 0]`, `N = I - J_F^+ J_F`, scaled so that no joint moves more than
     the current step, then Newton back onto the manifold (the null-space motion leaves it
     only at second order). A step is kept if w increases and the projection succeeds;
-    otherwise the step is halved (as `planner.nullspace.null_space_ascent` does for a pose).
+    otherwise the step is halved (as `planner.kinematics.nullspace.null_space_ascent` does for a pose).
     Inequality rows that are inactive do not restrict the motion: their slacks follow.
     """
 

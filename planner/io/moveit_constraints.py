@@ -29,10 +29,10 @@ from planner.constraints.plane import PlaneConstraint
 from planner.constraints.point import PointConstraint
 from planner.constraints.regions import BoxRegion
 from planner.errors import InvalidValue
-from planner.geometry import Box, Cylinder, Sphere
-from planner.moveit import CONSTRAINTS_KEYS, read_primitive, read_ros_pose
-from planner.robot import Robot
-from planner.yamlio import check_keys, mapping
+from planner.world.geometry import Box, Cylinder, Sphere
+from planner.io.moveit import CONSTRAINTS_KEYS, read_primitive, read_ros_pose
+from planner.model.robot import Robot
+from planner.io.yamlio import check_keys, mapping
 
 _ORIENTATION_KEYS = {
     "header",

@@ -7,8 +7,8 @@ from typing import Any
 
 import numpy as np
 
-from planner.geometry import World
-from planner.robot import Robot
+from planner.world.geometry import World
+from planner.model.robot import Robot
 
 
 @dataclass(frozen=True)
@@ -25,7 +25,7 @@ class JointGoal:
 class Problem:
     """What to plan: the robot, its world, where it starts and where it must go.
 
-    `goal` is a `JointGoal`, or another goal type from `planner.goals`.
+    `goal` is a `JointGoal`, or another goal type from `planner.planning.goals`.
     `constraints` (if any) are task-space constraints the whole path must satisfy.
     """
 

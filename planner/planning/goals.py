@@ -20,10 +20,10 @@ import numpy as np
 import pinocchio as pin
 
 from planner.errors import InvalidValue, MissingKey
-from planner.geometry import pose_from_xyz_quat, pose_from_xyz_rpy
-from planner.moveit import read_ros_pose
-from planner.robot import Robot
-from planner.yamlio import check_keys, numbers
+from planner.world.geometry import pose_from_xyz_quat, pose_from_xyz_rpy
+from planner.io.moveit import read_ros_pose
+from planner.model.robot import Robot
+from planner.io.yamlio import check_keys, numbers
 
 
 def _rotation_angle(R: np.ndarray) -> float:

@@ -11,9 +11,9 @@ import os
 import re
 
 from planner.errors import InvalidValue, SceneFileError
-from planner.moveit import problem_from_moveit, read_motion_plan_request, read_planning_scene
-from planner.problem import Problem
-from planner.robot import Robot
+from planner.io.moveit import problem_from_moveit, read_motion_plan_request, read_planning_scene
+from planner.planning.problem import Problem
+from planner.model.robot import Robot
 
 
 class MbmSuite:

@@ -14,7 +14,7 @@ from typing import Any
 import numpy as np
 
 from planner.errors import InvalidValue, MissingKey
-from planner.geometry import (
+from planner.world.geometry import (
     Box,
     Cylinder,
     Mesh,
@@ -24,9 +24,9 @@ from planner.geometry import (
     pose_from_xyz_quat,
     pose_from_xyz_rpy,
 )
-from planner.problem import JointGoal, Problem
-from planner.robot import Robot, erd_robot
-from planner.yamlio import check_keys, load_document, numbers, positive
+from planner.planning.problem import JointGoal, Problem
+from planner.model.robot import Robot, erd_robot
+from planner.io.yamlio import check_keys, load_document, numbers, positive
 
 SCENE_KEYS = {
     "name",
@@ -168,7 +168,7 @@ def read_robot(d: Any, base: str, *, locked_extra: Mapping[str, float] | None = 
     ):
         raise InvalidValue("robot.joints", "expected a list of joint names")
     if "dh" in d:
-        from planner.dh import robot_from_dh_spec  # DH robots live with the kinematics
+        from planner.model.dh import robot_from_dh_spec  # DH robots live with the kinematics
 
         return robot_from_dh_spec(d["dh"], name=d.get("name"))
     if "urdf" in d:
@@ -207,7 +207,7 @@ def read_configuration(robot: Robot, v: Any, what: str) -> np.ndarray:
 def read_goal(robot: Robot, v: Any, what: str = "goal"):
     """A goal: a configuration (as `read_configuration`), or a pose goal mapping (`frame:` ...)."""
     if isinstance(v, Mapping) and ("frame" in v or "alternatives" in v or "tsr" in v):
-        from planner.goals import pose_goal_from_spec  # pose goals live with the goal sampler
+        from planner.planning.goals import pose_goal_from_spec  # pose goals live with the goal sampler
 
         return pose_goal_from_spec(robot, v)
     return JointGoal(read_configuration(robot, v, what))
@@ -229,7 +229,7 @@ def _scene(d: Mapping[str, Any], path: str) -> SceneSpec:
     allowed: set[frozenset[str]] = set()
     extra_world = None
     if d.get("moveit_scene"):
-        from planner.moveit import read_planning_scene
+        from planner.io.moveit import read_planning_scene
 
         extra_world = read_planning_scene(_resolve(str(d["moveit_scene"]), base)).world
         obstacles = list(extra_world.obstacles) + obstacles
@@ -265,8 +265,8 @@ def _scene(d: Mapping[str, Any], path: str) -> SceneSpec:
 
 def plan_settings(spec: SceneSpec, **overrides: Any):
     """`PlanSettings` from the scene's `planner:` and `collision:` blocks; set `overrides` win."""
-    from planner.planners import settings_from_mapping
-    from planner.planning import MotionCheckSettings, PlanSettings
+    from planner.planning.planners import settings_from_mapping
+    from planner.planning.joint_space import MotionCheckSettings, PlanSettings
 
     p = dict(spec.planner)
     name = overrides.get("planner") or p.get("name", "RRTConnect")

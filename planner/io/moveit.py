@@ -15,10 +15,10 @@ from typing import Any
 import numpy as np
 
 from planner.errors import InvalidValue, MissingKey
-from planner.geometry import Box, Cylinder, Obstacle, Sphere, World, pose_from_xyz_quat
-from planner.yamlio import check_keys as _check_keys
-from planner.yamlio import load_document, load_yaml, number  # noqa: F401 (load_yaml: re-exported)
-from planner.yamlio import mapping as _mapping
+from planner.world.geometry import Box, Cylinder, Obstacle, Sphere, World, pose_from_xyz_quat
+from planner.io.yamlio import check_keys as _check_keys
+from planner.io.yamlio import load_document, load_yaml, number  # noqa: F401 (load_yaml: re-exported)
+from planner.io.yamlio import mapping as _mapping
 
 _SCENE_KEYS = {
     "name",
@@ -297,7 +297,7 @@ def problem_from_moveit(robot, scene: MoveItScene, request: MoveItRequest, name:
     The start state is the request's (MoveIt fills joints it does not name from the
     scene's robot state); a joint goal is the first of `goal_constraints`.
     """
-    from planner.problem import JointGoal, Problem
+    from planner.planning.problem import JointGoal, Problem
 
     base = robot.neutral()
     if scene.joint_names:
@@ -308,7 +308,7 @@ def problem_from_moveit(robot, scene: MoveItScene, request: MoveItRequest, name:
         request.start_names, request.start_positions, "request start_state", base=base
     )
     if not request.joint_goals:
-        from planner.goals import pose_goal_from_moveit  # pose goals live with the goal sampler
+        from planner.planning.goals import pose_goal_from_moveit  # pose goals live with the goal sampler
 
         goal = pose_goal_from_moveit(robot, request.pose_goals)
     else:
@@ -320,7 +320,7 @@ def problem_from_moveit(robot, scene: MoveItScene, request: MoveItRequest, name:
         )
     constraints = []
     if request.path_constraints:
-        from planner.constraints.moveit import constraints_from_moveit  # task-space constraints
+        from planner.io.moveit_constraints import constraints_from_moveit  # task-space constraints
 
         constraints = constraints_from_moveit(robot, request.path_constraints)
     return Problem(robot, scene.world, start, goal, name=name, constraints=constraints)

@@ -20,7 +20,7 @@ from functools import lru_cache
 
 import numpy as np
 
-from planner.robot import Robot
+from planner.model.robot import Robot
 
 
 def point_speed_bounds(robot: Robot) -> np.ndarray:

@@ -20,7 +20,7 @@ are drawn without touching this module (`goal_markers`, `constraint_markers`,
   ``goal_configurations`` of the result (in ``PlanResult.extras`` or the JSON, as `plan()`
   reports them for pose goals): one ghost ``family_<label>`` per IK family;
 - ``goal.pose`` (4, 4) or ``goal.poses`` (K, 4, 4): target frames T_world_target
-  (`planner.goals.PoseGoal`); ``goal.T_world_w`` with ``goal.bounds`` (6, 2): a Task
+  (`planner.planning.goals.PoseGoal`); ``goal.T_world_w`` with ``goal.bounds`` (6, 2): a Task
   Space Region, drawn as its frame and the box of its position bounds (`TSRGoal`);
   ``goal.alternatives``: each alternative drawn (`GoalSet`);
 - ``constraint.frame`` (a name) or ``constraint.frame_id`` (an index): the link a
@@ -77,11 +77,11 @@ from planner.errors import (
     ResultsDatabaseError,
     RunNotFound,
 )
-from planner.geometry import Box, Cylinder, Mesh, Obstacle, Sphere, World
+from planner.world.geometry import Box, Cylinder, Mesh, Obstacle, Sphere, World
 
 if TYPE_CHECKING:
-    from planner.problem import Problem
-    from planner.robot import Robot
+    from planner.planning.problem import Problem
+    from planner.model.robot import Robot
 
 __all__ = [
     "ConstraintMarker",
@@ -160,7 +160,7 @@ class MeshcatServer:
             sys.executable,
             "-u",
             "-m",
-            "planner.viz",
+            "planner.viz.viewer",
             "--serve",
             "--host",
             host,
@@ -275,7 +275,7 @@ def _serve(argv: Sequence[str]) -> int:
     import tornado.web
     from meshcat.servers import zmqserver as zs
 
-    parser = argparse.ArgumentParser(prog="python -m planner.viz --serve")
+    parser = argparse.ArgumentParser(prog="python -m planner.viz.viewer --serve")
     parser.add_argument("--serve", action="store_true")
     parser.add_argument("--host", default=DEFAULT_HOST)
     parser.add_argument("--port", type=int)
@@ -342,7 +342,7 @@ _VIEWER_STATEMENT = 'var viewer = new MeshCat.Viewer(document.getElementById("me
 
 _PAGE_SCRIPT = """
 (function (viewer, defaults) {
-  // planner.viz page options from the URL fragment: #t=1.5&hide=ghosts,trace&target=x,y,z
+  // planner.viz.viewer page options from the URL fragment: #t=1.5&hide=ghosts,trace&target=x,y,z
   function options() {
     const o = {t: null, hide: [], target: defaults.target || null, camera: null};
     for (const part of location.hash.replace(/^#/, "").split("&")) {
@@ -1263,8 +1263,8 @@ def _unpack(
     world_or_scene: Any, start: Any, goal: Any, constraints: Any
 ) -> tuple[World, Any, Any, list[Any], str]:
     """World, start, goal, constraints and name from `show`'s arguments."""
-    from planner.problem import Problem
-    from planner.scene import SceneSpec
+    from planner.planning.problem import Problem
+    from planner.io.scene import SceneSpec
 
     name = ""
     if isinstance(world_or_scene, SceneSpec):
@@ -1478,7 +1478,7 @@ def problem_of_run(db_path: str | os.PathLike, run: StoredRun) -> Problem:
                 f"run {run.run_id}: no experiment spec (benchMeta) "
                 f"and problem '{run.problem_id}' is not a scene file",
             )
-        from planner.scene import load_scene
+        from planner.io.scene import load_scene
 
         return load_scene(scene).problem
     import yaml

@@ -2,7 +2,7 @@
 
 `plan_constrained()` is what `plan()` runs when a problem has constraints:
 
-1. stack the constraints and build the manifold `F(x) = 0` (`planner.manifold`: an
+1. stack the constraints and build the manifold `F(x) = 0` (`planner.planning.manifold`: an
    inequality row enters F as its violation, or through a slack variable); project the
    start and the goal onto it (an error if either is off by more than its tolerance) and
    check them like `plan()` does;
@@ -38,19 +38,19 @@ import numpy as np
 import ompl.base as ob
 import ompl.geometric as og
 
-from planner.clearance import ClearanceField
+from planner.kinematics.clearance import ClearanceField
 from planner.collision import CollisionChecker
 from planner.constraints.base import Constraint
 from planner.constraints.stack import StackedConstraint
 from planner.errors import ConstraintNotSatisfied, InvalidValue, PlannerFailure, UnknownKey
-from planner.manifold import (
+from planner.planning.manifold import (
     Manifold,
     NullSpaceStep,
     NullSpaceStepSettings,
     ProjectionSettings,
     Projector,
 )
-from planner.motion import (
+from planner.planning.motion import (
     CertifiedSegmentValidator,
     SegmentValidator,
     interpolate_path,
@@ -58,10 +58,10 @@ from planner.motion import (
     path_length,
     point_speed_bounds,
 )
-from planner.ompl_bridge import Callbacks, seed_ompl
-from planner.planners import allocate, planner_spec
-from planner.planning import PlanResult, PlanSettings, PlanStatus, check_state
-from planner.problem import JointGoal, Problem
+from planner.planning.ompl_bridge import Callbacks, seed_ompl
+from planner.planning.planners import allocate, planner_spec
+from planner.planning.joint_space import PlanResult, PlanSettings, PlanStatus, check_state
+from planner.planning.problem import JointGoal, Problem
 
 SPACES = ("Projected", "Atlas", "TangentBundle")
 PROJECTIONS = ("plain", "nullspace")

@@ -14,15 +14,15 @@ import numpy as np
 import pinocchio as pin
 
 from planner.collision.distance import Clearance, ClearanceQuery
-from planner.geometry import World
-from planner.nullspace import (
+from planner.world.geometry import World
+from planner.kinematics.nullspace import (
     ClearanceObjective,
     JointLimitObjective,
     Objective,
     WeightedSum,
     limit_margin,
 )
-from planner.robot import Robot
+from planner.model.robot import Robot
 
 
 class MovingClearanceQuery(ClearanceQuery):
