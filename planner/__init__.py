@@ -3,17 +3,20 @@
 from __future__ import annotations
 
 from planner.collision import CollisionChecker, make_checker
-from planner.model.dh import DhTable, robot_from_dh
 from planner.errors import InputError, PlannerError
-from planner.kinematics.families import FamilySampler, ik_families
-from planner.world.geometry import Box, Cylinder, Mesh, Obstacle, Sphere, World
-from planner.planning.goals import GoalSet, PoseGoal, TSRGoal
-from planner.kinematics.ik import IkSettings, IkSolver, solve_ik
-from planner.planning.joint_space import MotionCheckSettings, PlanResult, PlanSettings, PlanStatus, plan
-from planner.planning.problem import JointGoal, Problem
-from planner.model.robot import Robot
 from planner.io.scene import SceneSpec, load_scene, plan_settings
+from planner.kinematics.families import FamilySampler, ik_families
+from planner.kinematics.ik import IkSettings, IkSolver, solve_ik
+from planner.model.dh import DhTable, robot_from_dh
+from planner.model.robot import Robot
+from planner.planning import plan
+from planner.planning.goals import GoalSet, PoseGoal, TSRGoal
+from planner.planning.problem import JointGoal, Problem
+from planner.planning.result import PlanResult, PlanStatus
+from planner.planning.settings import MotionCheckSettings, PlanSettings
 from planner.planning.verify import recheck_path
+from planner.world.shapes import Box, Cylinder, Mesh, Sphere
+from planner.world.world import Obstacle, World
 
 __version__ = "0.1.0"
 

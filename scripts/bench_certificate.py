@@ -21,11 +21,12 @@ import numpy as np
 
 sys.path.insert(0, os.path.join(os.path.dirname(__file__), ".."))
 
-from planner.planning.goals import PoseGoal  # noqa: E402
 from planner.io.mbm import MbmSuite  # noqa: E402
+from planner.planning import plan  # noqa: E402
+from planner.planning.goals import PoseGoal  # noqa: E402
 from planner.planning.motion import CertifiedSegmentValidator  # noqa: E402
-from planner.planning.joint_space import PlanSettings, plan  # noqa: E402
 from planner.planning.problem import Problem  # noqa: E402
+from planner.planning.settings import PlanSettings
 
 SCENES = ["table_pick_panda", "table_under_pick_panda", "box_panda", "bookshelf_small_panda"]
 FRAME = "panda_link8"

@@ -35,16 +35,17 @@ import numpy as np
 
 sys.path.insert(0, os.path.join(os.path.dirname(__file__), ".."))
 
-from planner.kinematics.clearance import MovingClearanceQuery  # noqa: E402
 from planner.collision import make_checker  # noqa: E402
-from planner.planning.constrained import PROJECTIONS, SPACES, ConstrainedSettings, plan_constrained  # noqa: E402
 from planner.constraints import AxisConstraint  # noqa: E402
 from planner.errors import PlannerError  # noqa: E402
-from planner.kinematics.ik import IkSettings, IkSolver  # noqa: E402
-from planner.planning.motion import interpolate_path  # noqa: E402
-from planner.planning.joint_space import PlanSettings  # noqa: E402
-from planner.planning.problem import Problem  # noqa: E402
 from planner.io.scene import load_scene, plan_settings  # noqa: E402
+from planner.kinematics.clearance import MovingClearanceQuery  # noqa: E402
+from planner.kinematics.ik import IkSettings, IkSolver  # noqa: E402
+from planner.planning.constrained import plan_constrained  # noqa: E402
+from planner.planning.joint_space import PlanSettings  # noqa: E402
+from planner.planning.motion import interpolate_path  # noqa: E402
+from planner.planning.problem import Problem  # noqa: E402
+from planner.planning.settings import PROJECTIONS, SPACES, ConstrainedSettings
 from planner.planning.verify import recheck_path  # noqa: E402
 
 ROOT = os.path.join(os.path.dirname(__file__), "..")

@@ -21,7 +21,8 @@ sys.path.insert(0, os.path.join(os.path.dirname(__file__), ".."))
 
 from planner.collision import make_checker  # noqa: E402
 from planner.io.mbm import MbmSuite  # noqa: E402
-from planner.planning.joint_space import MotionCheckSettings, PlanSettings, plan  # noqa: E402
+from planner.planning import plan  # noqa: E402
+from planner.planning.settings import MotionCheckSettings, PlanSettings
 from planner.planning.verify import recheck_path  # noqa: E402
 
 

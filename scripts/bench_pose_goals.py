@@ -29,11 +29,12 @@ import numpy as np
 sys.path.insert(0, os.path.join(os.path.dirname(__file__), ".."))
 
 from planner.collision import make_checker  # noqa: E402
-from planner.planning.goals import PoseGoal  # noqa: E402
-from planner.kinematics.ik import IkSettings, IkSolver  # noqa: E402
 from planner.io.mbm import MbmSuite  # noqa: E402
-from planner.planning.joint_space import PlanSettings, plan  # noqa: E402
+from planner.kinematics.ik import IkSettings, IkSolver  # noqa: E402
+from planner.planning import plan  # noqa: E402
+from planner.planning.goals import PoseGoal  # noqa: E402
 from planner.planning.problem import Problem  # noqa: E402
+from planner.planning.settings import PlanSettings
 from planner.planning.verify import recheck_path  # noqa: E402
 
 STRATEGIES = ("joint", "single", "restarts", "families")

@@ -10,7 +10,7 @@ import pytest
 
 from planner.cli import main
 from planner.errors import NoIkSolution
-from planner.world.geometry import pose_from_xyz_quat
+from planner.model.spatial import pose_from_xyz_quat
 from tests.conftest import MBM, needs_mbm
 
 POSE = ["--xyz", "0.45", "0.1", "0.45", "--quat", "1", "0", "0", "0"]  # hand pointing down

@@ -7,7 +7,9 @@ import pinocchio as pin
 import pytest
 
 from planner.collision import BackendNotFound, body_pairs, make_checker
-from planner.world.geometry import Box, Obstacle, Sphere, World, pose_from_xyz_rpy
+from planner.model.spatial import pose_from_xyz_rpy
+from planner.world.shapes import Box, Sphere
+from planner.world.world import Obstacle, World
 from tests.conftest import needs_mbm
 
 
@@ -130,8 +132,8 @@ def test_unknown_backend():
 def test_mesh_obstacles_in_both_backends(panda):
     import os
 
-    from planner.world.geometry import Mesh
     from planner.model.robot import erd_share_dir
+    from planner.world.shapes import Mesh
 
     stl = os.path.join(
         erd_share_dir(),

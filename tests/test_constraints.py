@@ -19,10 +19,10 @@ from planner.constraints import (
     RelativePoseConstraint,
     StackedConstraint,
     TsrConstraint,
-    constraints_from_spec,
 )
-from planner.io.moveit_constraints import constraints_from_moveit
 from planner.errors import FrameNotFound, InvalidValue, MissingKey, UnknownKey
+from planner.io.constraint_spec import constraints_from_spec
+from planner.io.moveit.constraints import constraints_from_moveit
 from planner.planning.manifold import Manifold, ProjectionSettings, Projector
 
 TCP = "panda_hand_tcp"
@@ -275,7 +275,8 @@ def test_scene_spec_builds_constraints_and_settings(panda):
             },
         ],
     }
-    cs = constraints_from_spec(panda, spec)
+    spec_read = constraints_from_spec(panda, spec)
+    cs = spec_read.constraints
     assert [type(c).__name__ for c in cs] == [
         "AxisConstraint",
         "PlaneConstraint",
@@ -285,7 +286,7 @@ def test_scene_spec_builds_constraints_and_settings(panda):
         "PointConstraint",
         "RelativePoseConstraint",
     ]
-    assert cs.settings.space == "Atlas" and cs.settings.projection == "plain"
+    assert spec_read.settings.space == "Atlas" and spec_read.settings.projection == "plain"
     assert cs[0].angle == pytest.approx(np.deg2rad(2))
     assert cs[1].tolerance == 0.002
     assert cs[2].dim == 2  # the free z axis is dropped

@@ -12,10 +12,13 @@ import yaml
 
 from planner.cli import main
 from planner.collision import make_checker
-from planner.planning.constrained import PROJECTIONS, SPACES, ConstrainedSettings, plan_constrained
 from planner.constraints import AxisConstraint, PlaneConstraint
 from planner.errors import ConstraintNotSatisfied, InvalidValue
-from planner.world.geometry import Box, Obstacle, World, pose_from_xyz_rpy
+from planner.io.scene import load_scene, plan_settings
+from planner.model.robot import erd_robot
+from planner.model.spatial import pose_from_xyz_rpy
+from planner.planning import plan
+from planner.planning.constrained import plan_constrained
 from planner.planning.manifold import (
     Manifold,
     NullSpaceStep,
@@ -24,11 +27,11 @@ from planner.planning.manifold import (
     Projector,
 )
 from planner.planning.motion import interpolate_path
-from planner.planning.joint_space import PlanSettings, plan
 from planner.planning.problem import Problem
-from planner.model.robot import erd_robot
-from planner.io.scene import load_scene, plan_settings
+from planner.planning.settings import ConstrainedSettings, PlanSettings, Projection, Space
 from planner.planning.verify import recheck_path
+from planner.world.shapes import Box
+from planner.world.world import Obstacle, World
 from tests.conftest import SCENES
 
 GLASS = os.path.join(SCENES, "panda_glass_upright.yaml")
@@ -72,7 +75,7 @@ def test_bundled_glass_scene_default_settings_keep_the_glass_upright(glass, glas
     assert r.path_length <= r.raw_path_length + 1e-9  # simplification kept the constraint
 
 
-@pytest.mark.parametrize("space", SPACES)
+@pytest.mark.parametrize("space", list(Space))
 def test_every_space_returns_paths_within_tolerance(glass, glass_checker, space):
     cset = ConstrainedSettings(space=space, projection="plain")
     r = plan_constrained(
@@ -177,7 +180,7 @@ def test_bad_settings_and_unsupported_goals_are_clear_errors(glass, glass_checke
         ConstrainedSettings(projection="null")
     with pytest.raises(InvalidValue, match="informed"):
         plan(glass.problem, PlanSettings(planner="BITstar"), checker=glass_checker)
-    assert PROJECTIONS == ("plain", "nullspace")
+    assert [p.value for p in Projection] == ["plain", "nullspace"]
 
 
 def test_cli_plans_the_constrained_scenes_and_reports_max_residual(tmp_path, capsys):
@@ -322,7 +325,7 @@ def test_moveit_request_with_path_constraints_is_planned_under_them(tmp_path):
 def test_plane_slide_every_projection_variant(panda):
     spec = load_scene(SLIDE)
     checker = make_checker(spec.robot, spec.world)
-    for projection in PROJECTIONS:
+    for projection in Projection:
         cset = ConstrainedSettings(projection=projection)
         r = plan_constrained(
             spec.problem, plan_settings(spec, seed=6), checker=checker, constrained=cset
@@ -359,7 +362,7 @@ def test_an_error_inside_a_constraint_callback_surfaces_after_solve(panda):
     lock7 = FunctionConstraint(panda, f, lambda q: row, 1, name="joint7")
     problem = Problem(panda, World(()), start, goal, constraints=[lock7])
     checker = make_checker(panda, World(()))
-    for space in SPACES:
+    for space in Space:
         with pytest.raises(ValueError, match="deliberate"):
             plan_constrained(
                 problem,

@@ -9,18 +9,19 @@ import pinocchio as pin
 import pytest
 
 from planner.collision import make_checker
+from planner.errors import InvalidValue, MissingKey, SceneFileError, UnknownKey
+from planner.io.dh_spec import dh_table_from_spec, robot_from_dh_spec
 from planner.model.dh import (
     DhRow,
     DhTable,
     dh_forward_kinematics,
-    dh_table_from_spec,
     dh_transform,
     model_from_dh,
     robot_from_dh,
-    robot_from_dh_spec,
 )
-from planner.errors import InvalidValue, MissingKey, SceneFileError, UnknownKey
-from planner.world.geometry import Box, Obstacle, World, pose_from_xyz_rpy
+from planner.model.spatial import pose_from_xyz_rpy
+from planner.world.shapes import Box
+from planner.world.world import Obstacle, World
 
 P = np.pi / 2
 # Franka Emika's published modified (Craig) DH parameters and joint limits of the Panda:

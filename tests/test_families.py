@@ -9,9 +9,11 @@ import pytest
 
 from planner.errors import InvalidValue
 from planner.kinematics.families import FamilySampler, FamilySettings, ik_families
-from planner.world.geometry import Obstacle, Sphere, World, pose_from_xyz_rpy
 from planner.kinematics.ik import IkSettings
 from planner.kinematics.nullspace import limit_margin
+from planner.model.spatial import pose_from_xyz_rpy
+from planner.world.shapes import Sphere
+from planner.world.world import Obstacle, World
 
 FLANGE = "panda_link8"
 SETTINGS = FamilySettings(samples=16, seed=3)

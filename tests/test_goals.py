@@ -8,12 +8,18 @@ import numpy as np
 import pytest
 
 from planner.errors import FrameNotFound, GoalUnreachable, InvalidValue, UnknownKey
-from planner.world.geometry import Box, Obstacle, World, pose_from_xyz_rpy
-from planner.planning.goals import GoalSet, PoseGoal, TSRGoal, pose_goal_from_moveit, pose_goal_from_spec
-from planner.planning.joint_space import PlanSettings, PlanStatus, plan
-from planner.planning.problem import Problem
+from planner.io.goal_spec import pose_goal_from_spec
+from planner.io.moveit.problem import pose_goal_from_moveit
 from planner.io.scene import load_scene
+from planner.model.spatial import pose_from_xyz_rpy
+from planner.planning import plan
+from planner.planning.goals import GoalSet, PoseGoal, TSRGoal
+from planner.planning.problem import Problem
+from planner.planning.result import PlanStatus
+from planner.planning.settings import PlanSettings
 from planner.planning.verify import recheck_path
+from planner.world.shapes import Box
+from planner.world.world import Obstacle, World
 from tests.conftest import SCENES
 
 
@@ -151,7 +157,7 @@ def test_moveit_position_and_orientation_constraints(shelf):
 
 
 def _quat(R):
-    from planner.world.geometry import quat_xyzw_from_matrix
+    from planner.model.spatial import quat_xyzw_from_matrix
 
     return quat_xyzw_from_matrix(R)
 

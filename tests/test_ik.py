@@ -6,7 +6,6 @@ import numpy as np
 import pinocchio as pin
 import pytest
 
-from planner.model.dh import DhRow, DhTable, robot_from_dh
 from planner.errors import IkMethodNotFound, InvalidValue
 from planner.kinematics.ik import (
     METHODS,
@@ -20,6 +19,7 @@ from planner.kinematics.ik import (
     make_method,
     solve_ik,
 )
+from planner.model.dh import DhRow, DhTable, robot_from_dh
 from planner.model.robot import Robot
 
 FLANGE = "panda_link8"

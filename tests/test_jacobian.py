@@ -5,7 +5,6 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from planner.model.dh import DhRow, DhTable, robot_from_dh
 from planner.errors import InvalidValue
 from planner.kinematics.jacobian import (
     condition_number,
@@ -18,6 +17,7 @@ from planner.kinematics.jacobian import (
     sub_manipulator_manipulability,
     yoshikawa,
 )
+from planner.model.dh import DhRow, DhTable, robot_from_dh
 from planner.model.robot import Robot
 
 PR2_TORSO_ARM = ["torso_lift_joint"] + [

@@ -4,7 +4,8 @@ from __future__ import annotations
 
 import pytest
 
-from planner.planning.joint_space import PlanSettings, plan
+from planner.planning import plan
+from planner.planning.settings import PlanSettings
 from planner.planning.verify import recheck_path
 from tests.conftest import needs_mbm
 

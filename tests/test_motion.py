@@ -7,7 +7,7 @@ import pinocchio as pin
 import pytest
 
 from planner.collision import make_checker
-from planner.world.geometry import Box, Obstacle, World, pose_from_xyz_rpy
+from planner.model.spatial import pose_from_xyz_rpy
 from planner.planning.motion import (
     CertifiedSegmentValidator,
     SegmentValidator,
@@ -16,6 +16,8 @@ from planner.planning.motion import (
     pair_motion_weights,
     point_speed_bounds,
 )
+from planner.world.shapes import Box
+from planner.world.world import Obstacle, World
 
 
 def test_bisection_order_is_a_permutation_starting_in_the_middle():

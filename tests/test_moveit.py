@@ -9,8 +9,8 @@ import numpy as np
 import pytest
 
 from planner.errors import SceneFileError
-from planner.world.geometry import Box, Cylinder
 from planner.io.moveit import read_motion_plan_request, read_planning_scene
+from planner.world.shapes import Box, Cylinder
 from tests.conftest import MBM, needs_mbm
 
 

@@ -7,7 +7,6 @@ import pytest
 
 from planner.collision.distance import ClearanceQuery
 from planner.errors import InvalidValue
-from planner.world.geometry import Obstacle, Sphere, World, pose_from_xyz_rpy
 from planner.kinematics.ik import IkSettings, IkSolver
 from planner.kinematics.jacobian import yoshikawa
 from planner.kinematics.nullspace import (
@@ -26,6 +25,9 @@ from planner.kinematics.nullspace import (
     recursive_null_space_step,
     task_priority_step,
 )
+from planner.model.spatial import pose_from_xyz_rpy
+from planner.world.shapes import Sphere
+from planner.world.world import Obstacle, World
 
 FLANGE = "panda_link8"
 

@@ -15,12 +15,16 @@ from planner.errors import (
     StateInCollision,
     UnknownKey,
 )
-from planner.world.geometry import Box, Obstacle, World, pose_from_xyz_rpy
-from planner.planning.planners import PLANNERS, RRTConnectSettings, settings_from_mapping
-from planner.planning.joint_space import PlanSettings, PlanStatus, plan
-from planner.planning.problem import Problem
 from planner.io.scene import load_scene
+from planner.model.spatial import pose_from_xyz_rpy
+from planner.planning import plan
+from planner.planning.planners import PLANNERS, RRTConnectSettings, settings_from_mapping
+from planner.planning.problem import Problem
+from planner.planning.result import PlanStatus
+from planner.planning.settings import PlanSettings
 from planner.planning.verify import recheck_path
+from planner.world.shapes import Box
+from planner.world.world import Obstacle, World
 from tests.conftest import SCENES
 
 

@@ -4,8 +4,10 @@ from __future__ import annotations
 
 import numpy as np
 
-from planner.world.geometry import Box, Obstacle, World, pose_from_xyz_rpy
+from planner.model.spatial import pose_from_xyz_rpy
 from planner.planning.verify import recheck_path
+from planner.world.shapes import Box
+from planner.world.world import Obstacle, World
 
 
 def test_recheck_finds_a_collision_between_two_free_waypoints(panda):

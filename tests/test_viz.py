@@ -15,10 +15,10 @@ import pinocchio as pin
 import pytest
 import umsgpack
 
-from planner.viz import viewer as viz
 from planner.cli import main
 from planner.errors import ResultFileError, ResultsDatabaseError, RunNotFound
-from planner.world.geometry import World
+from planner.viz import viewer as viz
+from planner.world.world import World
 from tests.conftest import SCENES
 
 SCENE = os.path.join(SCENES, "panda_shelf.yaml")
@@ -54,8 +54,8 @@ def geometry_positions(robot, q: np.ndarray) -> list[np.ndarray]:
 
 @pytest.fixture(scope="module")
 def planned():
-    from planner.planning.joint_space import plan
     from planner.io.scene import load_scene, plan_settings
+    from planner.planning import plan
 
     spec = load_scene(SCENE)
     result = plan(spec.problem, plan_settings(spec))

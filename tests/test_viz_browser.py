@@ -25,9 +25,9 @@ import pinocchio as pin
 import pytest
 from PIL import Image, ImageDraw
 
-from planner.viz import viewer as viz
-from planner.world.geometry import Box
 from planner.io.scene import load_scene
+from planner.viz import viewer as viz
+from planner.world.shapes import Box
 from tests.conftest import SCENES
 
 pytestmark = pytest.mark.skipif(viz.find_chromium() is None, reason="chromium is not installed")
@@ -110,8 +110,8 @@ def differs(a: np.ndarray, b: np.ndarray, threshold: int = 30) -> np.ndarray:
 
 @pytest.fixture(scope="module")
 def renders(tmp_path_factory):
-    from planner.planning.joint_space import plan
     from planner.io.scene import plan_settings
+    from planner.planning import plan
 
     spec = load_scene(os.path.join(SCENES, "panda_shelf.yaml"))
     result = plan(spec.problem, plan_settings(spec))

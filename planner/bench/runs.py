@@ -16,9 +16,11 @@ import numpy as np
 from planner.bench.problems import ProblemLoader, ProblemRef
 from planner.bench.spec import RecheckSettings
 from planner.errors import InputError, JointLimitViolation, StateInCollision
-from planner.planning.ompl_bridge import seed_ompl
-from planner.planning.joint_space import PlanSettings, PlanStatus, plan
 from planner.model.robot import Robot
+from planner.planning import plan
+from planner.planning.ompl_bridge import seed_ompl
+from planner.planning.result import PlanStatus
+from planner.planning.settings import PlanSettings
 
 
 @dataclass(frozen=True, order=True)

@@ -14,10 +14,10 @@ from dataclasses import dataclass, fields
 from typing import Any
 
 from planner.errors import InvalidValue, MissingKey
-from planner.planning.planners import PlannerSettings, planner_spec, settings_from_mapping
-from planner.planning.joint_space import MotionCheckSettings, PlanSettings
 from planner.io.yamlio import check_keys as _check_keys
 from planner.io.yamlio import load_document, positive
+from planner.planning.planners import PlannerSettings, planner_spec, settings_from_mapping
+from planner.planning.settings import MotionCheckSettings, PlanSettings
 
 SPEC_KEYS = {
     "name",

@@ -65,8 +65,8 @@ def run(args: argparse.Namespace) -> int:
     from dataclasses import replace
 
     from planner.cli.plan import write_json
-    from planner.world.geometry import pose_from_xyz_quat
     from planner.kinematics.ik import IkSettings, IkSolver, make_method
+    from planner.model.spatial import pose_from_xyz_quat
 
     robot = _robot(args)
     robot.frame_id(args.frame)  # FrameNotFound lists the links

@@ -39,7 +39,7 @@ def register(sub: argparse._SubParsersAction) -> None:
 
 def load_problem(args: argparse.Namespace):
     """(problem, PlanSettings) from the parsed arguments."""
-    from planner.planning.joint_space import MotionCheckSettings, PlanSettings
+    from planner.planning.settings import MotionCheckSettings, PlanSettings
 
     if args.scene and (args.urdf or args.moveit_scene or args.moveit_request):
         raise InvalidValue(
@@ -125,7 +125,7 @@ def write_json(path: str, data: dict[str, Any]) -> None:
 
 def run(args: argparse.Namespace) -> int:
     """Run `planner plan`."""
-    from planner.planning.joint_space import plan
+    from planner.planning import plan
 
     problem, settings = load_problem(args)
     result = plan(problem, settings)

@@ -2,35 +2,42 @@
 
 from __future__ import annotations
 
-from planner.collision.base import BodyPair, CollisionChecker, body_pairs
-from planner.collision.coal_backend import CoalChecker, Proximity
+from planner.collision.base import Backend, BodyPair, CollisionChecker, body_pairs
+from planner.collision.coal_backend import CoalChecker
 from planner.collision.fcl_backend import FclChecker
 from planner.errors import BackendNotFound
-from planner.world.geometry import World
 from planner.model.robot import Robot
+from planner.world.world import World
 
-BACKENDS = {"coal": CoalChecker, "python-fcl": FclChecker}
+BACKENDS = tuple(b.value for b in Backend)
+
+
+def backend(name: str | Backend) -> Backend:
+    """The backend of that name; raise `BackendNotFound` listing the known ones."""
+    try:
+        return Backend(name)
+    except ValueError:
+        raise BackendNotFound(str(name), BACKENDS) from None
 
 
 def make_checker(
-    robot: Robot, world: World, backend: str = "coal", *, convex_hulls: bool = False
+    robot: Robot, world: World, backend_name: str | Backend = Backend.COAL, *, convex_hulls: bool = False
 ) -> CollisionChecker:
     """A collision checker of the named backend ('coal' or 'python-fcl')."""
-    if backend not in BACKENDS:
-        raise BackendNotFound(backend, BACKENDS)
-    if backend == "coal":
+    if backend(backend_name) is Backend.COAL:
         return CoalChecker(robot, world, convex_hulls=convex_hulls)
     return FclChecker(robot, world)
 
 
 __all__ = [
     "BACKENDS",
+    "Backend",
     "BackendNotFound",
     "BodyPair",
     "CoalChecker",
     "CollisionChecker",
     "FclChecker",
-    "Proximity",
+    "backend",
     "body_pairs",
     "make_checker",
 ]

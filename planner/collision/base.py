@@ -2,13 +2,21 @@
 
 from __future__ import annotations
 
+import enum
 from abc import ABC, abstractmethod
 from dataclasses import dataclass
 
 import numpy as np
 
-from planner.world.geometry import World
 from planner.model.robot import Robot
+from planner.world.world import World
+
+
+class Backend(enum.StrEnum):
+    """The collision backends: coal (default, fast) and python-fcl (second, independent)."""
+
+    COAL = "coal"
+    PYTHON_FCL = "python-fcl"
 
 
 @dataclass(frozen=True)

@@ -14,9 +14,9 @@ import numpy as np
 import pinocchio as pin
 
 from planner.collision.base import body_pairs
-from planner.collision.coal_backend import coal_shape
-from planner.world.geometry import World
+from planner.collision.shapes import geometry_model
 from planner.model.robot import Robot
+from planner.world.world import World
 
 
 @dataclass(frozen=True)
@@ -42,27 +42,8 @@ class ClearanceQuery:
     def __init__(self, robot: Robot, world: World):
         self.robot = robot
         self.world = world
-        gm = pin.GeometryModel()
-        hulls = [h.clone() for h in robot.collision_hulls]
-        for i, g in enumerate(robot.collision_model.geometryObjects):
-            g = g.copy()
-            g.geometry = hulls[i]
-            gm.addGeometryObject(g)
-        n_robot = gm.ngeoms
-        for o in world.obstacles:
-            T = o.pose
-            gm.addGeometryObject(
-                pin.GeometryObject(
-                    o.name,
-                    0,
-                    0,
-                    pin.SE3(T[:3, :3].copy(), T[:3, 3].copy()),
-                    coal_shape(o.shape, f"obstacle '{o.name}'"),
-                )
-            )
         self._pairs = [p for p in body_pairs(robot, world) if p.b_is_obstacle]
-        for p in self._pairs:
-            gm.addCollisionPair(pin.CollisionPair(p.a, n_robot + p.b))
+        gm = geometry_model(robot, world, self._pairs, convex_hulls=True)
         self.geometry_model = gm
         self.geometry_data = pin.GeometryData(gm)
         self._data = robot.model.createData()

@@ -12,13 +12,13 @@ import numpy as np
 import pinocchio as pin
 
 from planner.collision.base import CollisionChecker
-from planner.collision.coal_backend import coal_shape
+from planner.collision.shapes import coal_shape
 from planner.errors import InvalidValue
-from planner.world.geometry import Box, Cylinder, Shape, Sphere, World
 from planner.model.robot import Robot
+from planner.world.world import World
 
 
-def _fcl_from_coal(geometry: coal.CollisionGeometry, owner: str) -> fcl.CollisionGeometry:
+def fcl_geometry(geometry: coal.CollisionGeometry, owner: str) -> fcl.CollisionGeometry:
     """Translate a coal geometry (as Pinocchio loaded it) into an FCL geometry."""
     if isinstance(geometry, coal.BVHModelBase):
         verts = np.asarray(geometry.vertices(), dtype=float)
@@ -42,16 +42,6 @@ def _fcl_from_coal(geometry: coal.CollisionGeometry, owner: str) -> fcl.Collisio
     raise InvalidValue(owner, f"collision geometry {type(geometry).__name__} is not supported")
 
 
-def _fcl_shape(shape: Shape, owner: str) -> fcl.CollisionGeometry:
-    if isinstance(shape, Box):
-        return fcl.Box(*[float(s) for s in shape.size])
-    if isinstance(shape, Sphere):
-        return fcl.Sphere(float(shape.radius))
-    if isinstance(shape, Cylinder):
-        return fcl.Cylinder(float(shape.radius), float(shape.length))
-    return _fcl_from_coal(coal_shape(shape, owner), owner)
-
-
 def _tf(T: np.ndarray) -> fcl.Transform:
     return fcl.Transform(T[:3, :3], T[:3, 3])
 
@@ -69,11 +59,13 @@ class FclChecker(CollisionChecker):
         self._model = robot.model
         self._data = robot.model.createData()
         self._robot_objects = [
-            fcl.CollisionObject(_fcl_from_coal(g.geometry, f"link geometry '{g.name}'"))
+            fcl.CollisionObject(fcl_geometry(g.geometry, f"link geometry '{g.name}'"))
             for g in gm.geometryObjects
         ]
         self._obstacle_objects = [
-            fcl.CollisionObject(_fcl_shape(o.shape, f"obstacle '{o.name}'"), _tf(o.pose))
+            fcl.CollisionObject(
+                fcl_geometry(coal_shape(o.shape, f"obstacle '{o.name}'"), o.name), _tf(o.pose)
+            )
             for o in world.obstacles
         ]
         self._pair_objects = [

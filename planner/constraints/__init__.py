@@ -11,22 +11,14 @@ from planner.constraints.plane import PlaneConstraint
 from planner.constraints.point import PointConstraint
 from planner.constraints.regions import BallRegion, BoxRegion, Equality, Region
 from planner.constraints.relative_pose import RelativePoseConstraint
-from planner.io.constraint_spec import (
-    TYPES,
-    ConstraintList,
-    constraint_from_spec,
-    constraints_from_spec,
-)
 from planner.constraints.stack import StackedConstraint
 from planner.constraints.tsr import TsrConstraint
 
 __all__ = [
-    "TYPES",
     "AxisConstraint",
     "BallRegion",
     "BoxRegion",
     "Constraint",
-    "ConstraintList",
     "Equality",
     "FunctionConstraint",
     "Kinematics",
@@ -38,6 +30,4 @@ __all__ = [
     "RelativePoseConstraint",
     "StackedConstraint",
     "TsrConstraint",
-    "constraint_from_spec",
-    "constraints_from_spec",
 ]

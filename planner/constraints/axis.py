@@ -9,8 +9,8 @@ import numpy as np
 from planner.constraints.base import Constraint, Kinematics, perpendicular_basis, unit
 from planner.constraints.regions import BallRegion, Equality
 from planner.errors import InvalidValue
-from planner.kinematics.jacobian import skew
 from planner.model.robot import Robot
+from planner.model.spatial import skew
 
 
 class AxisConstraint(Constraint):

@@ -17,8 +17,8 @@ import pinocchio as pin
 
 from planner.constraints.regions import Region
 from planner.errors import InvalidValue
-from planner.kinematics.jacobian import skew
 from planner.model.robot import Robot
+from planner.model.spatial import skew
 
 _LWA = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
 

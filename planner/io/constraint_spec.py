@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 from collections.abc import Mapping
+from dataclasses import dataclass, fields
 from typing import Any
 
 import numpy as np
@@ -15,15 +16,11 @@ from planner.constraints.plane import PlaneConstraint
 from planner.constraints.point import PointConstraint
 from planner.constraints.relative_pose import RelativePoseConstraint
 from planner.constraints.tsr import TsrConstraint
-from planner.errors import InvalidValue, MissingKey
-from planner.model.robot import Robot
+from planner.errors import InvalidValue, MissingKey, UnknownKey
+from planner.io.poses import read_pose
 from planner.io.yamlio import check_keys, number, numbers
-
-
-class ConstraintList(list):
-    """The constraints of a problem, with the planning settings a scene asked for (or None)."""
-
-    settings: Any = None
+from planner.model.robot import Robot
+from planner.planning.settings import ConstrainedSettings
 
 
 def _keys(d: Any, known: set[str], required: set[str], where: str) -> Mapping[str, Any]:
@@ -53,12 +50,6 @@ def _angles(d: Mapping[str, Any], name: str, n: int, where: str) -> np.ndarray |
     return None
 
 
-def _pose(v: Any, where: str) -> np.ndarray:
-    from planner.io.scene import read_pose  # the scene format's pose: {xyz, rpy | quat}
-
-    return read_pose(v, where)
-
-
 _COMMON = {"type", "name", "tolerance"}
 
 
@@ -80,7 +71,7 @@ def _orientation(robot: Robot, d, where):
     return OrientationConstraint(
         robot,
         str(d["frame"]),
-        _pose(d["target"], f"{where}.target"),
+        read_pose(d["target"], f"{where}.target"),
         axis_tolerances=(0.0, 0.0, 0.0) if tol is None else tol,
         parameterization=str(d.get("parameterization", "rotation_vector")),
         **_common(d, where),
@@ -171,8 +162,8 @@ def _tsr(robot: Robot, d, where):
     return TsrConstraint(
         robot,
         str(d["frame"]),
-        _pose(d["T0_w"], f"{where}.T0_w"),
-        _pose(d.get("Tw_e"), f"{where}.Tw_e"),
+        read_pose(d["T0_w"], f"{where}.T0_w"),
+        read_pose(d.get("Tw_e"), f"{where}.Tw_e"),
         Bw,
         **_common(d, where),
     )
@@ -190,7 +181,7 @@ def _relative(robot: Robot, d, where):
         robot,
         str(d["frame_a"]),
         str(d["frame_b"]),
-        _pose(d["pose"], f"{where}.pose"),
+        read_pose(d["pose"], f"{where}.pose"),
         tolerances=tol,
         **_common(d, where),
     )
@@ -217,25 +208,42 @@ def constraint_from_spec(robot: Robot, d: Any, where: str = "constraint") -> Con
     return TYPES[kind](robot, d, where)
 
 
-def constraints_from_spec(robot: Robot, spec: Any) -> ConstraintList:
+@dataclass(frozen=True)
+class ConstraintSpec:
+    """A scene's `constraints:` entry, read: the constraints, and the settings it asks for."""
+
+    constraints: tuple[Constraint, ...]
+    settings: ConstrainedSettings | None = None  # None: the defaults
+
+
+def constrained_settings_from_mapping(values: Mapping[str, Any] | None) -> ConstrainedSettings:
+    """Typed settings from a scene's `constraints:` mapping (its keys other than `items`)."""
+    known = {f.name for f in fields(ConstrainedSettings)} - {"nullspace"}
+    kwargs: dict[str, Any] = {}
+    for k, v in dict(values or {}).items():
+        key = "lambda_" if k == "lambda" else k
+        if key not in known:
+            raise UnknownKey(k, "constraints settings", known)
+        kwargs[key] = v
+    return ConstrainedSettings(**kwargs)
+
+
+def constraints_from_spec(robot: Robot, spec: Any) -> ConstraintSpec:
     """The `constraints:` entry of a scene: a list of constraints, or a mapping with `items:`.
 
     The mapping form also holds the constrained planning settings
     (`planner.planning.constrained.ConstrainedSettings`: `space`, `projection`, ...).
     """
-    out = ConstraintList()
     items = spec
+    settings = None
     if isinstance(spec, Mapping):
         if "items" not in spec:
             raise MissingKey("items", "constraints")
         items = spec["items"]
-        from planner.planning.constrained import constrained_settings_from_mapping
-
-        out.settings = constrained_settings_from_mapping(
+        settings = constrained_settings_from_mapping(
             {k: v for k, v in spec.items() if k != "items"}
         )
     if not isinstance(items, list) or not items:
         raise InvalidValue("constraints", "expected a non-empty list of constraints")
-    for i, d in enumerate(items):
-        out.append(constraint_from_spec(robot, d, f"constraints[{i}]"))
-    return out
+    constraints = tuple(constraint_from_spec(robot, d, f"constraints[{i}]") for i, d in enumerate(items))
+    return ConstraintSpec(constraints, settings)

@@ -12,8 +12,8 @@ import re
 
 from planner.errors import InvalidValue, SceneFileError
 from planner.io.moveit import problem_from_moveit, read_motion_plan_request, read_planning_scene
-from planner.planning.problem import Problem
 from planner.model.robot import Robot
+from planner.planning.problem import Problem
 
 
 class MbmSuite:

@@ -8,25 +8,24 @@ from __future__ import annotations
 
 import os
 from collections.abc import Mapping
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from typing import Any
 
 import numpy as np
 
-from planner.errors import InvalidValue, MissingKey
-from planner.world.geometry import (
-    Box,
-    Cylinder,
-    Mesh,
-    Obstacle,
-    Sphere,
-    World,
-    pose_from_xyz_quat,
-    pose_from_xyz_rpy,
-)
-from planner.planning.problem import JointGoal, Problem
-from planner.model.robot import Robot, erd_robot
+from planner.errors import InvalidValue, MeshNotFound, MissingKey, UnknownName
+from planner.io.constraint_spec import constraints_from_spec
+from planner.io.dh_spec import robot_from_dh_spec
+from planner.io.goal_spec import pose_goal_from_spec
+from planner.io.moveit.messages import read_planning_scene
+from planner.io.poses import read_pose
 from planner.io.yamlio import check_keys, load_document, numbers, positive
+from planner.model.robot import Robot, erd_robot
+from planner.planning.planners import settings_from_mapping
+from planner.planning.problem import JointGoal, Problem
+from planner.planning.settings import ConstrainedSettings, MotionCheckSettings, PlanSettings
+from planner.world.shapes import Box, Cylinder, Mesh, Sphere
+from planner.world.world import Obstacle, World
 
 SCENE_KEYS = {
     "name",
@@ -44,7 +43,6 @@ SCENE_KEYS = {
 }
 ROBOT_KEYS = {"name", "urdf", "srdf", "package_dirs", "group", "joints", "locked", "dh"}
 OBSTACLE_KEYS = {"name", "box", "sphere", "cylinder", "mesh", "pose", "color"}
-POSE_KEYS = {"xyz", "rpy", "quat", "frame"}
 PLANNER_KEYS = {
     "name",
     "time_limit",
@@ -65,9 +63,9 @@ class SceneSpec:
     path: str
     name: str
     problem: Problem
-    planner: dict[str, Any] = field(default_factory=dict)
-    collision: dict[str, Any] = field(default_factory=dict)
-    raw: dict[str, Any] = field(default_factory=dict)
+    planner: dict[str, Any] = field(default_factory=dict)  # the `planner:` mapping, checked
+    collision: dict[str, Any] = field(default_factory=dict)  # the `collision:` mapping, checked
+    constrained: ConstrainedSettings | None = None  # from a `constraints:` mapping
 
     @property
     def robot(self) -> Robot:
@@ -78,19 +76,6 @@ class SceneSpec:
     def world(self) -> World:
         """The scene's obstacles and allowed collisions."""
         return self.problem.world
-
-
-def read_pose(d: Any, where: str) -> np.ndarray:
-    """A pose `{xyz: [x, y, z], rpy: [r, p, y]}` or `{xyz, quat: [x, y, z, w]}` -> T (4, 4)."""
-    if d is None:
-        return np.eye(4)
-    check_keys(d, POSE_KEYS, where)
-    xyz = numbers(d.get("xyz", [0, 0, 0]), 3, f"{where}.xyz")
-    if "rpy" in d and "quat" in d:
-        raise InvalidValue(where, "give either rpy or quat, not both")
-    if "quat" in d:
-        return pose_from_xyz_quat(xyz, numbers(d["quat"], 4, f"{where}.quat"))
-    return pose_from_xyz_rpy(xyz, numbers(d.get("rpy", [0, 0, 0]), 3, f"{where}.rpy"))
 
 
 def _resolve(path: str, base: str) -> str:
@@ -140,8 +125,6 @@ def read_obstacle(d: Any, index: int, base: str) -> Obstacle:
             scale = [scale] * 3
         path = _resolve(str(v["path"]), base)
         if not os.path.isfile(path):
-            from planner.errors import MeshNotFound
-
             raise MeshNotFound(str(v["path"]), where, [path])
         shape = Mesh(path, tuple(float(s) for s in numbers(scale, 3, f"{where}.mesh.scale")))
     color = None
@@ -168,8 +151,6 @@ def read_robot(d: Any, base: str, *, locked_extra: Mapping[str, float] | None = 
     ):
         raise InvalidValue("robot.joints", "expected a list of joint names")
     if "dh" in d:
-        from planner.model.dh import robot_from_dh_spec  # DH robots live with the kinematics
-
         return robot_from_dh_spec(d["dh"], name=d.get("name"))
     if "urdf" in d:
         pkgs = [_resolve(p, base) for p in d.get("package_dirs") or []]
@@ -207,8 +188,6 @@ def read_configuration(robot: Robot, v: Any, what: str) -> np.ndarray:
 def read_goal(robot: Robot, v: Any, what: str = "goal"):
     """A goal: a configuration (as `read_configuration`), or a pose goal mapping (`frame:` ...)."""
     if isinstance(v, Mapping) and ("frame" in v or "alternatives" in v or "tsr" in v):
-        from planner.planning.goals import pose_goal_from_spec  # pose goals live with the goal sampler
-
         return pose_goal_from_spec(robot, v)
     return JointGoal(read_configuration(robot, v, what))
 
@@ -229,8 +208,6 @@ def _scene(d: Mapping[str, Any], path: str) -> SceneSpec:
     allowed: set[frozenset[str]] = set()
     extra_world = None
     if d.get("moveit_scene"):
-        from planner.io.moveit import read_planning_scene
-
         extra_world = read_planning_scene(_resolve(str(d["moveit_scene"]), base)).world
         obstacles = list(extra_world.obstacles) + obstacles
         allowed |= set(extra_world.allowed)
@@ -242,8 +219,6 @@ def _scene(d: Mapping[str, Any], path: str) -> SceneSpec:
         known = set(robot.link_names) | {o.name for o in obstacles}
         for n in pair:
             if n not in known:
-                from planner.errors import UnknownName
-
                 raise UnknownName(n, known)
         allowed.add(frozenset(pair))
     world = World(tuple(obstacles), frozenset(allowed))
@@ -253,40 +228,40 @@ def _scene(d: Mapping[str, Any], path: str) -> SceneSpec:
     check_keys(planner, PLANNER_KEYS, "planner")
     collision = dict(d.get("collision") or {})
     check_keys(collision, COLLISION_KEYS, "collision")
-    constraints = []
+    constraints, constrained = (), None
     if d.get("constraints"):
-        from planner.constraints import constraints_from_spec  # task-space constraints
-
-        constraints = constraints_from_spec(robot, d["constraints"])
+        cs = constraints_from_spec(robot, d["constraints"])
+        constraints, constrained = cs.constraints, cs.settings
     name = str(d.get("name") or os.path.splitext(os.path.basename(path))[0])
     problem = Problem(robot, world, start, goal, name=name, constraints=constraints)
-    return SceneSpec(path, name, problem, planner, collision, dict(d))
+    return SceneSpec(path, name, problem, planner, collision, constrained)
 
 
-def plan_settings(spec: SceneSpec, **overrides: Any):
-    """`PlanSettings` from the scene's `planner:` and `collision:` blocks; set `overrides` win."""
-    from planner.planning.planners import settings_from_mapping
-    from planner.planning.joint_space import MotionCheckSettings, PlanSettings
+def plan_settings(spec: SceneSpec, **overrides: Any) -> PlanSettings:
+    """`PlanSettings` from the scene's `planner:`, `collision:` and `constraints:` entries.
 
-    p = dict(spec.planner)
-    name = overrides.get("planner") or p.get("name", "RRTConnect")
-    motion = MotionCheckSettings(
-        planning_step=p.get("planning_step"),
-        verify_step=p.get("verify_step", 0.002),
-        backend=overrides.get("backend") or spec.collision.get("backend", "coal"),
-        convex_hulls=bool(spec.collision.get("convex_hulls", False)),
-    )
+    Keys the scene does not give keep `PlanSettings`' defaults; `overrides` that are not
+    None win (`planner`, `time_limit`, `seed`, `simplify`, `backend`).
+    """
+    p, c = spec.planner, spec.collision
+    motion = {k: p[k] for k in ("planning_step", "verify_step") if k in p}
+    motion.update({k: c[k] for k in ("backend", "convex_hulls") if k in c})
+    if overrides.get("backend") is not None:
+        motion["backend"] = overrides["backend"]
     kwargs: dict[str, Any] = {
-        "planner": name,
-        "time_limit": p.get("time_limit", 10.0),
-        "seed": p.get("seed", 0),
-        "simplify": p.get("simplify", True),
-        "simplify_time": p.get("simplify_time", 1.0),
-        "motion": motion,
+        k: p[k] for k in ("time_limit", "seed", "simplify", "simplify_time") if k in p
     }
-    if p.get("settings") and name == p.get("name", name):
-        kwargs["planner_settings"] = settings_from_mapping(name, p["settings"])
-    for k in ("time_limit", "seed", "simplify"):
+    if "name" in p:
+        kwargs["planner"] = p["name"]
+    for k in ("planner", "time_limit", "seed", "simplify"):
         if overrides.get(k) is not None:
             kwargs[k] = overrides[k]
-    return PlanSettings(**kwargs)
+    kwargs["motion"] = MotionCheckSettings(**motion)
+    if spec.constrained is not None:
+        kwargs["constrained"] = spec.constrained
+    settings = PlanSettings(**kwargs)
+    if p.get("settings") and settings.planner == p.get("name", settings.planner):
+        settings = replace(
+            settings, planner_settings=settings_from_mapping(settings.planner, p["settings"])
+        )
+    return settings

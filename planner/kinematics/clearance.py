@@ -14,7 +14,6 @@ import numpy as np
 import pinocchio as pin
 
 from planner.collision.distance import Clearance, ClearanceQuery
-from planner.world.geometry import World
 from planner.kinematics.nullspace import (
     ClearanceObjective,
     JointLimitObjective,
@@ -23,6 +22,7 @@ from planner.kinematics.nullspace import (
     limit_margin,
 )
 from planner.model.robot import Robot
+from planner.world.world import World
 
 
 class MovingClearanceQuery(ClearanceQuery):

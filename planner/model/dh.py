@@ -17,26 +17,22 @@ a `tool` frame at the end of the table.
 
 from __future__ import annotations
 
-from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
-from typing import Any, Literal
+from typing import Literal
 
 import numpy as np
 import pinocchio as pin
 
-from planner.errors import InvalidValue, MissingKey
+from planner.errors import InvalidValue
 from planner.model.robot import Robot
+from planner.model.spatial import se3
 from planner.model.urdf import GroupSpec, SrdfInfo
-from planner.io.yamlio import check_keys, number
 
 Convention = Literal["standard", "modified"]
 RowKind = Literal["revolute", "prismatic", "fixed"]
 CONVENTIONS = ("standard", "modified")
 ROW_KINDS = ("revolute", "prismatic", "fixed")
 
-DH_KEYS = {"convention", "joints", "base", "tool", "link_radius", "group"}
-ROW_KEYS = {"a", "alpha", "d", "theta", "type", "lower", "upper", "name"}
-POSE_KEYS = {"xyz", "rpy"}
 
 
 @dataclass(frozen=True)
@@ -160,10 +156,6 @@ def dh_forward_kinematics(table: DhTable, q: np.ndarray) -> np.ndarray:
     return T @ table.tool
 
 
-def _se3(T: np.ndarray) -> pin.SE3:
-    return pin.SE3(T[:3, :3].copy(), T[:3, 3].copy())
-
-
 def model_from_dh(
     table: DhTable, *, link_radius: float | None = None
 ) -> tuple[pin.Model, pin.GeometryModel, pin.GeometryModel]:
@@ -177,7 +169,7 @@ def model_from_dh(
     model.name = "dh"
     names = iter(table.joint_names())
     inertia = pin.Inertia.Zero()
-    base_frame = model.addFrame(pin.Frame("base", 0, 0, _se3(table.base), pin.FrameType.BODY))
+    base_frame = model.addFrame(pin.Frame("base", 0, 0, se3(table.base), pin.FrameType.BODY))
     parent_joint, parent_frame = 0, base_frame
     pending = table.base.copy()  # fixed transform from the parent joint frame to the next joint
     segments: list[tuple[int, np.ndarray]] = []  # (joint, segment end in that joint's frame)
@@ -191,7 +183,7 @@ def model_from_dh(
         if row.kind == "fixed":
             pending = pending @ head @ tail
             parent_frame = model.addFrame(
-                pin.Frame(f"link{i}", parent_joint, parent_frame, _se3(pending), pin.FrameType.BODY)
+                pin.Frame(f"link{i}", parent_joint, parent_frame, se3(pending), pin.FrameType.BODY)
             )
             continue
         placement = pending @ head
@@ -201,7 +193,7 @@ def model_from_dh(
         jid = model.addJoint(
             parent_joint,
             joint_model,
-            _se3(placement),
+            se3(placement),
             next(names),
             np.array([100.0]),
             np.array([10.0]),
@@ -211,12 +203,12 @@ def model_from_dh(
         model.appendBodyToJoint(jid, inertia, pin.SE3.Identity())
         joint_frame = model.addJointFrame(jid, parent_frame)
         parent_frame = model.addFrame(
-            pin.Frame(f"link{i}", jid, joint_frame, _se3(tail), pin.FrameType.BODY)
+            pin.Frame(f"link{i}", jid, joint_frame, se3(tail), pin.FrameType.BODY)
         )
         parent_joint, pending = jid, tail
     tool = pending @ table.tool
     segments.append((parent_joint, tool[:3, 3].copy()))
-    model.addFrame(pin.Frame("tool", parent_joint, parent_frame, _se3(tool), pin.FrameType.BODY))
+    model.addFrame(pin.Frame("tool", parent_joint, parent_frame, se3(tool), pin.FrameType.BODY))
 
     collision = pin.GeometryModel()
     if link_radius is not None:
@@ -282,88 +274,12 @@ def _default_disabled_pairs(model: pin.Model, collision: pin.GeometryModel) -> f
     return frozenset(disabled)
 
 
-# -- the scene file's `robot: {dh: ...}` mapping --------------------------------------------
-
-
-def _pose(d: Any, where: str) -> np.ndarray:
-    from planner.world.geometry import pose_from_xyz_rpy
-
-    if d is None:
-        return np.eye(4)
-    check_keys(d, POSE_KEYS, where)
-    xyz = d.get("xyz", [0.0, 0.0, 0.0])
-    rpy = d.get("rpy", [0.0, 0.0, 0.0])
-    for k, v in (("xyz", xyz), ("rpy", rpy)):
-        if not isinstance(v, Sequence) or isinstance(v, str) or len(v) != 3:
-            raise InvalidValue(f"{where}.{k}", f"expected 3 numbers, got {v!r}")
-    return pose_from_xyz_rpy(
-        [number(x, f"{where}.xyz") for x in xyz], [number(x, f"{where}.rpy") for x in rpy]
-    )
-
-
-def dh_table_from_spec(spec: Mapping[str, Any]) -> DhTable:
-    """A `DhTable` from the scene's `dh:` mapping (see docs/kinematics.md)."""
-    where = "robot.dh"
-    check_keys(spec, DH_KEYS, where)
-    if "joints" not in spec:
-        raise MissingKey("joints", where)
-    convention = spec.get("convention", "modified")
-    if convention not in CONVENTIONS:
-        raise InvalidValue(f"{where}.convention", f"'{convention}' is not one of {CONVENTIONS}")
-    rows_spec = spec["joints"]
-    if not isinstance(rows_spec, list) or not rows_spec:
-        raise InvalidValue(f"{where}.joints", "expected a non-empty list of rows")
-    rows = []
-    for i, r in enumerate(rows_spec):
-        w = f"{where}.joints[{i}]"
-        check_keys(r, ROW_KEYS, w)
-        kind = r.get("type", "revolute")
-        if kind not in ROW_KINDS:
-            raise InvalidValue(f"{w}.type", f"'{kind}' is not one of {ROW_KINDS}")
-        default = (-np.pi, np.pi) if kind == "revolute" else (-1.0, 1.0)
-        name = r.get("name")
-        if name is not None and not isinstance(name, str):
-            raise InvalidValue(f"{w}.name", f"expected a string, got {name!r}")
-        rows.append(
-            DhRow(
-                a=number(r.get("a", 0.0), f"{w}.a"),
-                alpha=number(r.get("alpha", 0.0), f"{w}.alpha"),
-                d=number(r.get("d", 0.0), f"{w}.d"),
-                theta=number(r.get("theta", 0.0), f"{w}.theta"),
-                kind=kind,
-                lower=number(r.get("lower", default[0]), f"{w}.lower"),
-                upper=number(r.get("upper", default[1]), f"{w}.upper"),
-                name=name,
-            )
-        )
-    return DhTable(
-        tuple(rows),
-        convention,
-        _pose(spec.get("base"), f"{where}.base"),
-        _pose(spec.get("tool"), f"{where}.tool"),
-    )
-
-
-def robot_from_dh_spec(spec: Mapping[str, Any], name: str | None = None) -> Robot:
-    """The `Robot` a scene declares with `robot: {dh: ...}` (see docs/kinematics.md)."""
-    table = dh_table_from_spec(spec)
-    radius = spec.get("link_radius")
-    if radius is not None:
-        radius = number(radius, "robot.dh.link_radius")
-    group = spec.get("group", "arm")
-    if not isinstance(group, str):
-        raise InvalidValue("robot.dh.group", f"expected a string, got {group!r}")
-    return robot_from_dh(table, name or "dh_robot", link_radius=radius, group=group)
-
-
 __all__ = [
     "CONVENTIONS",
     "DhRow",
     "DhTable",
     "dh_forward_kinematics",
-    "dh_table_from_spec",
     "dh_transform",
     "model_from_dh",
     "robot_from_dh",
-    "robot_from_dh_spec",
 ]

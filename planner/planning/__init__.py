@@ -1,0 +1,28 @@
+"""Planning: `plan()` dispatches a problem to joint-space or constrained planning (one pipeline)."""
+
+from planner.planning.joint_space import plan
+from planner.planning.problem import JointGoal, Problem
+from planner.planning.result import PlanResult, PlanStatus
+from planner.planning.settings import (
+    ConstrainedSettings,
+    MotionCheckSettings,
+    PlanSettings,
+    Projection,
+    Space,
+)
+from planner.planning.verify import PathCheck, recheck_path
+
+__all__ = [
+    "ConstrainedSettings",
+    "JointGoal",
+    "MotionCheckSettings",
+    "PathCheck",
+    "PlanResult",
+    "PlanSettings",
+    "PlanStatus",
+    "Problem",
+    "Projection",
+    "Space",
+    "plan",
+    "recheck_path",
+]

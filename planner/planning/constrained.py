@@ -30,23 +30,23 @@ state of its straight-line interpolation, and is certified collision-free.
 from __future__ import annotations
 
 import time
-from collections.abc import Mapping, Sequence
-from dataclasses import dataclass, field, fields, replace
+from collections.abc import Sequence
+from dataclasses import fields, replace
 from typing import Any
 
 import numpy as np
 import ompl.base as ob
 import ompl.geometric as og
 
-from planner.kinematics.clearance import ClearanceField
 from planner.collision import CollisionChecker
 from planner.constraints.base import Constraint
 from planner.constraints.stack import StackedConstraint
-from planner.errors import ConstraintNotSatisfied, InvalidValue, PlannerFailure, UnknownKey
+from planner.errors import ConstraintNotSatisfied, InvalidValue, PlannerFailure
+from planner.kinematics.clearance import ClearanceField
+from planner.planning.joint_space import check_state
 from planner.planning.manifold import (
     Manifold,
     NullSpaceStep,
-    NullSpaceStepSettings,
     ProjectionSettings,
     Projector,
 )
@@ -60,84 +60,11 @@ from planner.planning.motion import (
 )
 from planner.planning.ompl_bridge import Callbacks, seed_ompl
 from planner.planning.planners import allocate, planner_spec
-from planner.planning.joint_space import PlanResult, PlanSettings, PlanStatus, check_state
 from planner.planning.problem import JointGoal, Problem
+from planner.planning.result import PlanResult, PlanStatus
+from planner.planning.settings import ConstrainedSettings, PlanSettings, Projection, Space
 
-SPACES = ("Projected", "Atlas", "TangentBundle")
-PROJECTIONS = ("plain", "nullspace")
 RESIDUAL_STEP = 0.005  # [rad] the step of the reported `max_residual` (as verify.recheck_path)
-
-
-@dataclass(frozen=True)
-class ConstrainedSettings:
-    """How a constrained problem is planned; `None` fields are chosen from the problem."""
-
-    space: str = "TangentBundle"  # one of SPACES
-    projection: str = "nullspace"  # "plain": Newton only; "nullspace": + clearance motion
-    projection_tolerance: float | None = None  # on |F| of returned states; None: tolerance / 10
-    planning_tolerance: float | None = None  # on |F| while planning (OMPL); None: tolerance / 2
-    max_iterations: int = 30  # Newton iterations per projection
-    delta: float = 0.1  # [rad] OMPL's geodesic step: motions are checked at these states
-    lambda_: float = 2.0  # OMPL: a geodesic may be at most lambda x the chord
-    atlas_rho: float | None = None  # Atlas/TangentBundle chart radius; None: 0.2 x manifold dim
-    atlas_epsilon: float = 0.05  # chart-to-manifold distance before a new chart (OMPL's)
-    atlas_exploration: float | None = None
-    slack: bool | None = None  # inequalities by slack variables; None: see _use_slack
-    densify_step: float = 0.1  # [rad] spacing of the returned path's states along the manifold
-    check_step: float = 0.025  # [rad] residual sampling along returned segments
-    residual_margin: float = 0.8  # sampled residuals must stay below this fraction of tolerance
-    influence: float = 0.05  # [m] obstacles farther than this do not push the arm
-    limit_weight: float = 0.5  # weight of the joint-range cost in the clearance objective
-    nullspace: NullSpaceStepSettings = field(default_factory=NullSpaceStepSettings)
-    nullspace_samples: bool = False  # Projected space: null-space step on every sample too
-    sample_violation: float = 0.05  # |F| above which a state OMPL projects is taken for a sample
-    clearance_sweeps: int = 1  # null-space sweeps over the returned path
-    clearance_step: float = 0.05  # [rad] largest joint motion of a state per sweep
-    shortcut_attempts: int = 40  # geodesic shortcuts on the verified path (docs/constraints.md)
-    ompl_simplify_fraction: float = 0.5  # of the simplification budget, for OMPL's simplifier
-    clearance_margin: float = 0.002  # [m] hull distance to obstacles of states between the ends
-    repair_space: str = "Atlas"  # re-plans a segment failing verification (docs/constraints.md)
-
-    def __post_init__(self):
-        if self.space not in SPACES:
-            raise InvalidValue(
-                "constrained space", f"'{self.space}' is not one of {', '.join(SPACES)}"
-            )
-        if self.repair_space not in SPACES:
-            raise InvalidValue(
-                "repair space", f"'{self.repair_space}' is not one of {', '.join(SPACES)}"
-            )
-        if self.projection not in PROJECTIONS:
-            raise InvalidValue(
-                "projection", f"'{self.projection}' is not one of {', '.join(PROJECTIONS)}"
-            )
-        for name in (
-            "delta",
-            "projection_tolerance",
-            "planning_tolerance",
-            "atlas_rho",
-            "atlas_epsilon",
-            "densify_step",
-        ):
-            v = getattr(self, name)
-            if v is not None and not (np.isfinite(v) and v > 0):
-                raise InvalidValue(f"constrained setting '{name}'", f"must be positive, got {v!r}")
-        if not self.lambda_ > 1:
-            raise InvalidValue(
-                "constrained setting 'lambda_'", f"must be > 1, got {self.lambda_!r}"
-            )
-
-
-def constrained_settings_from_mapping(values: Mapping[str, Any] | None) -> ConstrainedSettings:
-    """Typed settings from a scene's `constraints:` mapping (its keys other than `items`)."""
-    known = {f.name: f for f in fields(ConstrainedSettings)}
-    kwargs: dict[str, Any] = {}
-    for k, v in dict(values or {}).items():
-        key = "lambda_" if k == "lambda" else k
-        if key not in known or key == "nullspace":
-            raise UnknownKey(k, "constraints settings", [n for n in known if n != "nullspace"])
-        kwargs[key] = v
-    return ConstrainedSettings(**kwargs)
 
 
 # -- OMPL adapters (they never raise: errors are recorded and the planner stopped) ----------
@@ -198,15 +125,15 @@ class _Solver:
         self.N = M.ambient_dim
         self.callbacks = Callbacks()
         self.space_name = space
-        sample_step = ctx.sample_step if (space == "Projected" and ctx.nullspace_samples) else None
+        sample_step = ctx.sample_step if (space == Space.PROJECTED and ctx.nullspace_samples) else None
         self.constraint = _OmplConstraint(
             M, ctx.make_project(sample_step), self.callbacks, ctx.plan_projector.settings.tolerance
         )
         rv = _real_vector(M.lower, M.upper)
-        if space == "Projected":
+        if space == Space.PROJECTED:
             self.css = ob.ProjectedStateSpace(rv, self.constraint)
             self.si = ob.ConstrainedSpaceInformation(self.css)
-        elif space == "Atlas":
+        elif space == Space.ATLAS:
             self.css = ob.AtlasStateSpace(rv, self.constraint)
             self.si = ob.ConstrainedSpaceInformation(self.css)
         else:
@@ -216,7 +143,7 @@ class _Solver:
         self.css.setDelta(float(delta))
         self.css.setLambda(float(ctx.settings.lambda_))
         s = ctx.settings
-        if space != "Projected":
+        if space != Space.PROJECTED:
             # measured (scripts/bench_constrained.py): larger charts for larger manifolds;
             # OMPL's default (5 delta) stalls on the 7-dimensional cone manifold
             rho = s.atlas_rho or float(np.clip(0.2 * M.manifold_dim, 0.4, 1.5))
@@ -362,7 +289,7 @@ class _Context:
             )
         W = pair_motion_weights(robot, checker.pairs)
         self.fine = CertifiedSegmentValidator(robot, checker, W, m.certify_tolerance)
-        self.nullspace = cset.projection == "nullspace"
+        self.nullspace = cset.projection is Projection.NULLSPACE
         self.nullspace_samples = self.nullspace and cset.nullspace_samples
         self.field: ClearanceField | None = None
         self.sample_step: NullSpaceStep | None = None
@@ -549,7 +476,7 @@ def plan_constrained(
     scene's `constraints:` mapping), else `ConstrainedSettings()`.
     """
     settings = settings or PlanSettings()
-    cset = constrained or getattr(problem.constraints, "settings", None) or ConstrainedSettings()
+    cset = constrained or settings.constrained
     robot = problem.robot
     if not isinstance(problem.goal, JointGoal):
         raise InvalidValue(
@@ -685,7 +612,7 @@ def _use_slack(constraint: Constraint, space: str) -> bool:
     the region (a MoveIt box region plus an orientation box leaves 2 of 7 dimensions),
     and slacks (charts of dimension n - equality rows) are used instead.
     """
-    if space == "Projected":
+    if space == Space.PROJECTED:
         return False
     rows = sum(int(region.free_rows.sum()) for _, region, _ in constraint.blocks)
     return rows > 2
@@ -823,10 +750,6 @@ def _clearance_sweeps(ctx: _Context, dense: np.ndarray, deadline: float) -> np.n
 
 
 __all__ = [
-    "PROJECTIONS",
-    "SPACES",
-    "ConstrainedSettings",
-    "constrained_settings_from_mapping",
     "plan_constrained",
     "residual_report",
 ]

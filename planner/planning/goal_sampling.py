@@ -30,7 +30,6 @@ from planner.collision import CollisionChecker
 from planner.errors import InvalidValue
 from planner.kinematics.families import FamilySampler, FamilySettings
 from planner.kinematics.families import _branch_joints as branch_joints
-from planner.planning.goals import PoseGoal, TaskGoal, goal_alternatives
 from planner.kinematics.ik import IkSettings, IkSolver
 from planner.kinematics.nullspace import (
     ClearanceObjective,
@@ -40,6 +39,7 @@ from planner.kinematics.nullspace import (
     null_space_ascent,
 )
 from planner.model.robot import Robot
+from planner.planning.goals import PoseGoal, TaskGoal, goal_alternatives
 
 
 @dataclass(frozen=True)

@@ -12,23 +12,13 @@ frame w). `GoalSet` holds alternatives: reaching any one of them is success.
 
 from __future__ import annotations
 
-from collections.abc import Mapping
 from dataclasses import dataclass
-from typing import Any
 
 import numpy as np
 import pinocchio as pin
 
-from planner.errors import InvalidValue, MissingKey
-from planner.world.geometry import pose_from_xyz_quat, pose_from_xyz_rpy
-from planner.io.moveit import read_ros_pose
-from planner.model.robot import Robot
-from planner.io.yamlio import check_keys, numbers
-
-
-def _rotation_angle(R: np.ndarray) -> float:
-    """Angle [rad] of a rotation matrix."""
-    return float(np.arccos(np.clip((np.trace(R) - 1.0) / 2.0, -1.0, 1.0)))
+from planner.errors import InvalidValue
+from planner.model.spatial import rotation_angle
 
 
 @dataclass(frozen=True)
@@ -67,7 +57,7 @@ class PoseGoal:
         dp = float(np.linalg.norm(T_world_frame[:3, 3] - self.pose[:3, 3]))
         if self.position_only:
             return dp, 0.0
-        return dp, _rotation_angle(self.pose[:3, :3].T @ T_world_frame[:3, :3])
+        return dp, rotation_angle(self.pose[:3, :3].T @ T_world_frame[:3, :3])
 
     def satisfied_by(self, T_world_frame: np.ndarray) -> bool:
         """True if the frame pose is within both tolerances."""
@@ -91,7 +81,7 @@ class PoseGoal:
         return f"PoseGoal({self.frame!r}, xyz={p}, tol={tol})"
 
 
-_TSR_AXES = ("x", "y", "z", "roll", "pitch", "yaw")
+TSR_AXES = ("x", "y", "z", "roll", "pitch", "yaw")
 
 
 @dataclass(frozen=True)
@@ -181,152 +171,3 @@ def goal_alternatives(goal: TaskGoal) -> tuple[PoseGoal | TSRGoal, ...]:
     return goal.alternatives if isinstance(goal, GoalSet) else (goal,)
 
 
-# -- reading goals -------------------------------------------------------------------
-
-_POSE_KEYS = {"frame", "xyz", "rpy", "quat", "position_tolerance", "orientation_tolerance"}
-_TSR_KEYS = {"frame", "reference", "offset", "bounds"}
-
-
-def _numbers(v: Any, n: int, where: str) -> list[float]:
-    return numbers(v, n, where).tolist()
-
-
-def _frame(robot: Robot, d: Mapping[str, Any], where: str) -> str:
-    if "frame" not in d:
-        raise MissingKey("frame", where)
-    frame = str(d["frame"])
-    robot.frame_id(frame)  # raises FrameNotFound listing the links
-    return frame
-
-
-def _pose_spec(d: Mapping[str, Any] | None, where: str) -> np.ndarray:
-    if d is None:
-        return np.eye(4)
-    check_keys(d, {"xyz", "rpy", "quat"}, where)
-    xyz = _numbers(d.get("xyz", [0, 0, 0]), 3, f"{where}.xyz")
-    if "quat" in d:
-        return pose_from_xyz_quat(xyz, _numbers(d["quat"], 4, f"{where}.quat"))
-    return pose_from_xyz_rpy(xyz, _numbers(d.get("rpy", [0, 0, 0]), 3, f"{where}.rpy"))
-
-
-def _pose_goal(robot: Robot, d: Mapping[str, Any], where: str) -> PoseGoal:
-    check_keys(d, _POSE_KEYS, where)
-    frame = _frame(robot, d, where)
-    if "xyz" not in d:
-        raise MissingKey("xyz", where)
-    if "rpy" in d and "quat" in d:
-        raise InvalidValue(where, "give either rpy or quat, not both")
-    position_only = "rpy" not in d and "quat" not in d
-    T = _pose_spec({k: d[k] for k in ("xyz", "rpy", "quat") if k in d}, where)
-    ptol = float(d.get("position_tolerance", 1e-3))
-    otol = float(d.get("orientation_tolerance", np.inf if position_only else 1e-2))
-    return PoseGoal(frame, T, ptol, otol)
-
-
-def _tsr_goal(robot: Robot, d: Mapping[str, Any], where: str) -> TSRGoal:
-    check_keys(d, _TSR_KEYS, where)
-    frame = _frame(robot, d, where)
-    bounds = np.zeros((6, 2))
-    b = d.get("bounds") or {}
-    check_keys(b, set(_TSR_AXES), f"{where}.bounds")
-    for i, axis in enumerate(_TSR_AXES):
-        if axis in b:
-            bounds[i] = _numbers(b[axis], 2, f"{where}.bounds.{axis}")
-    return TSRGoal(
-        frame,
-        _pose_spec(d.get("reference"), f"{where}.reference"),
-        bounds,
-        _pose_spec(d.get("offset"), f"{where}.offset"),
-    )
-
-
-def _one_goal(robot: Robot, d: Any, where: str) -> PoseGoal | TSRGoal:
-    if not isinstance(d, Mapping):
-        raise InvalidValue(where, f"expected a mapping, got {d!r}")
-    if "tsr" in d:
-        check_keys(d, {"tsr"}, where)
-        return _tsr_goal(robot, d["tsr"], f"{where}.tsr")
-    return _pose_goal(robot, d, where)
-
-
-def pose_goal_from_spec(robot: Robot, spec: Mapping[str, Any]) -> TaskGoal:
-    """A goal from a native scene's `goal:` mapping (see docs/pose-goals.md)."""
-    if "alternatives" in spec:
-        check_keys(spec, {"alternatives"}, "goal")
-        alts = spec["alternatives"]
-        if not isinstance(alts, list) or not alts:
-            raise InvalidValue("goal.alternatives", "expected a non-empty list of goals")
-        return GoalSet(
-            tuple(_one_goal(robot, a, f"goal.alternatives[{i}]") for i, a in enumerate(alts))
-        )
-    return _one_goal(robot, spec, "goal")
-
-
-def pose_goal_from_moveit(robot: Robot, pose_goals: list[dict[str, Any]]) -> TaskGoal:
-    """A goal from MoveIt `goal_constraints` with position and/or orientation constraints.
-
-    Each `Constraints` entry becomes one alternative: the target position is the centre of
-    the constraint region (plus `target_point_offset` in the link frame), the tolerance its
-    extent (sphere radius, or half the box's smallest side); the orientation tolerance is
-    the largest absolute axis tolerance.
-    """
-    alts: list[PoseGoal] = []
-    for i, c in enumerate(pose_goals):
-        where = f"goal_constraints[{i}]"
-        pcs, ocs = c.get("position_constraints") or [], c.get("orientation_constraints") or []
-        links = {p.get("link_name") for p in pcs} | {o.get("link_name") for o in ocs}
-        if len(links) != 1 or None in links:
-            raise InvalidValue(
-                where, f"position/orientation constraints must name one link, got {links}"
-            )
-        frame = str(links.pop())
-        robot.frame_id(frame)
-        T = np.eye(4)
-        ptol, otol = np.inf, np.inf
-        if pcs:
-            pc = pcs[0]
-            region = pc.get("constraint_region") or {}
-            prims = region.get("primitives") or []
-            poses = region.get("primitive_poses") or []
-            if not prims or len(prims) != len(poses):
-                raise InvalidValue(
-                    f"{where}.position_constraints[0]", "needs one region primitive with a pose"
-                )
-            centre = read_ros_pose(poses[0], f"{where} region pose")
-            dims = prims[0].get("dimensions") or []
-            kind = {1: "box", 2: "sphere"}.get(prims[0].get("type"), prims[0].get("type"))
-            if kind == "sphere" and len(dims) == 1:
-                ptol = float(dims[0])
-            elif kind == "box" and len(dims) == 3:
-                ptol = 0.5 * float(min(dims))
-            else:
-                raise InvalidValue(
-                    f"{where} region", f"unsupported primitive {prims[0]!r} (box or sphere)"
-                )
-            offset = np.asarray(_offset(pc.get("target_point_offset")), dtype=float)
-            T[:3, 3] = centre[:3, 3]
-        if ocs:
-            oc = ocs[0]
-            q = oc.get("orientation") or [0, 0, 0, 1]
-            if isinstance(q, Mapping):
-                q = [q.get("x", 0), q.get("y", 0), q.get("z", 0), q.get("w", 1)]
-            T[:3, :3] = pose_from_xyz_quat([0, 0, 0], q)[:3, :3]
-            otol = max(float(oc.get(f"absolute_{a}_axis_tolerance", 0.01)) for a in "xyz")
-        if pcs and np.any(offset):
-            if not ocs:
-                raise InvalidValue(where, "target_point_offset needs an orientation constraint")
-            T[:3, 3] -= (
-                T[:3, :3] @ offset
-            )  # the offset point, not the frame origin, is at the centre
-        if np.isinf(ptol):
-            raise InvalidValue(where, "a pose goal needs a position constraint")
-        alts.append(PoseGoal(frame, T, ptol, otol))
-    return alts[0] if len(alts) == 1 else GoalSet(tuple(alts))
-
-
-def _offset(v: Any) -> list[float]:
-    if v is None:
-        return [0.0, 0.0, 0.0]
-    if isinstance(v, Mapping):
-        return [float(v.get("x", 0)), float(v.get("y", 0)), float(v.get("z", 0))]
-    return [float(x) for x in v]

@@ -16,10 +16,7 @@ Times: `planning_time` covers 1-3, `simplify_time` covers 4.
 
 from __future__ import annotations
 
-import enum
 import time
-from dataclasses import dataclass, field
-from typing import Any
 
 import numpy as np
 import ompl.base as ob
@@ -27,7 +24,6 @@ import ompl.geometric as og
 
 from planner.collision import CollisionChecker, make_checker
 from planner.errors import InvalidValue, JointLimitViolation, PlannerFailure, StateInCollision
-from planner.world.geometry import min_feature_size
 from planner.planning.motion import (
     CertifiedSegmentValidator,
     SegmentValidator,
@@ -35,143 +31,18 @@ from planner.planning.motion import (
     path_length,
     point_speed_bounds,
 )
-from planner.planning.ompl_bridge import Callbacks, JointSpace, MotionValidator, seed_ompl, validity_function
-from planner.planning.planners import PlannerSettings, allocate, planner_spec
+from planner.planning.ompl_bridge import (
+    Callbacks,
+    JointSpace,
+    MotionValidator,
+    seed_ompl,
+    validity_function,
+)
+from planner.planning.planners import allocate, planner_spec
 from planner.planning.problem import JointGoal, Problem
+from planner.planning.result import PlanResult, PlanStatus
+from planner.planning.settings import PlanSettings
 from planner.planning.simplify import SimplifySettings, simplify_path
-
-
-class PlanStatus(enum.Enum):
-    """How a planning request ended."""
-
-    SOLVED = "solved"
-    TIMEOUT = "timeout"  # no path within the time limit
-    INVALID_PATH = "invalid_path"  # a path was found but could not be verified or repaired
-    NO_GOAL = "no_goal"  # a pose goal without a collision-free IK solution in time
-
-
-@dataclass(frozen=True)
-class MotionCheckSettings:
-    """How finely motions are checked, as robot point motion between checked states.
-
-    `planning_step=None` takes the thinnest obstacle dimension plus the thinnest robot
-    link, clamped to [1 cm, 10 cm]: a link cannot jump through an obstacle between two
-    checked states without overlapping it in one of them (for straight-ish motions).
-    The planning step is a speed knob only: every returned path is certified (or, with
-    `certify=False`, checked at `verify_step`) and failing segments are re-planned.
-    """
-
-    planning_step: float | None = None  # [m] during planning
-    planning_margins: bool = False  # skip clear stretches with margin queries while planning
-    certify: bool = True  # certify returned paths (coal backend); else discrete at verify_step
-    certify_tolerance: float = 1e-4  # [m] motion below which a certified interval stops splitting
-    verify_step: float = 0.002  # [m] discrete verification step (python-fcl, or certify=False)
-    backend: str = "coal"
-    convex_hulls: bool = False  # check link meshes as their convex hulls (conservative)
-
-    def __post_init__(self):
-        steps = {"verify_step": self.verify_step, "certify_tolerance": self.certify_tolerance}
-        if self.planning_step is not None:
-            steps["planning_step"] = self.planning_step
-        for name, v in steps.items():
-            if (
-                isinstance(v, bool)
-                or not isinstance(v, int | float)
-                or not (np.isfinite(v) and v > 0)
-            ):
-                raise InvalidValue(
-                    f"motion setting '{name}'", f"expected a positive number [m], got {v!r}"
-                )
-        from planner.collision import BACKENDS
-
-        if self.backend not in BACKENDS:
-            from planner.errors import BackendNotFound
-
-            raise BackendNotFound(self.backend, BACKENDS)
-
-    def resolved_planning_step(self, problem: Problem) -> float:
-        """The planning step for this problem's world [m]."""
-        if self.planning_step is not None:
-            return float(self.planning_step)
-        thin = min_feature_size(list(problem.world.obstacles)) + problem.robot.thinnest_link
-        return float(np.clip(thin, 0.01, 0.10))
-
-
-@dataclass(frozen=True)
-class PlanSettings:
-    """A planning request's knobs."""
-
-    planner: str = "RRTConnect"
-    time_limit: float = 10.0  # [s] for planning (simplification has its own budget)
-    seed: int = 0
-    simplify: bool = True
-    simplify_time: float = 1.0  # [s] budget for simplification
-    planner_settings: PlannerSettings | None = None
-    motion: MotionCheckSettings = field(default_factory=MotionCheckSettings)
-    goal_sampling: Any = None  # GoalSamplingSettings for pose goals (None: defaults)
-
-    def __post_init__(self):
-        planner_spec(self.planner)  # raise early on an unknown name
-        if not (np.isfinite(self.time_limit) and self.time_limit > 0):
-            raise InvalidValue(
-                "time_limit", f"must be a positive number of seconds, got {self.time_limit}"
-            )
-        if not isinstance(self.seed, int) or isinstance(self.seed, bool) or self.seed < 0:
-            raise InvalidValue("seed", f"must be a non-negative integer, got {self.seed!r}")
-
-
-@dataclass(frozen=True)
-class PlanResult:
-    """The outcome of `plan()`; `path` is (N, dof), first row the start, last the goal."""
-
-    status: PlanStatus
-    planner: str
-    joint_names: tuple[str, ...]
-    path: np.ndarray
-    raw_path: np.ndarray
-    planning_time: float  # [s] solve + verification + repair
-    simplify_time: float  # [s]
-    solve_time: float  # [s] inside OMPL's solve()
-    validity_checks: int  # collision checks, planning and simplification
-    planning_checks: int  # collision checks up to the verified raw path
-    path_length: float  # [rad] L2 in joint space, of `path`
-    raw_path_length: float
-    planning_step: float  # [m]
-    verify_step: float  # [m]
-    repaired_segments: int = 0
-    seed: int = 0
-    message: str = ""
-    extras: dict[str, Any] = field(default_factory=dict)
-
-    @property
-    def solved(self) -> bool:
-        """True if a verified path was found."""
-        return self.status is PlanStatus.SOLVED
-
-    def to_dict(self) -> dict[str, Any]:
-        """A JSON-ready summary."""
-        d = {
-            "solved": self.solved,
-            "status": self.status.value,
-            "planner": self.planner,
-            "planning_time": self.planning_time,
-            "simplify_time": self.simplify_time,
-            "solve_time": self.solve_time,
-            "joint_names": list(self.joint_names),
-            "path": self.path.tolist(),
-            "path_length": self.path_length,
-            "raw_path_length": self.raw_path_length,
-            "raw_path_states": len(self.raw_path),
-            "validity_checks": self.validity_checks,
-            "planning_checks": self.planning_checks,
-            "planning_step": self.planning_step,
-            "verify_step": self.verify_step,
-            "repaired_segments": self.repaired_segments,
-            "seed": self.seed,
-            "message": self.message,
-        }
-        d.update(self.extras)
-        return d
 
 
 def check_state(problem: Problem, checker: CollisionChecker, q: np.ndarray, what: str) -> None:

@@ -16,8 +16,8 @@ import ompl.base as ob
 import ompl.geometric as og
 import ompl.util as ou
 
-from planner.planning.motion import SegmentValidator
 from planner.model.robot import Robot
+from planner.planning.motion import SegmentValidator
 
 ou.setLogLevel(ou.LOG_WARN)
 _BASE_SEED = 20261212

@@ -7,8 +7,8 @@ from typing import Any
 
 import numpy as np
 
-from planner.world.geometry import World
 from planner.model.robot import Robot
+from planner.world.world import World
 
 
 @dataclass(frozen=True)

@@ -12,9 +12,9 @@ from dataclasses import dataclass
 import numpy as np
 
 from planner.collision import CollisionChecker, make_checker
-from planner.world.geometry import World
-from planner.planning.motion import interpolate_path
 from planner.model.robot import Robot
+from planner.planning.motion import interpolate_path
+from planner.world.world import World
 
 
 @dataclass(frozen=True)

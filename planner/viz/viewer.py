@@ -77,11 +77,12 @@ from planner.errors import (
     ResultsDatabaseError,
     RunNotFound,
 )
-from planner.world.geometry import Box, Cylinder, Mesh, Obstacle, Sphere, World
+from planner.world.shapes import Box, Cylinder, Mesh, Sphere
+from planner.world.world import Obstacle, World
 
 if TYPE_CHECKING:
-    from planner.planning.problem import Problem
     from planner.model.robot import Robot
+    from planner.planning.problem import Problem
 
 __all__ = [
     "ConstraintMarker",
@@ -1263,8 +1264,8 @@ def _unpack(
     world_or_scene: Any, start: Any, goal: Any, constraints: Any
 ) -> tuple[World, Any, Any, list[Any], str]:
     """World, start, goal, constraints and name from `show`'s arguments."""
-    from planner.planning.problem import Problem
     from planner.io.scene import SceneSpec
+    from planner.planning.problem import Problem
 
     name = ""
     if isinstance(world_or_scene, SceneSpec):

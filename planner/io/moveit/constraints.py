@@ -29,10 +29,11 @@ from planner.constraints.plane import PlaneConstraint
 from planner.constraints.point import PointConstraint
 from planner.constraints.regions import BoxRegion
 from planner.errors import InvalidValue
-from planner.world.geometry import Box, Cylinder, Sphere
-from planner.io.moveit import CONSTRAINTS_KEYS, read_primitive, read_ros_pose
-from planner.model.robot import Robot
+from planner.io.moveit.messages import CONSTRAINTS_KEYS, read_primitive
+from planner.io.poses import read_ros_pose
 from planner.io.yamlio import check_keys, mapping
+from planner.model.robot import Robot
+from planner.world.shapes import Box, Cylinder, Sphere
 
 _ORIENTATION_KEYS = {
     "header",

@@ -12,13 +12,13 @@ from collections.abc import Mapping
 from dataclasses import dataclass, field
 from typing import Any
 
-import numpy as np
-
 from planner.errors import InvalidValue, MissingKey
-from planner.world.geometry import Box, Cylinder, Obstacle, Sphere, World, pose_from_xyz_quat
+from planner.io.poses import read_ros_pose
 from planner.io.yamlio import check_keys as _check_keys
-from planner.io.yamlio import load_document, load_yaml, number  # noqa: F401 (load_yaml: re-exported)
+from planner.io.yamlio import load_document, number
 from planner.io.yamlio import mapping as _mapping
+from planner.world.shapes import Box, Cylinder, Sphere
+from planner.world.world import Obstacle, World
 
 _SCENE_KEYS = {
     "name",
@@ -71,26 +71,6 @@ CONSTRAINTS_KEYS = {
     "orientation_constraints",
     "visibility_constraints",
 }
-
-
-def read_ros_pose(d: Mapping[str, Any] | None, where: str) -> np.ndarray:
-    """A `geometry_msgs/Pose` mapping (position, orientation as lists or x/y/z/w) -> T (4, 4)."""
-    if d is None:
-        return np.eye(4)
-    d = _mapping(d, where)
-    _check_keys(d, {"position", "orientation"}, where)
-    p = d.get("position", [0, 0, 0])
-    o = d.get("orientation", [0, 0, 0, 1])
-    if isinstance(p, Mapping):
-        p = [p.get("x", 0), p.get("y", 0), p.get("z", 0)]
-    if isinstance(o, Mapping):
-        o = [o.get("x", 0), o.get("y", 0), o.get("z", 0), o.get("w", 1)]
-    try:
-        return pose_from_xyz_quat([float(v) for v in p], [float(v) for v in o])
-    except (TypeError, ValueError):
-        raise InvalidValue(
-            where, f"position/orientation must be numbers, got {p!r} / {o!r}"
-        ) from None
 
 
 def read_primitive(prim: Mapping[str, Any], where: str):
@@ -284,43 +264,3 @@ def _motion_plan_request(d: Mapping[str, Any], path: str) -> MoveItRequest:
             float(d["allowed_planning_time"]) if d.get("allowed_planning_time") else None
         ),
     )
-
-
-def locked_from_request(request: MoveItRequest) -> dict[str, float]:
-    """Every joint value of the request's start state (the robot locks those outside the group)."""
-    return {n: float(v) for n, v in zip(request.start_names, request.start_positions, strict=True)}
-
-
-def problem_from_moveit(robot, scene: MoveItScene, request: MoveItRequest, name: str = ""):
-    """A `Problem` from a read scene and request, for a robot built for the request's group.
-
-    The start state is the request's (MoveIt fills joints it does not name from the
-    scene's robot state); a joint goal is the first of `goal_constraints`.
-    """
-    from planner.planning.problem import JointGoal, Problem
-
-    base = robot.neutral()
-    if scene.joint_names:
-        base = robot.configuration_from_names(
-            scene.joint_names, scene.joint_positions, "scene robot_state", base=base
-        )
-    start = robot.configuration_from_names(
-        request.start_names, request.start_positions, "request start_state", base=base
-    )
-    if not request.joint_goals:
-        from planner.planning.goals import pose_goal_from_moveit  # pose goals live with the goal sampler
-
-        goal = pose_goal_from_moveit(robot, request.pose_goals)
-    else:
-        g = request.joint_goals[0]
-        goal = JointGoal(
-            robot.configuration_from_names(
-                list(g), list(g.values()), "goal joint_constraints", base=start
-            )
-        )
-    constraints = []
-    if request.path_constraints:
-        from planner.io.moveit_constraints import constraints_from_moveit  # task-space constraints
-
-        constraints = constraints_from_moveit(robot, request.path_constraints)
-    return Problem(robot, scene.world, start, goal, name=name, constraints=constraints)

@@ -1,0 +1,185 @@
+"""Typed settings of a planning request: motion checks, planner, time limits, constrained planning.
+
+Every default is written here once; string options are enums, validated when the settings
+are made, so a typo in a scene or a script fails before any planning starts.
+"""
+
+from __future__ import annotations
+
+import enum
+from dataclasses import dataclass, field
+from typing import TypeVar
+
+import numpy as np
+
+from planner.collision import Backend, backend
+from planner.errors import InvalidValue
+from planner.planning.goal_sampling import GoalSamplingSettings
+from planner.planning.manifold import NullSpaceStepSettings
+from planner.planning.planners import PlannerSettings, planner_spec
+from planner.planning.problem import Problem
+from planner.world.world import min_feature_size
+
+E = TypeVar("E", bound=enum.Enum)
+
+
+def choice(kind: type[E], value: object, what: str) -> E:
+    """`value` as a member of enum `kind`; raise naming `what` and the known values."""
+    try:
+        return kind(value)
+    except ValueError:
+        known = ", ".join(str(m.value) for m in kind)
+        raise InvalidValue(what, f"'{value}' is not one of {known}") from None
+
+
+def _positive(v: object, what: str, unit: str = "") -> None:
+    if isinstance(v, bool) or not isinstance(v, int | float) or not (np.isfinite(v) and v > 0):
+        raise InvalidValue(what, f"expected a positive number{unit}, got {v!r}")
+
+
+def _flag(v: object, what: str) -> None:
+    if not isinstance(v, bool):
+        raise InvalidValue(what, f"expected true or false, got {v!r}")
+
+
+@dataclass(frozen=True)
+class MotionCheckSettings:
+    """How finely motions are checked, as robot point motion between checked states.
+
+    `planning_step=None` takes the thinnest obstacle dimension plus the thinnest robot
+    link, clamped to [1 cm, 10 cm]: a link cannot jump through an obstacle between two
+    checked states without overlapping it in one of them (for straight-ish motions).
+    The planning step is a speed knob only: every returned path is certified (or, with
+    `certify=False`, checked at `verify_step`) and failing segments are re-planned.
+    """
+
+    planning_step: float | None = None  # [m] during planning
+    planning_margins: bool = False  # skip clear stretches with margin queries while planning
+    certify: bool = True  # certify returned paths (coal backend); else discrete at verify_step
+    certify_tolerance: float = 1e-4  # [m] motion below which a certified interval stops splitting
+    exact_margin: float = 0.02  # [m] largest certificate margin asked of the exact meshes
+    verify_step: float = 0.002  # [m] discrete verification step (python-fcl, or certify=False)
+    backend: Backend = Backend.COAL
+    convex_hulls: bool = False  # check link meshes as their convex hulls (conservative)
+
+    def __post_init__(self):
+        for name in ("verify_step", "certify_tolerance", "exact_margin"):
+            _positive(getattr(self, name), f"motion setting '{name}'", " [m]")
+        if self.planning_step is not None:
+            _positive(self.planning_step, "motion setting 'planning_step'", " [m]")
+        for name in ("planning_margins", "certify", "convex_hulls"):
+            _flag(getattr(self, name), f"motion setting '{name}'")
+        object.__setattr__(self, "backend", backend(self.backend))
+
+    def resolved_planning_step(self, problem: Problem) -> float:
+        """The planning step for this problem's world [m]."""
+        if self.planning_step is not None:
+            return float(self.planning_step)
+        thin = min_feature_size(list(problem.world.obstacles)) + problem.robot.thinnest_link
+        return float(np.clip(thin, 0.01, 0.10))
+
+
+class Space(enum.StrEnum):
+    """OMPL's constrained state spaces (Kingston, Moll and Kavraki, IJRR 2019)."""
+
+    PROJECTED = "Projected"
+    ATLAS = "Atlas"
+    TANGENT_BUNDLE = "TangentBundle"
+
+
+class Projection(enum.StrEnum):
+    """How states are put on the manifold: Newton only, or Newton plus null-space clearance."""
+
+    PLAIN = "plain"
+    NULLSPACE = "nullspace"
+
+
+@dataclass(frozen=True)
+class ConstrainedSettings:
+    """How a constrained problem is planned; `None` fields are chosen from the problem."""
+
+    space: Space = Space.TANGENT_BUNDLE
+    projection: Projection = Projection.NULLSPACE
+    projection_tolerance: float | None = None  # on |F| of returned states; None: tolerance / 10
+    planning_tolerance: float | None = None  # on |F| while planning (OMPL); None: tolerance / 2
+    max_iterations: int = 30  # Newton iterations per projection
+    delta: float = 0.1  # [rad] OMPL's geodesic step: motions are checked at these states
+    lambda_: float = 2.0  # OMPL: a geodesic may be at most lambda x the chord
+    atlas_rho: float | None = None  # Atlas/TangentBundle chart radius; None: 0.2 x manifold dim
+    atlas_epsilon: float = 0.05  # chart-to-manifold distance before a new chart (OMPL's)
+    atlas_exploration: float | None = None
+    slack: bool | None = None  # inequalities by slack variables; None: see constrained._use_slack
+    densify_step: float = 0.1  # [rad] spacing of the returned path's states along the manifold
+    check_step: float = 0.025  # [rad] residual sampling along returned segments
+    residual_margin: float = 0.8  # sampled residuals must stay below this fraction of tolerance
+    influence: float = 0.05  # [m] obstacles farther than this do not push the arm
+    limit_weight: float = 0.5  # weight of the joint-range cost in the clearance objective
+    nullspace: NullSpaceStepSettings = field(default_factory=NullSpaceStepSettings)
+    nullspace_samples: bool = False  # Projected space: null-space step on every sample too
+    sample_violation: float = 0.05  # |F| above which a state OMPL projects is taken for a sample
+    clearance_sweeps: int = 1  # null-space sweeps over the returned path
+    clearance_step: float = 0.05  # [rad] largest joint motion of a state per sweep
+    shortcut_attempts: int = 40  # geodesic shortcuts on the verified path (docs/constraints.md)
+    ompl_simplify_fraction: float = 0.5  # of the simplification budget, for OMPL's simplifier
+    clearance_margin: float = 0.002  # [m] hull distance to obstacles of states between the ends
+    repair_space: Space = Space.ATLAS  # re-plans a segment failing verification
+
+    def __post_init__(self):
+        object.__setattr__(self, "space", choice(Space, self.space, "constrained space"))
+        object.__setattr__(self, "repair_space", choice(Space, self.repair_space, "repair space"))
+        object.__setattr__(self, "projection", choice(Projection, self.projection, "projection"))
+        for name in (
+            "delta",
+            "projection_tolerance",
+            "planning_tolerance",
+            "atlas_rho",
+            "atlas_epsilon",
+            "densify_step",
+        ):
+            v = getattr(self, name)
+            if v is not None:
+                _positive(v, f"constrained setting '{name}'")
+        if not self.lambda_ > 1:
+            raise InvalidValue(
+                "constrained setting 'lambda_'", f"must be > 1, got {self.lambda_!r}"
+            )
+
+
+@dataclass(frozen=True)
+class PlanSettings:
+    """A planning request's knobs."""
+
+    planner: str = "RRTConnect"
+    time_limit: float = 10.0  # [s] for planning (simplification has its own budget)
+    seed: int = 0
+    simplify: bool = True
+    simplify_time: float = 1.0  # [s] budget for simplification
+    planner_settings: PlannerSettings | None = None
+    motion: MotionCheckSettings = field(default_factory=MotionCheckSettings)
+    goal_sampling: GoalSamplingSettings = field(default_factory=GoalSamplingSettings)
+    constrained: ConstrainedSettings = field(default_factory=ConstrainedSettings)
+
+    def __post_init__(self):
+        planner_spec(self.planner)  # raise early on an unknown name
+        if isinstance(self.time_limit, bool) or not (
+            isinstance(self.time_limit, int | float)
+            and np.isfinite(self.time_limit)
+            and self.time_limit > 0
+        ):
+            raise InvalidValue(
+                "time_limit", f"must be a positive number of seconds, got {self.time_limit!r}"
+            )
+        if not isinstance(self.seed, int) or isinstance(self.seed, bool) or self.seed < 0:
+            raise InvalidValue("seed", f"must be a non-negative integer, got {self.seed!r}")
+        _flag(self.simplify, "simplify")
+        _positive(self.simplify_time, "simplify_time", " of seconds")
+
+
+__all__ = [
+    "ConstrainedSettings",
+    "MotionCheckSettings",
+    "PlanSettings",
+    "Projection",
+    "Space",
+    "choice",
+]
