@@ -22,6 +22,7 @@ import numpy as np
 sys.path.insert(0, os.path.join(os.path.dirname(__file__), ".."))
 
 from planner.io.mbm import MbmSuite  # noqa: E402
+from planner.kinematics.kinematics import Kinematics
 from planner.planning import plan  # noqa: E402
 from planner.planning.goals import PoseGoal  # noqa: E402
 from planner.planning.motion import CertifiedSegmentValidator  # noqa: E402
@@ -57,7 +58,7 @@ def main() -> int:
         for family in args.scenes:
             for i in suite.indices(family)[: args.per_scene]:
                 p = suite.problem(family, i)
-                goal = PoseGoal(FRAME, p.robot.frame_pose(p.goal.q, FRAME), 1e-3, 1e-2)
+                goal = PoseGoal(FRAME, Kinematics(p.robot).frame_pose(p.goal.q, FRAME), 1e-3, 1e-2)
                 pose = Problem(p.robot, p.world, p.start, goal)
                 for kind, problem in (("joint", p), ("pose", pose)):
                     for v in args.thresholds:

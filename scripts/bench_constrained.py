@@ -41,6 +41,7 @@ from planner.errors import PlannerError  # noqa: E402
 from planner.io.scene import load_scene, plan_settings  # noqa: E402
 from planner.kinematics.clearance import MovingClearanceQuery  # noqa: E402
 from planner.kinematics.ik import IkSettings, IkSolver  # noqa: E402
+from planner.kinematics.kinematics import Kinematics
 from planner.planning.constrained import plan_constrained  # noqa: E402
 from planner.planning.joint_space import PlanSettings  # noqa: E402
 from planner.planning.motion import interpolate_path  # noqa: E402
@@ -78,7 +79,7 @@ class Run:
 
 def _upright_target(robot, q: np.ndarray) -> np.ndarray:
     """The hand pose of q with its z axis turned straight down (x kept horizontal)."""
-    T = robot.frame_pose(q, MBM_FRAME)
+    T = Kinematics(robot).frame_pose(q, MBM_FRAME)
     x = T[:3, 0].copy()
     x[2] = 0.0
     x = x / np.linalg.norm(x) if np.linalg.norm(x) > 1e-6 else np.array([1.0, 0.0, 0.0])

@@ -24,6 +24,7 @@ sys.path.insert(0, os.path.join(os.path.dirname(__file__), ".."))
 
 from planner.kinematics.families import FamilySampler, FamilySettings  # noqa: E402
 from planner.kinematics.ik import METHODS, IkSettings, IkSolver  # noqa: E402
+from planner.kinematics.kinematics import Kinematics
 from planner.model.robot import Robot  # noqa: E402
 
 DEFAULT_FRAMES = {"panda": "panda_link8"}  # the flange
@@ -31,7 +32,7 @@ DEFAULT_FRAMES = {"panda": "panda_link8"}  # the flange
 
 def pose_error(robot: Robot, q: np.ndarray, frame: str, T: pin.SE3, position_only: bool) -> float:
     """|e| of FK(q) against T, from a fresh FK (independent of the solver's own error)."""
-    M = robot.frame_placement(q, frame)
+    M = Kinematics(robot).frame_placement(q, frame)
     dp = M.translation - T.translation
     if position_only:
         return float(np.linalg.norm(dp))
@@ -127,7 +128,10 @@ def main() -> int:
     robot = Robot.from_name(args.robot)
     frame = args.frame or DEFAULT_FRAMES.get(args.robot, robot.tip_frame)
     rng = np.random.default_rng(args.seed)
-    targets = [robot.frame_placement(robot.random_configuration(rng), frame) for _ in range(args.n)]
+    targets = [
+        Kinematics(robot).frame_placement(robot.random_configuration(rng), frame)
+        for _ in range(args.n)
+    ]
     kind = "position" if args.position_only else "full pose"
     print(
         f"{args.robot} {frame}: {args.n} FK targets ({kind}), tolerance {args.tolerance:g}, "
@@ -170,7 +174,7 @@ def main() -> int:
     if args.families and not args.position_only:
         frng = np.random.default_rng(args.seed + 1)
         ftargets = [
-            robot.frame_placement(robot.random_configuration(frng), frame)
+            Kinematics(robot).frame_placement(robot.random_configuration(frng), frame)
             for _ in range(args.families)
         ]
         fs = FamilySettings(

@@ -31,6 +31,7 @@ sys.path.insert(0, os.path.join(os.path.dirname(__file__), ".."))
 from planner.collision import make_checker  # noqa: E402
 from planner.io.mbm import MbmSuite  # noqa: E402
 from planner.kinematics.ik import IkSettings, IkSolver  # noqa: E402
+from planner.kinematics.kinematics import Kinematics
 from planner.planning import plan  # noqa: E402
 from planner.planning.goals import PoseGoal  # noqa: E402
 from planner.planning.problem import Problem  # noqa: E402
@@ -93,7 +94,9 @@ def main() -> int:
         for index in suite.indices(family)[: args.per_scene]:
             problem = suite.problem(family, index)
             robot = problem.robot
-            goal = PoseGoal(args.frame, robot.frame_pose(problem.goal.q, args.frame), 1e-3, 1e-2)
+            goal = PoseGoal(
+                args.frame, Kinematics(robot).frame_pose(problem.goal.q, args.frame), 1e-3, 1e-2
+            )
             for strategy in args.strategies:
                 if strategy == "joint":  # the reference: the original joint goal
                     r = plan(problem, settings)
@@ -106,7 +109,7 @@ def main() -> int:
                 solved = r is not None and r.solved
                 valid = False
                 if solved:
-                    end = robot.frame_pose(r.path[-1], args.frame)
+                    end = Kinematics(robot).frame_pose(r.path[-1], args.frame)
                     valid = (
                         goal.satisfied_by(end)
                         and recheck_path(robot, problem.world, r.path, step=0.005).valid

@@ -11,6 +11,7 @@ import pytest
 from planner.bench import expand_sources, load_spec
 from planner.bench.problems import ProblemLoader
 from planner.errors import GoalKindUnavailable, InvalidValue, SceneFileError
+from planner.kinematics.kinematics import Kinematics
 from tests.conftest import MBM, ROOT, needs_mbm
 
 SHELF = os.path.join(ROOT, "scenes", "panda_shelf.yaml")
@@ -149,10 +150,12 @@ def test_pose_goal_kind_plans_to_the_goal_configurations_tip_pose(tmp_path):
     joint = loader.problem(task.problem, "joint")
     assert isinstance(problem.goal, PoseGoal)
     robot = problem.robot
-    np.testing.assert_allclose(problem.goal.pose, robot.frame_pose(joint.goal.q, robot.tip_frame))
+    np.testing.assert_allclose(
+        problem.goal.pose, Kinematics(robot).frame_pose(joint.goal.q, robot.tip_frame)
+    )
     rec = execute_run(task, loader)
     assert rec.solved and rec.path_valid, rec.message
-    assert problem.goal.satisfied_by(robot.frame_pose(rec.path[-1], robot.tip_frame))
+    assert problem.goal.satisfied_by(Kinematics(robot).frame_pose(rec.path[-1], robot.tip_frame))
 
 
 def test_sources_that_match_nothing(tmp_path):

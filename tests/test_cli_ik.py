@@ -10,6 +10,7 @@ import pytest
 
 from planner.cli import main
 from planner.errors import NoIkSolution
+from planner.kinematics.kinematics import Kinematics
 from planner.model.spatial import pose_from_xyz_quat
 from tests.conftest import MBM, needs_mbm
 
@@ -19,7 +20,7 @@ PANDA_IK = ["ik", "--robot", "panda", "--frame", "panda_link8", *POSE]
 
 def _check_on_target(panda, q, frame="panda_link8"):
     T = pose_from_xyz_quat([0.45, 0.1, 0.45], [1, 0, 0, 0])
-    np.testing.assert_allclose(panda.frame_pose(np.array(q), frame), T, atol=2e-5)
+    np.testing.assert_allclose(Kinematics(panda).frame_pose(np.array(q), frame), T, atol=2e-5)
     assert panda.within_limits(np.array(q))
 
 
@@ -91,7 +92,7 @@ def test_position_only(panda, tmp_path):
     assert main(argv) == 0
     q = np.array(json.loads(out.read_text())["solutions"][0]["q"])
     np.testing.assert_allclose(
-        panda.frame_pose(q, "panda_hand")[:3, 3], [0.3, -0.3, 0.6], atol=1e-5
+        Kinematics(panda).frame_pose(q, "panda_hand")[:3, 3], [0.3, -0.3, 0.6], atol=1e-5
     )
 
 

@@ -7,6 +7,7 @@ import pinocchio as pin
 import pytest
 
 from planner.collision import BackendNotFound, body_pairs, make_checker
+from planner.kinematics.kinematics import Kinematics
 from planner.model.spatial import pose_from_xyz_rpy
 from planner.world.shapes import Box, Sphere
 from planner.world.world import Obstacle, World
@@ -55,7 +56,7 @@ def test_broad_phase_matches_all_pairs_check_including_repeated_queries(mbm_suit
 
 def test_colliding_pair_is_named_and_allowed_pairs_are_skipped(panda):
     q = panda.neutral()
-    hand = panda.frame_pose(q, "panda_hand")[:3, 3]
+    hand = Kinematics(panda).frame_pose(q, "panda_hand")[:3, 3]
     ball = Obstacle("ball", Sphere(0.05), pose_from_xyz_rpy(hand, [0, 0, 0]))
     chk = make_checker(panda, World((ball,)))
     assert not chk.is_valid(q)
@@ -146,7 +147,7 @@ def test_mesh_obstacles_in_both_backends(panda):
         "link_base.stl",
     )
     q = panda.neutral()
-    hand = panda.frame_pose(q, "panda_hand")[:3, 3]
+    hand = Kinematics(panda).frame_pose(q, "panda_hand")[:3, 3]
     world = World((Obstacle("part", Mesh(stl), pose_from_xyz_rpy(hand, [0, 0, 0])),))
     for backend in ("coal", "python-fcl"):
         chk = make_checker(panda, world, backend)

@@ -23,6 +23,7 @@ from planner.constraints import (
 from planner.errors import FrameNotFound, InvalidValue, MissingKey, UnknownKey
 from planner.io.constraint_spec import constraints_from_spec
 from planner.io.moveit.constraints import constraints_from_moveit
+from planner.kinematics.kinematics import Kinematics
 from planner.planning.manifold import Manifold, ProjectionSettings, Projector
 
 TCP = "panda_hand_tcp"
@@ -30,7 +31,7 @@ Q_REF = np.array([0.3, -0.4, 0.2, -2.1, 0.1, 1.9, 0.6])
 
 
 def _pose(robot, q, frame=TCP):
-    return robot.frame_pose(q, frame)
+    return Kinematics(robot).frame_pose(q, frame)
 
 
 def _rotz(a):
@@ -423,6 +424,6 @@ def test_two_arms_holding_one_object_relative_pose():
     x = M.lift(np.clip(q0 + rng.normal(0, 0.05, baxter.dof), baxter.lower, baxter.upper))
     assert hold.residual(x) > 1e-3
     assert P.newton(x)
-    Ta = baxter.frame_pose(x, "left_gripper_base_link")
-    Tb = baxter.frame_pose(x, "right_gripper_base_link")
+    Ta = Kinematics(baxter).frame_pose(x, "left_gripper_base_link")
+    Tb = Kinematics(baxter).frame_pose(x, "right_gripper_base_link")
     np.testing.assert_allclose(np.linalg.inv(Ta) @ Tb, hold.T_target.homogeneous, atol=1e-7)

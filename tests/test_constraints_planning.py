@@ -15,6 +15,7 @@ from planner.collision import make_checker
 from planner.constraints import AxisConstraint, PlaneConstraint
 from planner.errors import ConstraintNotSatisfied, InvalidValue
 from planner.io.scene import load_scene, plan_settings
+from planner.kinematics.kinematics import Kinematics
 from planner.model.robot import erd_robot
 from planner.model.spatial import pose_from_xyz_rpy
 from planner.planning import plan
@@ -93,7 +94,7 @@ def test_two_constraints_orientation_and_plane():
     assert r.solved, r.message
     assert [c["name"] for c in r.extras["constraint_residuals"]] == ["tool_locked", "on_table"]
     assert_path_on_manifold_and_free(spec.problem, r.path)
-    T = [spec.robot.frame_pose(q, "panda_hand_tcp") for q in r.path]
+    T = [Kinematics(spec.robot).frame_pose(q, "panda_hand_tcp") for q in r.path]
     assert max(abs(t[2, 3] - 0.03) for t in T) <= 1e-3  # the tool tip stayed on the plane
 
 
@@ -249,7 +250,7 @@ def _moveit_files(tmp_path, start, goal, path_constraints):
 def test_moveit_request_with_path_constraints_is_planned_under_them(tmp_path):
     slide = load_scene(SLIDE)
     start, goal = slide.problem.start, slide.problem.goal.q
-    z = slide.robot.frame_pose(start, "panda_hand_tcp")[2, 3]
+    z = Kinematics(slide.robot).frame_pose(start, "panda_hand_tcp")[2, 3]
     pc = {
         "orientation_constraints": [
             {
@@ -318,7 +319,10 @@ def test_moveit_request_with_path_constraints_is_planned_under_them(tmp_path):
         "PointConstraint",
     ]
     assert_path_on_manifold_and_free(problem, path)
-    zs = [robot.frame_pose(q, "panda_hand_tcp")[2, 3] for q in interpolate_path(robot, path, 0.01)]
+    zs = [
+        Kinematics(robot).frame_pose(q, "panda_hand_tcp")[2, 3]
+        for q in interpolate_path(robot, path, 0.01)
+    ]
     assert max(abs(v - z) for v in zs) <= 0.03 + 1e-3
 
 

@@ -11,6 +11,7 @@ import pytest
 from planner.collision import make_checker
 from planner.errors import InvalidValue, MissingKey, SceneFileError, UnknownKey
 from planner.io.dh_spec import dh_table_from_spec, robot_from_dh_spec
+from planner.kinematics.kinematics import Kinematics
 from planner.model.dh import (
     DhRow,
     DhTable,
@@ -62,15 +63,21 @@ def test_franka_dh_table_matches_the_urdf_panda_flange(panda):
     np.testing.assert_allclose(dh.upper, panda.upper)
     # up to one fixed transform, measured once at the zero configuration
     q0 = np.zeros(7)
-    offset = np.linalg.inv(dh.frame_pose(q0, "tool")) @ panda.frame_pose(q0, "panda_link8")
+    offset = np.linalg.inv(Kinematics(dh).frame_pose(q0, "tool")) @ Kinematics(panda).frame_pose(
+        q0, "panda_link8"
+    )
     rng = np.random.default_rng(11)
     for _ in range(50):
         q = panda.random_configuration(rng)
         np.testing.assert_allclose(
-            dh.frame_pose(q, "tool") @ offset, panda.frame_pose(q, "panda_link8"), atol=1e-9
+            Kinematics(dh).frame_pose(q, "tool") @ offset,
+            Kinematics(panda).frame_pose(q, "panda_link8"),
+            atol=1e-9,
         )
         np.testing.assert_allclose(
-            dh_forward_kinematics(franka_table(), q), dh.frame_pose(q, "tool"), atol=1e-12
+            dh_forward_kinematics(franka_table(), q),
+            Kinematics(dh).frame_pose(q, "tool"),
+            atol=1e-12,
         )
     assert np.abs(offset - np.eye(4)).max() < 1e-12  # Franka's URDF follows its DH table exactly
 
@@ -86,7 +93,7 @@ def test_planar_3r_matches_its_closed_form(convention):
     rng = np.random.default_rng(2)
     for _ in range(20):
         t = rng.uniform(-np.pi, np.pi, 3)
-        T = robot.frame_pose(t, "tool")
+        T = Kinematics(robot).frame_pose(t, "tool")
         x = L[0] * np.cos(t[0]) + L[1] * np.cos(t[0] + t[1]) + L[2] * np.cos(t.sum())
         y = L[0] * np.sin(t[0]) + L[1] * np.sin(t[0] + t[1]) + L[2] * np.sin(t.sum())
         phi = t.sum()
@@ -121,7 +128,7 @@ def test_pinocchio_model_equals_the_product_of_link_transforms(convention):
     for _ in range(20):
         q = robot.random_configuration(rng)
         np.testing.assert_allclose(
-            robot.frame_pose(q, "tool"), dh_forward_kinematics(table, q), atol=1e-12
+            Kinematics(robot).frame_pose(q, "tool"), dh_forward_kinematics(table, q), atol=1e-12
         )
     # every DH frame i is a `link<i>` frame of the model
     q = robot.random_configuration(rng)
@@ -132,7 +139,7 @@ def test_pinocchio_model_equals_the_product_of_link_transforms(convention):
         k += row.kind != "fixed"
         d, th = (row.d + v, row.theta) if row.kind == "prismatic" else (row.d, row.theta + v)
         T = T @ dh_transform(row.a, row.alpha, d, th, convention)
-        np.testing.assert_allclose(robot.frame_pose(q, f"link{i}"), T, atol=1e-12)
+        np.testing.assert_allclose(Kinematics(robot).frame_pose(q, f"link{i}"), T, atol=1e-12)
 
 
 def test_robot_from_models_is_a_full_robot():
@@ -174,7 +181,7 @@ def test_dh_scene_spec_and_scene_file(tmp_path):
     assert robot.name == "rrp" and robot.joint_names == ["shoulder", "joint2", "joint3"]
     assert [j.kind for j in robot.joints] == ["revolute", "revolute", "prismatic"]
     np.testing.assert_allclose(
-        robot.frame_pose(np.array([0.0, 0.0, 0.2]), "tool")[:3, 3], [0.85, 0.0, 0.3]
+        Kinematics(robot).frame_pose(np.array([0.0, 0.0, 0.2]), "tool")[:3, 3], [0.85, 0.0, 0.3]
     )
     scene = tmp_path / "dh_scene.yaml"
     scene.write_text(
@@ -197,7 +204,7 @@ def test_dh_scene_spec_and_scene_file(tmp_path):
     loaded = load_scene(scene)
     assert loaded.robot.dof == 3
     np.testing.assert_allclose(
-        loaded.robot.frame_pose(np.zeros(3), "tool")[:3, 3], [1.05, 0.0, 0.0]
+        Kinematics(loaded.robot).frame_pose(np.zeros(3), "tool")[:3, 3], [1.05, 0.0, 0.0]
     )
 
 
@@ -254,5 +261,7 @@ def test_the_documented_panda_table_parses_and_matches(panda):
     q = panda.random_configuration(np.random.default_rng(0))
     # alpha written as 1.5708 in YAML: pi/2 to 4e-6 rad
     np.testing.assert_allclose(
-        robot.frame_pose(q, "tool"), panda.frame_pose(q, "panda_link8"), atol=1e-4
+        Kinematics(robot).frame_pose(q, "tool"),
+        Kinematics(panda).frame_pose(q, "panda_link8"),
+        atol=1e-4,
     )

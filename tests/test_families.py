@@ -10,6 +10,7 @@ import pytest
 from planner.errors import InvalidValue
 from planner.kinematics.families import FamilySampler, FamilySettings, ik_families
 from planner.kinematics.ik import IkSettings
+from planner.kinematics.kinematics import Kinematics
 from planner.kinematics.nullspace import limit_margin
 from planner.model.spatial import pose_from_xyz_rpy
 from planner.world.shapes import Sphere
@@ -25,7 +26,7 @@ def sampled(panda):
     sampler = FamilySampler(panda, FLANGE, SETTINGS)
     out = []
     for _ in range(3):
-        T = panda.frame_placement(panda.random_configuration(rng), FLANGE)
+        T = Kinematics(panda).frame_placement(panda.random_configuration(rng), FLANGE)
         out.append((T, sampler.sample(T)))
     return sampler, out
 
@@ -97,8 +98,8 @@ def test_representatives_are_pushed_away_from_limits(panda, sampled):
 
 def test_clearance_push_with_obstacles(panda):
     q = np.array([0.3, 0.4, 0.2, -1.9, 0.1, 2.1, 0.6])
-    T = panda.frame_placement(q, FLANGE)
-    elbow = panda.frame_pose(q, "panda_link4")[:3, 3]
+    T = Kinematics(panda).frame_placement(q, FLANGE)
+    elbow = Kinematics(panda).frame_pose(q, "panda_link4")[:3, 3]
     world = World(
         (Obstacle("ball", Sphere(0.06), pose_from_xyz_rpy(elbow + [0.0, 0.15, 0.0], [0, 0, 0])),)
     )
@@ -122,17 +123,20 @@ def test_more_redundancy_uses_null_space_walks(panda):
     settings = FamilySettings(samples=6, seed=2, ik=IkSettings(restarts=False, position_only=True))
     sampler = FamilySampler(panda, FLANGE, settings)
     assert sampler.redundancy == 4
-    p = panda.frame_pose(panda.neutral(), FLANGE)[:3, 3]
+    p = Kinematics(panda).frame_pose(panda.neutral(), FLANGE)[:3, 3]
     res = sampler.sample(p)
     assert res.solved
     for f in res.families:
-        assert np.linalg.norm(panda.frame_pose(f.representative, FLANGE)[:3, 3] - p) <= 1e-5
+        assert (
+            np.linalg.norm(Kinematics(panda).frame_pose(f.representative, FLANGE)[:3, 3] - p)
+            <= 1e-5
+        )
     with pytest.raises(InvalidValue):
         sampler.trace(res.families[0].representative, p)
 
 
 def test_same_seed_same_families(panda):
-    T = panda.frame_placement(np.array([0.2, 0.3, -0.4, -2.0, 0.3, 1.9, 0.4]), FLANGE)
+    T = Kinematics(panda).frame_placement(np.array([0.2, 0.3, -0.4, -2.0, 0.3, 1.9, 0.4]), FLANGE)
     a = ik_families(panda, T, FLANGE, FamilySettings(samples=6, seed=9, push=False))
     b = ik_families(panda, T, FLANGE, FamilySettings(samples=6, seed=9, push=False))
     np.testing.assert_array_equal(a.representatives(), b.representatives())

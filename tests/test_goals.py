@@ -11,6 +11,7 @@ from planner.errors import FrameNotFound, GoalUnreachable, InvalidValue, Unknown
 from planner.io.goal_spec import pose_goal_from_spec
 from planner.io.moveit.problem import pose_goal_from_moveit
 from planner.io.scene import load_scene
+from planner.kinematics.kinematics import Kinematics
 from planner.model.spatial import pose_from_xyz_rpy
 from planner.planning import plan
 from planner.planning.goals import GoalSet, PoseGoal, TSRGoal
@@ -34,11 +35,11 @@ def _pose_problem(shelf, goal):
 
 def test_pose_goal_reaches_the_pose_and_reports_families(shelf):
     robot = shelf.robot
-    T = robot.frame_pose(shelf.problem.goal.q, "panda_hand_tcp")
+    T = Kinematics(robot).frame_pose(shelf.problem.goal.q, "panda_hand_tcp")
     goal = PoseGoal("panda_hand_tcp", T, 1e-3, 1e-2)
     r = plan(_pose_problem(shelf, goal), PlanSettings(seed=0))
     assert r.solved, r.message
-    assert goal.satisfied_by(robot.frame_pose(r.path[-1], "panda_hand_tcp"))
+    assert goal.satisfied_by(Kinematics(robot).frame_pose(r.path[-1], "panda_hand_tcp"))
     assert recheck_path(robot, shelf.world, r.path, step=0.005).valid
     e = r.extras
     assert e["goal_family"] in e["goals_per_family"]
@@ -50,12 +51,12 @@ def test_pose_goal_reaches_the_pose_and_reports_families(shelf):
 
 def test_tsr_goal_ends_inside_the_region(shelf):
     robot = shelf.robot
-    T = robot.frame_pose(shelf.problem.goal.q, "panda_hand_tcp")
+    T = Kinematics(robot).frame_pose(shelf.problem.goal.q, "panda_hand_tcp")
     bounds = np.array([[-0.02, 0.02], [-0.05, 0.05], [0, 0], [0, 0], [0, 0], [-0.5, 0.5]])
     tsr = TSRGoal("panda_hand_tcp", T, bounds)
     r = plan(_pose_problem(shelf, tsr), PlanSettings(seed=1))
     assert r.solved, r.message
-    assert tsr.satisfied_by(robot.frame_pose(r.path[-1], "panda_hand_tcp"), tol=1e-3)
+    assert tsr.satisfied_by(Kinematics(robot).frame_pose(r.path[-1], "panda_hand_tcp"), tol=1e-3)
 
 
 def test_outside_the_workspace_says_by_how_much(shelf):
@@ -66,7 +67,7 @@ def test_outside_the_workspace_says_by_how_much(shelf):
 
 def test_pose_reachable_only_in_collision_names_the_links(shelf):
     robot = shelf.robot
-    T = robot.frame_pose(shelf.problem.goal.q, "panda_hand_tcp")
+    T = Kinematics(robot).frame_pose(shelf.problem.goal.q, "panda_hand_tcp")
     block = Obstacle("block", Box((0.25, 0.25, 0.25)), T)
     world = World(shelf.world.obstacles + (block,))
     goal = PoseGoal("panda_hand_tcp", T, 1e-3, 1e-2)
@@ -126,7 +127,7 @@ def test_reading_goals_from_a_scene(shelf):
 
 def test_moveit_position_and_orientation_constraints(shelf):
     robot = shelf.robot
-    T = robot.frame_pose(shelf.problem.goal.q, "panda_hand_tcp")
+    T = Kinematics(robot).frame_pose(shelf.problem.goal.q, "panda_hand_tcp")
     x, y, z, w = _quat(T[:3, :3])
     c = {
         "position_constraints": [
@@ -153,7 +154,9 @@ def test_moveit_position_and_orientation_constraints(shelf):
     goal = pose_goal_from_moveit(robot, [c])
     assert np.allclose(goal.pose, T, atol=1e-9) and goal.position_tolerance == 0.001
     r = plan(_pose_problem(shelf, goal), PlanSettings(seed=2))
-    assert r.solved and goal.satisfied_by(robot.frame_pose(r.path[-1], "panda_hand_tcp"))
+    assert r.solved and goal.satisfied_by(
+        Kinematics(robot).frame_pose(r.path[-1], "panda_hand_tcp")
+    )
 
 
 def _quat(R):
@@ -167,7 +170,7 @@ def test_native_scene_with_a_pose_goal_through_the_cli(tmp_path, shelf):
 
     from planner.cli import main
 
-    T = shelf.robot.frame_pose(shelf.problem.goal.q, "panda_hand_tcp")
+    T = Kinematics(shelf.robot).frame_pose(shelf.problem.goal.q, "panda_hand_tcp")
     rpy = __import__("pinocchio").rpy.matrixToRpy(T[:3, :3])
     text = open(os.path.join(SCENES, "panda_shelf.yaml")).read()
     start = text.index("goal:")

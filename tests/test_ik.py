@@ -19,6 +19,7 @@ from planner.kinematics.ik import (
     make_method,
     solve_ik,
 )
+from planner.kinematics.kinematics import Kinematics
 from planner.model.dh import DhRow, DhTable, robot_from_dh
 from planner.model.robot import Robot
 
@@ -27,7 +28,7 @@ FLANGE = "panda_link8"
 
 def pose_error(robot: Robot, q: np.ndarray, frame: str, T: pin.SE3) -> tuple[float, float]:
     """Position [m] and rotation [rad] error of FK(q) against T, computed independently."""
-    M = robot.frame_placement(q, frame)
+    M = Kinematics(robot).frame_placement(q, frame)
     return float(np.linalg.norm(M.translation - T.translation)), float(
         np.linalg.norm(pin.log3(M.rotation.T @ T.rotation))
     )
@@ -35,13 +36,15 @@ def pose_error(robot: Robot, q: np.ndarray, frame: str, T: pin.SE3) -> tuple[flo
 
 def targets(robot: Robot, frame: str, n: int, seed: int) -> list[pin.SE3]:
     rng = np.random.default_rng(seed)
-    return [robot.frame_placement(robot.random_configuration(rng), frame) for _ in range(n)]
+    return [
+        Kinematics(robot).frame_placement(robot.random_configuration(rng), frame) for _ in range(n)
+    ]
 
 
 @pytest.fixture(scope="module")
 def jacobian_and_error(panda):
     rng = np.random.default_rng(0)
-    J = panda.frame_jacobian(panda.random_configuration(rng), FLANGE, "local")
+    J = Kinematics(panda).frame_jacobian(panda.random_configuration(rng), FLANGE, "local")
     return J, rng.normal(size=6) * 0.05
 
 
@@ -129,7 +132,7 @@ def test_sdls_matches_buss_and_kim(panda):
     rng = np.random.default_rng(4)
     method = SelectivelyDampedLeastSquares(panda, IkSettings())
     for scale in (0.01, 0.5, 3.0):  # small errors: no clamp; large ones: clamped directions
-        J = panda.frame_jacobian(panda.random_configuration(rng), FLANGE, "local")
+        J = Kinematics(panda).frame_jacobian(panda.random_configuration(rng), FLANGE, "local")
         e = rng.normal(size=6) * scale
         np.testing.assert_allclose(method.step(J, e), _sdls_reference(J, e, np.pi / 4), atol=1e-10)
 
@@ -171,7 +174,10 @@ def test_every_method_solves_position_targets(panda, method):
         res = solver.solve(T.translation)
         assert res.solved and res.rotation_error == 0.0
         assert (
-            np.linalg.norm(panda.frame_placement(res.q, FLANGE).translation - T.translation) <= 1e-5
+            np.linalg.norm(
+                Kinematics(panda).frame_placement(res.q, FLANGE).translation - T.translation
+            )
+            <= 1e-5
         )
 
 
@@ -209,7 +215,7 @@ def test_restarts_solve_what_one_attempt_cannot(panda):
 def test_seed_near_the_solution_converges_in_a_few_iterations(panda):
     rng = np.random.default_rng(6)
     q_star = panda.random_configuration(rng)
-    T = panda.frame_placement(q_star, FLANGE)
+    T = Kinematics(panda).frame_placement(q_star, FLANGE)
     res = solve_ik(
         panda, T, FLANGE, q_seed=np.clip(q_star + 0.05, panda.lower, panda.upper), restarts=False
     )

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import numpy as np
+import pinocchio as pin
 import pytest
 
 from planner.errors import InvalidValue
@@ -13,10 +14,10 @@ from planner.kinematics.jacobian import (
     isotropy,
     manipulability,
     min_singular_value,
-    point_jacobian,
     sub_manipulator_manipulability,
     yoshikawa,
 )
+from planner.kinematics.kinematics import Kinematics
 from planner.model.dh import DhRow, DhTable, robot_from_dh
 from planner.model.robot import Robot
 
@@ -68,9 +69,9 @@ def test_geometric_jacobian_matches_pinocchio_and_finite_differences(robots, nam
     rng = np.random.default_rng(7)
     for _ in range(4):
         q = robot.random_configuration(rng)
-        J_notes = geometric_jacobian(robot, q, frame, reference)
-        J_pin = robot.frame_jacobian(q, frame, reference)
-        J_fd = finite_difference_jacobian(robot, q, frame, reference)
+        J_notes = geometric_jacobian(Kinematics(robot), q, frame, reference)
+        J_pin = Kinematics(robot).frame_jacobian(q, frame, reference)
+        J_fd = finite_difference_jacobian(Kinematics(robot), q, frame, reference)
         assert J_notes.shape == (6, robot.dof)
         np.testing.assert_allclose(J_notes, J_pin, atol=1e-12)
         np.testing.assert_allclose(J_notes, J_fd, atol=1e-7)
@@ -79,7 +80,7 @@ def test_geometric_jacobian_matches_pinocchio_and_finite_differences(robots, nam
 def test_prismatic_column_is_pure_translation(robots):
     robot, frame = robots["tiago"]
     q = robot.random_configuration(np.random.default_rng(1))
-    J = geometric_jacobian(robot, q, frame)
+    J = geometric_jacobian(Kinematics(robot), q, frame)
     torso = robot.joint_names.index("torso_lift_joint")
     np.testing.assert_allclose(J[3:, torso], 0.0)
     assert np.linalg.norm(J[:3, torso]) == pytest.approx(1.0)
@@ -87,7 +88,7 @@ def test_prismatic_column_is_pure_translation(robots):
 
 def test_joints_that_do_not_move_a_frame_give_zero_columns(robots):
     robot, _ = robots["panda"]
-    J = geometric_jacobian(robot, robot.neutral(), "panda_link3")
+    J = geometric_jacobian(Kinematics(robot), robot.neutral(), "panda_link3")
     np.testing.assert_allclose(J[:, 3:], 0.0)
     assert np.abs(J[:, :3]).max() > 0.1
 
@@ -99,16 +100,24 @@ def test_point_jacobian_matches_finite_differences(robots):
     joint = robot.model.getJointId("panda_joint5")
     offset = np.array([0.03, -0.05, 0.1])  # a point fixed in the joint's body
     T = robot.model.createData()
-    import pinocchio as pin
 
     def point(qq):
         pin.forwardKinematics(robot.model, T, qq)
         return T.oMi[joint].act(offset)
 
-    J = point_jacobian(robot, q, joint, point(q))
+    kin = Kinematics(robot)
+    kin.update(q)
+    J = kin.joint_point_jacobian(joint, point(q))
     h = 1e-6
-    J_fd = np.column_stack(
-        [(point(q + h * e) - point(q - h * e)) / (2 * h) for e in np.eye(robot.dof)]
+    J_fd = np.column_stack(  # perturbed on the manifold: right for continuous joints too
+        [
+            (
+                point(pin.integrate(robot.model, q, h * e))
+                - point(pin.integrate(robot.model, q, -h * e))
+            )
+            / (2 * h)
+            for e in np.eye(robot.dof)
+        ]
     )
     np.testing.assert_allclose(J, J_fd, atol=1e-8)
 
@@ -118,10 +127,10 @@ def test_manipulability_of_the_planar_2r_arm_is_l1_l2_sin_theta2():
     l1, l2 = 0.7, 0.4
     robot = robot_from_dh(DhTable((DhRow(a=l1), DhRow(a=l2)), "standard"), "planar2r")
     for theta2 in (0.3, 1.2, -2.0):
-        J = robot.frame_jacobian(np.array([0.4, theta2]), "tool")[:2]  # x, y rows
+        J = Kinematics(robot).frame_jacobian(np.array([0.4, theta2]), "tool")[:2]  # x, y rows
         assert yoshikawa(J) == pytest.approx(abs(l1 * l2 * np.sin(theta2)), rel=1e-12)
         assert sub_manipulator_manipulability(J) == pytest.approx(yoshikawa(J), rel=1e-12)
-    J = robot.frame_jacobian(np.array([0.4, 0.0]), "tool")[:2]  # stretched: singular
+    J = Kinematics(robot).frame_jacobian(np.array([0.4, 0.0]), "tool")[:2]  # stretched: singular
     assert yoshikawa(J) == pytest.approx(0.0, abs=1e-12)
     assert condition_number(J) > 1e12
     assert isotropy(J) == pytest.approx(0.0, abs=1e-12)
@@ -129,7 +138,9 @@ def test_manipulability_of_the_planar_2r_arm_is_l1_l2_sin_theta2():
 
 def test_manipulability_indices_agree_with_their_definitions(robots):
     robot, frame = robots["panda"]
-    J = robot.frame_jacobian(robot.random_configuration(np.random.default_rng(5)), frame)
+    J = Kinematics(robot).frame_jacobian(
+        robot.random_configuration(np.random.default_rng(5)), frame
+    )
     s = np.linalg.svd(J, compute_uv=False)
     m = manipulability(J)
     assert m.yoshikawa == pytest.approx(np.sqrt(np.linalg.det(J @ J.T)), rel=1e-9)
@@ -143,9 +154,9 @@ def test_manipulability_indices_agree_with_their_definitions(robots):
 def test_bad_inputs_raise(robots):
     robot, frame = robots["panda"]
     with pytest.raises(InvalidValue):
-        geometric_jacobian(robot, robot.neutral(), frame, "body")
+        geometric_jacobian(Kinematics(robot), robot.neutral(), frame, "body")
     with pytest.raises(InvalidValue):
-        finite_difference_jacobian(robot, robot.neutral(), frame, "body")
+        finite_difference_jacobian(Kinematics(robot), robot.neutral(), frame, "body")
     with pytest.raises(InvalidValue):
         yoshikawa(np.zeros((7, 6)))  # tall: not a manipulator Jacobian
 

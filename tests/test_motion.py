@@ -7,6 +7,7 @@ import pinocchio as pin
 import pytest
 
 from planner.collision import make_checker
+from planner.kinematics.kinematics import Kinematics
 from planner.model.spatial import pose_from_xyz_rpy
 from planner.planning.motion import (
     CertifiedSegmentValidator,
@@ -98,7 +99,7 @@ def thin_board_case():
     for angle in np.linspace(-0.3, 0.3, 61):
         qm = qa.copy()
         qm[0] = angle
-        tip = robot.frame_pose(qm, "panda_hand_tcp")[:3, 3]
+        tip = Kinematics(robot).frame_pose(qm, "panda_hand_tcp")[:3, 3]
         board = Obstacle("board", Box((0.3, 0.005, 0.02)), pose_from_xyz_rpy(tip, [0, 0, angle]))
         world = World((board,))
         chk = make_checker(robot, world)

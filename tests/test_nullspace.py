@@ -9,6 +9,8 @@ from planner.collision.distance import ClearanceQuery
 from planner.errors import InvalidValue
 from planner.kinematics.ik import IkSettings, IkSolver
 from planner.kinematics.jacobian import yoshikawa
+from planner.kinematics.kinematics import Kinematics
+from planner.kinematics.linalg import pseudo_inverse
 from planner.kinematics.nullspace import (
     ClearanceObjective,
     JointLimitObjective,
@@ -21,7 +23,6 @@ from planner.kinematics.nullspace import (
     limit_margin,
     null_space_ascent,
     null_space_projector,
-    pseudo_inverse,
     recursive_null_space_step,
     task_priority_step,
 )
@@ -40,7 +41,7 @@ def config(panda):
 
 def test_null_space_motion_does_not_move_the_task(panda, config):
     q, rng = config
-    J = panda.frame_jacobian(q, FLANGE)
+    J = Kinematics(panda).frame_jacobian(q, FLANGE)
     N = null_space_projector(J)
     h = rng.normal(size=7)
     assert np.linalg.norm(J @ N @ h) < 1e-12 * np.linalg.norm(h)
@@ -53,23 +54,27 @@ def test_null_space_motion_does_not_move_the_task(panda, config):
 
 def test_a_null_space_step_changes_the_pose_at_second_order_only(panda, config):
     q, rng = config
-    J = panda.frame_jacobian(q, FLANGE)
+    J = Kinematics(panda).frame_jacobian(q, FLANGE)
     n = null_space_projector(J) @ rng.normal(size=7)
     n /= np.linalg.norm(n)
-    p0 = panda.frame_pose(q, FLANGE)[:3, 3]
+    p0 = Kinematics(panda).frame_pose(q, FLANGE)[:3, 3]
     drift = [
-        np.linalg.norm(panda.frame_pose(q + a * n, FLANGE)[:3, 3] - p0) for a in (0.02, 0.01, 0.005)
+        np.linalg.norm(Kinematics(panda).frame_pose(q + a * n, FLANGE)[:3, 3] - p0)
+        for a in (0.02, 0.01, 0.005)
     ]
     ratios = [drift[0] / drift[1], drift[1] / drift[2]]
     np.testing.assert_allclose(ratios, 4.0, rtol=0.05)  # halving the step quarters the drift
     h = rng.normal(size=7)
     h /= np.linalg.norm(h)  # an unprojected step of the same size moves the pose at first order
-    assert np.linalg.norm(panda.frame_pose(q + 0.005 * h, FLANGE)[:3, 3] - p0) > 20 * drift[2]
+    assert (
+        np.linalg.norm(Kinematics(panda).frame_pose(q + 0.005 * h, FLANGE)[:3, 3] - p0)
+        > 20 * drift[2]
+    )
 
 
 def test_recursive_projection_is_the_notes_formula(panda, config):
     q, rng = config
-    J_full = panda.frame_jacobian(q, FLANGE)
+    J_full = Kinematics(panda).frame_jacobian(q, FLANGE)
     tasks = [
         Task(J_full[:3], rng.normal(size=3)),
         Task(J_full[3:5], rng.normal(size=2)),
@@ -86,7 +91,7 @@ def test_recursive_projection_is_the_notes_formula(panda, config):
 
 def test_task_priority_meets_every_compatible_task(panda, config):
     q, rng = config
-    J = panda.frame_jacobian(q, FLANGE)
+    J = Kinematics(panda).frame_jacobian(q, FLANGE)
     position, orientation = Task(J[:3], rng.normal(size=3)), Task(J[3:], rng.normal(size=3))
     posture = Task(np.eye(7), rng.normal(size=7))
     dq = task_priority_step([position, orientation, posture])
@@ -105,7 +110,7 @@ def test_task_priority_meets_every_compatible_task(panda, config):
 
 def test_big_task_vector_is_the_weighted_least_squares_step(panda, config):
     q, rng = config
-    J = panda.frame_jacobian(q, FLANGE)
+    J = Kinematics(panda).frame_jacobian(q, FLANGE)
     tasks = [
         Task(J[:3], rng.normal(size=3), precision=100.0),
         Task(np.eye(7), rng.normal(size=7), 0.1),
@@ -139,31 +144,31 @@ def test_liegeois_gradient_matches_finite_differences(panda, config):
 
 def test_joint_limit_margin_increases_by_self_motion(panda):
     q = np.array([panda.upper[0] - 0.05, 0.5, 0.3, -1.8, 0.4, 1.5, 0.2])  # joint 1 near its limit
-    T = panda.frame_placement(q, FLANGE)
+    T = Kinematics(panda).frame_placement(q, FLANGE)
     solver = IkSolver(panda, FLANGE, IkSettings(tolerance=1e-6))
     res = null_space_ascent(solver, T, q, JointLimitObjective(panda))
     assert res.value_after > res.value_before
     assert limit_margin(panda, res.q) > limit_margin(panda, q) + 0.05
     assert res.error <= 1e-6 and panda.within_limits(res.q)
-    M = panda.frame_pose(res.q, FLANGE)
+    M = Kinematics(panda).frame_pose(res.q, FLANGE)
     np.testing.assert_allclose(M, T.homogeneous, atol=1e-5)
 
 
 def test_manipulability_increases_by_self_motion(panda):
     q = np.array([0.3, 0.2, 0.5, -0.4, 0.2, 0.8, 0.1])  # nearly stretched: low manipulability
-    T = panda.frame_placement(q, FLANGE)
+    T = Kinematics(panda).frame_placement(q, FLANGE)
     solver = IkSolver(panda, FLANGE)
     obj = ManipulabilityObjective(panda, FLANGE)
     res = null_space_ascent(solver, T, q, obj, NullSpaceSettings(steps=30))
-    before = yoshikawa(panda.frame_jacobian(q, FLANGE))
-    after = yoshikawa(panda.frame_jacobian(res.q, FLANGE))
+    before = yoshikawa(Kinematics(panda).frame_jacobian(q, FLANGE))
+    after = yoshikawa(Kinematics(panda).frame_jacobian(res.q, FLANGE))
     assert after > 1.05 * before and res.error <= 1e-5
 
 
 @pytest.fixture(scope="module")
 def near_ball(panda):
     q = np.array([0.0, 0.3, 0.0, -1.8, 0.0, 2.0, 0.8])
-    p = panda.frame_pose(q, "panda_link4")[:3, 3]
+    p = Kinematics(panda).frame_pose(q, "panda_link4")[:3, 3]
     # a ball: the closest point of a convex hull to it is unique, so the distance is smooth
     ball = Obstacle("ball", Sphere(0.05), pose_from_xyz_rpy(p + [0.0, 0.2, 0.0], [0, 0, 0]))
     return q, World((ball,))
@@ -190,7 +195,7 @@ def test_clearance_gradient_matches_finite_differences(panda, near_ball):
 
 def test_obstacle_clearance_increases_by_self_motion(panda, near_ball):
     q, world = near_ball
-    T = panda.frame_placement(q, FLANGE)
+    T = Kinematics(panda).frame_placement(q, FLANGE)
     query = ClearanceQuery(panda, world)
     solver = IkSolver(panda, FLANGE)
     res = null_space_ascent(solver, T, q, ClearanceObjective(panda, query))

@@ -16,6 +16,7 @@ from planner.errors import (
     UnknownKey,
 )
 from planner.io.scene import load_scene
+from planner.kinematics.kinematics import Kinematics
 from planner.model.spatial import pose_from_xyz_rpy
 from planner.planning import plan
 from planner.planning.planners import PLANNERS, RRTConnectSettings, settings_from_mapping
@@ -103,7 +104,7 @@ def test_planner_settings_are_typed():
 
 def test_start_in_collision_names_the_pair(panda):
     problem = _easy_problem(panda)
-    hand = panda.frame_pose(problem.start, "panda_hand")[:3, 3]
+    hand = Kinematics(panda).frame_pose(problem.start, "panda_hand")[:3, 3]
     block = Obstacle("block", Box((0.1, 0.1, 0.1)), pose_from_xyz_rpy(hand, [0, 0, 0]))
     bad = Problem(panda, World(problem.world.obstacles + (block,)), problem.start, problem.goal.q)
     with pytest.raises(StateInCollision, match=r"start is in collision: .*block"):

@@ -18,6 +18,7 @@ from planner.errors import (
     RobotNotFound,
     SceneFileError,
 )
+from planner.kinematics.kinematics import Kinematics
 from planner.model.robot import Robot, erd_robot_names
 from tests.conftest import MBM, needs_mbm
 
@@ -72,8 +73,8 @@ def test_locked_values_move_the_locked_links():
         "panda", locked={"panda_finger_joint1": 0.0, "panda_finger_joint2": 0.0}
     )
     q = open_.neutral()
-    a = open_.frame_pose(q, "panda_leftfinger")[:3, 3]
-    b = closed.frame_pose(q, "panda_leftfinger")[:3, 3]
+    a = Kinematics(open_).frame_pose(q, "panda_leftfinger")[:3, 3]
+    b = Kinematics(closed).frame_pose(q, "panda_leftfinger")[:3, 3]
     assert np.linalg.norm(a - b) == pytest.approx(0.04, abs=1e-9)
 
 
@@ -125,11 +126,11 @@ def test_malformed_urdf(tmp_path):
 
 def test_frame_jacobian_matches_finite_differences(panda, rng):
     q = panda.random_configuration(rng)
-    J = panda.frame_jacobian(q, "panda_hand", "local_world_aligned")
+    J = Kinematics(panda).frame_jacobian(q, "panda_hand", "local_world_aligned")
     eps = 1e-6
     for i in range(panda.dof):
         dq = np.zeros(panda.dof)
         dq[i] = eps
-        p1 = panda.frame_pose(q + dq, "panda_hand")[:3, 3]
-        p0 = panda.frame_pose(q - dq, "panda_hand")[:3, 3]
+        p1 = Kinematics(panda).frame_pose(q + dq, "panda_hand")[:3, 3]
+        p0 = Kinematics(panda).frame_pose(q - dq, "panda_hand")[:3, 3]
         assert np.allclose((p1 - p0) / (2 * eps), J[:3, i], atol=1e-6)

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from planner.kinematics.kinematics import Kinematics
 from planner.model.spatial import pose_from_xyz_rpy
 from planner.planning.verify import recheck_path
 from planner.world.shapes import Box
@@ -16,7 +17,7 @@ def test_recheck_finds_a_collision_between_two_free_waypoints(panda):
     qb[0] = 0.6
     mid = qa.copy()
     mid[0] = 0.0
-    hand = panda.frame_pose(mid, "panda_hand")[:3, 3]
+    hand = Kinematics(panda).frame_pose(mid, "panda_hand")[:3, 3]
     wall = World((Obstacle("wall", Box((0.3, 0.01, 0.3)), pose_from_xyz_rpy(hand, [0, 0, 0])),))
     for backend in ("python-fcl", "coal"):
         check = recheck_path(panda, wall, np.array([qa, qb]), step=0.005, backend=backend)

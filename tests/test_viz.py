@@ -17,6 +17,7 @@ import umsgpack
 
 from planner.cli import main
 from planner.errors import ResultFileError, ResultsDatabaseError, RunNotFound
+from planner.kinematics.kinematics import Kinematics
 from planner.viz import viewer as viz
 from planner.world.world import World
 from tests.conftest import SCENES
@@ -123,7 +124,7 @@ def test_pose_goals_constraint_frames_and_ik_families_are_drawn(planned):
     stack = pytest.importorskip("planner.constraints.stack")
     spec, result = planned
     robot, q_goal = spec.robot, result.path[-1]
-    T_goal = robot.frame_pose(q_goal, "panda_hand")
+    T_goal = Kinematics(robot).frame_pose(q_goal, "panda_hand")
     bounds = np.array([[-0.05, 0.05], [-0.1, 0.1], [0.0, 0.0], [0, 0], [0, 0], [-np.pi, np.pi]])
     T_w = np.eye(4)
     T_w[:3, 3] = [0.7, 0.0, 0.6]

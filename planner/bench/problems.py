@@ -19,6 +19,7 @@ from typing import Any
 
 from planner.bench.spec import ExperimentSpec, ProblemSource, RobotRef
 from planner.errors import GoalKindUnavailable, InvalidValue
+from planner.kinematics.kinematics import Kinematics
 from planner.planning.problem import JointGoal, Problem
 
 _SCENE_FILE = re.compile(r"scene(\d+)\.ya?ml$")
@@ -163,7 +164,8 @@ def pose_goal_hook() -> Callable[[Problem], Any]:
 
     def tip_pose_goal(problem: Problem) -> Any:
         robot = problem.robot
-        return pose_goal(robot.tip_frame, robot.frame_pose(problem.goal.q, robot.tip_frame))
+        T = Kinematics(robot).frame_pose(problem.goal.q, robot.tip_frame)
+        return pose_goal(robot.tip_frame, T)
 
     return tip_pose_goal
 

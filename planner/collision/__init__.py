@@ -21,7 +21,11 @@ def backend(name: str | Backend) -> Backend:
 
 
 def make_checker(
-    robot: Robot, world: World, backend_name: str | Backend = Backend.COAL, *, convex_hulls: bool = False
+    robot: Robot,
+    world: World,
+    backend_name: str | Backend = Backend.COAL,
+    *,
+    convex_hulls: bool = False,
 ) -> CollisionChecker:
     """A collision checker of the named backend ('coal' or 'python-fcl')."""
     if backend(backend_name) is Backend.COAL:

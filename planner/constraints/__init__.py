@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 from planner.constraints.axis import AxisConstraint
-from planner.constraints.base import Constraint, Kinematics
+from planner.constraints.base import Constraint
 from planner.constraints.function import FunctionConstraint
 from planner.constraints.line import LineConstraint
 from planner.constraints.orientation import OrientationConstraint
@@ -13,6 +13,7 @@ from planner.constraints.regions import BallRegion, BoxRegion, Equality, Region
 from planner.constraints.relative_pose import RelativePoseConstraint
 from planner.constraints.stack import StackedConstraint
 from planner.constraints.tsr import TsrConstraint
+from planner.kinematics.kinematics import Kinematics
 
 __all__ = [
     "AxisConstraint",

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from planner.constraints.base import Kinematics
+from planner.kinematics.kinematics import Kinematics
 
 
 def frame_point(kin: Kinematics, frame_id: int, offset: np.ndarray) -> np.ndarray:

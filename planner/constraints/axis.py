@@ -6,9 +6,10 @@ import math
 
 import numpy as np
 
-from planner.constraints.base import Constraint, Kinematics, perpendicular_basis, unit
+from planner.constraints.base import Constraint, perpendicular_basis, unit
 from planner.constraints.regions import BallRegion, Equality
 from planner.errors import InvalidValue
+from planner.kinematics.kinematics import Kinematics
 from planner.model.robot import Robot
 from planner.model.spatial import skew
 
@@ -91,4 +92,4 @@ class AxisConstraint(Constraint):
         z = kin.placement(self.frame_id).rotation.dot(self.axis)
         f, df = self._f(float(self.direction.dot(z)))
         rows = f * self._K.dot(z).reshape(2, 3) + np.outer(df * self._P.dot(z), self._Kd.dot(z))
-        return rows.dot(kin.frame_jacobian(self.frame_id)[3:])
+        return rows.dot(kin.jacobian(self.frame_id)[3:])

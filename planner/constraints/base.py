@@ -13,60 +13,11 @@ from __future__ import annotations
 from abc import ABC, abstractmethod
 
 import numpy as np
-import pinocchio as pin
 
 from planner.constraints.regions import Region
 from planner.errors import InvalidValue
+from planner.kinematics.kinematics import Kinematics
 from planner.model.robot import Robot
-from planner.model.spatial import skew
-
-_LWA = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
-
-
-class Kinematics:
-    """Frame placements (and joint Jacobians, on demand) of the last configuration asked for.
-
-    Owns its own `pinocchio.Data`, so it never disturbs `robot.data`.
-    """
-
-    def __init__(self, robot: Robot):
-        self.robot = robot
-        self.model = robot.model
-        self.data = robot.model.createData()
-        self._q = np.full(robot.dof, np.nan)
-        self._q_pin = robot.q_pin
-
-    def update(self, q: np.ndarray) -> None:
-        """Run FK and the joint Jacobians for `q`, unless `q` is the configuration of last time.
-
-        The Jacobians cost ~0.4 us more than FK alone, far less than a second pass: an
-        error and a Jacobian at one q (a Newton step) share this one call.
-        """
-        if (q == self._q).all():
-            return
-        pin.computeJointJacobians(self.model, self.data, self._q_pin(q))
-        pin.updateFramePlacements(self.model, self.data)
-        self._q[:] = q
-
-    @property
-    def q(self) -> np.ndarray:
-        """The configuration (dof,) of the last update."""
-        return self._q
-
-    def placement(self, frame_id: int) -> pin.SE3:
-        """T_world_frame of the last configuration (a reference into the data: do not keep)."""
-        return self.data.oMf[frame_id]
-
-    def frame_jacobian(self, frame_id: int) -> np.ndarray:
-        """(6, nv) Jacobian [v; w] of the frame origin, world axes."""
-        return pin.getFrameJacobian(self.model, self.data, frame_id, _LWA)
-
-    def point_jacobian(self, frame_id: int, point_world: np.ndarray) -> np.ndarray:
-        """(3, nv) Jacobian of a point fixed to the frame, given in world coordinates."""
-        J = self.frame_jacobian(frame_id)
-        r = point_world - self.data.oMf[frame_id].translation
-        # v_point = v_origin + w x r = v_origin - r x w
-        return J[:3] - skew(r) @ J[3:]
 
 
 def cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:

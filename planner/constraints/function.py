@@ -6,9 +6,10 @@ from collections.abc import Callable
 
 import numpy as np
 
-from planner.constraints.base import Constraint, Kinematics
+from planner.constraints.base import Constraint
 from planner.constraints.regions import Equality, Region
 from planner.errors import InvalidValue
+from planner.kinematics.kinematics import Kinematics
 from planner.model.robot import Robot
 
 

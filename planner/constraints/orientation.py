@@ -7,9 +7,10 @@ from collections.abc import Sequence
 import numpy as np
 import pinocchio as pin
 
-from planner.constraints.base import Constraint, Kinematics, rotation_matrix
+from planner.constraints.base import Constraint, rotation_matrix
 from planner.constraints.regions import BoxRegion, Equality
 from planner.errors import InvalidValue
+from planner.kinematics.kinematics import Kinematics
 from planner.model.robot import Robot
 
 PARAMETERIZATIONS = ("rotation_vector", "xyz_euler")
@@ -103,7 +104,7 @@ class OrientationConstraint(Constraint):
         """(3, nv)."""
         R = kin.placement(self.frame_id).rotation
         R_err = self.R_target.T @ R
-        Jw_local = R.T @ kin.frame_jacobian(self.frame_id)[3:]
+        Jw_local = R.T @ kin.jacobian(self.frame_id)[3:]
         if self.parameterization == "rotation_vector":
             return (pin.Jlog3(R_err) @ Jw_local)[self.rows]
         return (xyz_euler_rate_inverse(xyz_euler(R_err)) @ Jw_local)[self.rows]

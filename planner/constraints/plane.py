@@ -5,8 +5,9 @@ from __future__ import annotations
 import numpy as np
 
 from planner.constraints._point import frame_point, frame_point_jacobian
-from planner.constraints.base import Constraint, Kinematics, unit, vector3
+from planner.constraints.base import Constraint, unit, vector3
 from planner.constraints.regions import BoxRegion, Equality
+from planner.kinematics.kinematics import Kinematics
 from planner.model.robot import Robot
 
 

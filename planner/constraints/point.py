@@ -5,9 +5,10 @@ from __future__ import annotations
 import numpy as np
 
 from planner.constraints._point import frame_point, frame_point_jacobian
-from planner.constraints.base import Constraint, Kinematics, rotation_matrix, vector3
+from planner.constraints.base import Constraint, rotation_matrix, vector3
 from planner.constraints.regions import BallRegion, BoxRegion, Equality, Region
 from planner.errors import InvalidValue
+from planner.kinematics.kinematics import Kinematics
 from planner.model.robot import Robot
 
 

@@ -7,14 +7,12 @@ from collections.abc import Sequence
 import numpy as np
 import pinocchio as pin
 
-from planner.constraints.base import Constraint, Kinematics, transform
+from planner.constraints.base import Constraint, transform
 from planner.constraints.regions import BoxRegion, Equality
 from planner.errors import InvalidValue
+from planner.kinematics.kinematics import Kinematics
 from planner.model.robot import Robot
-
-
-def _se3(T: np.ndarray) -> pin.SE3:
-    return pin.SE3(T[:3, :3].copy(), T[:3, 3].copy())
+from planner.model.spatial import se3
 
 
 class RelativePoseConstraint(Constraint):
@@ -45,7 +43,7 @@ class RelativePoseConstraint(Constraint):
         self.frame_b = self._frame(frame_b)
         if self.frame_a == self.frame_b:
             raise InvalidValue(self.name, "frame_a and frame_b must differ")
-        self.T_target = _se3(transform(T_a_b, f"{self.name} T_a_b"))
+        self.T_target = se3(transform(T_a_b, f"{self.name} T_a_b"))
         self._T_target_inv = self.T_target.inverse()
         tol = np.asarray(tolerances, dtype=float).reshape(-1)
         if tol.shape != (6,) or np.any(tol < 0):
@@ -58,8 +56,9 @@ class RelativePoseConstraint(Constraint):
         cls, robot: Robot, q: np.ndarray, frame_a: str | int, frame_b: str | int, **kwargs
     ) -> RelativePoseConstraint:
         """The constraint that keeps the relative pose the two frames have at configuration q."""
-        Ta = robot.frame_pose(q, frame_a)
-        Tb = robot.frame_pose(q, frame_b)
+        kin = Kinematics(robot)
+        Ta = kin.frame_pose(q, frame_a)
+        Tb = kin.frame_pose(q, frame_b)
         return cls(robot, frame_a, frame_b, np.linalg.inv(Ta) @ Tb, **kwargs)
 
     def __repr__(self) -> str:
@@ -88,6 +87,6 @@ class RelativePoseConstraint(Constraint):
 
 def _local(kin: Kinematics, fid: int) -> np.ndarray:
     """Frame Jacobian in the frame's own axes (6, nv)."""
-    J = kin.frame_jacobian(fid)
+    J = kin.jacobian(fid)
     R = kin.placement(fid).rotation
     return np.vstack([R.T @ J[:3], R.T @ J[3:]])

@@ -6,9 +6,10 @@ import numpy as np
 import pinocchio as pin
 
 from planner.constraints._point import frame_point, frame_point_jacobian
-from planner.constraints.base import Constraint, Kinematics, transform
+from planner.constraints.base import Constraint, transform
 from planner.constraints.regions import BoxRegion, Equality
 from planner.errors import InvalidValue
+from planner.kinematics.kinematics import Kinematics
 from planner.model.robot import Robot
 
 _WORLD = pin.ReferenceFrame.WORLD
@@ -84,7 +85,7 @@ class TsrConstraint(Constraint):
         """(dim, nv)."""
         _, R = self.displacement(kin)
         Jp = self._R_0w.T @ frame_point_jacobian(kin, self.frame_id, self._offset)
-        Jw = self._R_0w.T @ kin.frame_jacobian(self.frame_id)[3:]
+        Jw = self._R_0w.T @ kin.jacobian(self.frame_id)[3:]
         rpy = pin.rpy.matrixToRpy(R)
         Jr = pin.rpy.computeRpyJacobianInverse(rpy, _WORLD) @ Jw
         return np.vstack([Jp, Jr])[self.rows]

@@ -245,5 +245,7 @@ def constraints_from_spec(robot: Robot, spec: Any) -> ConstraintSpec:
         )
     if not isinstance(items, list) or not items:
         raise InvalidValue("constraints", "expected a non-empty list of constraints")
-    constraints = tuple(constraint_from_spec(robot, d, f"constraints[{i}]") for i, d in enumerate(items))
+    constraints = tuple(
+        constraint_from_spec(robot, d, f"constraints[{i}]") for i, d in enumerate(items)
+    )
     return ConstraintSpec(constraints, settings)

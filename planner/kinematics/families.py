@@ -37,6 +37,7 @@ import numpy as np
 
 from planner.errors import InvalidValue
 from planner.kinematics.ik import IkSettings, IkSolver, as_target
+from planner.kinematics.linalg import newton_correction
 from planner.kinematics.nullspace import (
     ClearanceObjective,
     JointLimitObjective,
@@ -155,18 +156,17 @@ class FamilySampler:
     # -- self-motion ---------------------------------------------------------------------
 
     def _correct(self, q: np.ndarray, T) -> np.ndarray | None:
-        """Newton steps back onto the target; None if they do not converge."""
-        tol2 = self.solver.settings.tolerance**2
-        for _ in range(8):
-            e = self.solver.error(q, T)
-            if e @ e < tol2:
-                return q
-            J = self.robot.frame_jacobian(q, self.frame_id, "local")[self.rows]
-            try:
-                q = q + J.T @ np.linalg.solve(J @ J.T, e)
-            except np.linalg.LinAlgError:  # exactly singular: this way is blocked
-                return None
-        return None
+        """Newton steps back onto the target (the solver's); None if they do not converge."""
+        x = np.array(q, dtype=float)
+        ok = newton_correction(
+            x,
+            lambda y: -self.solver.error(y, T),
+            self.solver.jacobian,
+            tolerance=self.solver.settings.tolerance,
+            max_iterations=8,
+            stall=None,
+        )
+        return x if ok else None
 
     def _within(self, q: np.ndarray) -> bool:
         return self.robot.within_limits(q, tol=0.0)
@@ -192,7 +192,7 @@ class FamilySampler:
             t_prev = None
             end = "length"
             for k in range(s.max_trace_points):
-                J = self.robot.frame_jacobian(q, self.frame_id, "local")[self.rows]
+                J = self.solver.jacobian(q)
                 _, S, Vt = np.linalg.svd(J)
                 if S[-1] < s.min_singular_value:
                     end = "singular"
@@ -232,7 +232,7 @@ class FamilySampler:
             dist = np.linalg.norm(d)
             if dist < s.join_distance:
                 return True
-            J = self.robot.frame_jacobian(q, self.frame_id, "local")[self.rows]
+            J = self.solver.jacobian(q)
             _, S, Vt = np.linalg.svd(J)
             if S[-1] < s.min_singular_value:
                 return False

@@ -28,7 +28,7 @@ from __future__ import annotations
 
 import time
 from abc import ABC, abstractmethod
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from typing import ClassVar
 
 import eigenpy  # Pinocchio's linear algebra bindings: a 6x6 eigen-solve in ~4 us, numpy's ~10 us
@@ -36,8 +36,11 @@ import numpy as np
 import pinocchio as pin
 
 from planner.errors import IkMethodNotFound, InvalidValue
+from planner.kinematics.kinematics import Kinematics
+from planner.kinematics.linalg import newton_correction
 from planner.model.robot import Robot
 
+_LOCAL = pin.ReferenceFrame.LOCAL
 _EIGEN_OPTIONS = eigenpy.DecompositionOptions.ComputeEigenvectors
 _SUCCESS = eigenpy.ComputationInfo.Success
 
@@ -306,12 +309,30 @@ def as_target(target, *, position_only: bool) -> pin.SE3:
     return pin.SE3(R.copy(), a[:3, 3].copy())
 
 
+@dataclass
+class _Search:
+    """The state of one `IkSolver.solve` call: the iterate, the best so far, the counters."""
+
+    q: np.ndarray  # never changed in place: a reference is enough
+    best_q: np.ndarray
+    best_e2: float = np.inf
+    attempt_best: float = np.inf
+    limited: bool = False  # some joint was stopped at a limit by the last step
+    free: np.ndarray | None = None  # joints not held at a limit, while `limited`
+    iterations: int = 0
+    restarts: int = 0
+    k: int = 0  # iterations of this attempt
+    since: int = 0  # iterations since the last 10 % drop of |e|
+    solved: bool = False
+
+
 class IkSolver:
     """Solves IK for one frame of one robot; preallocates what the inner loop needs.
 
     `solve(target, q_seed)` runs the method named in the settings from `q_seed`
     (default: the middle of the joint ranges), then random restarts while the time
     budget lasts. The restart sampler is seeded once per solver (`settings.seed`).
+    The solver owns its `Kinematics` (its own Pinocchio data).
     """
 
     def __init__(
@@ -324,8 +345,8 @@ class IkSolver:
         self.frame = robot.model.frames[self.frame_id].name
         self.method = make_method(self.settings.method, robot, self.settings)
         self.rng = np.random.default_rng(self.settings.seed)
-        self._model = robot.model
-        self._data = robot.model.createData()
+        self.kin = Kinematics(robot)
+        self.rows = slice(0, 3) if self.settings.position_only else slice(0, 6)
         self._lower = robot.lower.copy()
         self._upper = robot.upper.copy()
         self._neutral = robot.neutral()
@@ -342,7 +363,8 @@ class IkSolver:
         if n == 1:
             return robot.random_configuration(rng)
         candidates = rng.uniform(robot.sampling_lower, robot.sampling_upper, (n, robot.dof))
-        model, data, fid = self._model, self._data, self.frame_id
+        model, data, fid = self.kin.model, self.kin.data, self.frame_id
+        self.kin.invalidate()
         best, best_e2 = 0, np.inf
         for i in range(n):
             pin.forwardKinematics(model, data, robot.q_pin(candidates[i]))
@@ -359,11 +381,35 @@ class IkSolver:
 
     def error(self, q: np.ndarray, target: pin.SE3) -> np.ndarray:
         """The error vector e(q) (6,) or (3,) this solver drives to zero."""
-        pin.framesForwardKinematics(self._model, self._data, self.robot.q_pin(q))
-        M = self._data.oMf[self.frame_id]
+        self.kin.update(q)
+        M = self.kin.placement(self.frame_id)
         if self.settings.position_only:
             return M.actInv(target.translation)
         return pin.log6(M.actInv(target)).vector
+
+    def jacobian(self, q: np.ndarray) -> np.ndarray:
+        """The task Jacobian (6 or 3, dof) of `error`: the frame's local Jacobian rows."""
+        self.kin.update(q)
+        return self.kin.jacobian(self.frame_id, _LOCAL)[self.rows]
+
+    def correct(self, q: np.ndarray, target: pin.SE3, iterations: int) -> np.ndarray | None:
+        """Newton steps from q back onto the target (`linalg.newton_correction`), in limits.
+
+        Returns the corrected configuration, or None if the error does not fall below the
+        tolerance within `iterations` steps.
+        """
+        x = np.array(q, dtype=float)
+        ok = newton_correction(
+            x,
+            lambda y: -self.error(y, target),
+            self.jacobian,
+            tolerance=self.settings.tolerance,
+            max_iterations=iterations,
+            lower=self._lower,
+            upper=self._upper,
+            stall=None,
+        )
+        return x if ok else None
 
     def solve(
         self, target, q_seed: np.ndarray | None = None, *, rng: np.random.Generator | None = None
@@ -373,106 +419,110 @@ class IkSolver:
         t0 = time.perf_counter()
         deadline = t0 + s.time_budget
         T = as_target(target, position_only=s.position_only)
-        p_target = T.translation
         rng = self.rng if rng is None else rng
         if q_seed is None:
             q = self._neutral
         else:
             q = np.clip(self.robot.as_configuration(q_seed, "IK seed"), self._lower, self._upper)
-        model, data, fid = self._model, self._data, self.frame_id
-        lo, hi, q_pin = self._lower, self._upper, self.robot.q_pin
-        step, max_step, position_only = self.method.step, s.max_step, s.position_only
-        tol2 = s.tolerance**2
+        search = _Search(q=q, best_q=q)
         budget = s.iteration_budget if s.iteration_budget is not None else 1 << 62
-        local = pin.ReferenceFrame.LOCAL
-        log6, compute, place, jacobian = (
-            pin.log6,
-            pin.computeJointJacobians,
-            pin.updateFramePlacement,
-            pin.getFrameJacobian,
-        )
-        best_q, best_e2 = q, np.inf  # q is never changed in place: a reference is enough
-        limited = False  # some joint was stopped at a limit by the last step
-        iterations = restarts = k = since = 0
-        attempt_best = np.inf
-        solved = False
+        tol2 = s.tolerance**2
         while True:
-            compute(model, data, q_pin(q))
-            M = place(model, data, fid)
-            if position_only:
-                e = M.actInv(p_target)
-            else:
-                e = log6(M.actInv(T)).vector
+            e = self._evaluate(search, T)
             e2 = e.dot(e)
-            iterations += 1
-            k += 1
-            if e2 < best_e2:
-                best_q, best_e2 = q, e2
             if e2 < tol2:
-                solved = True
+                search.solved = True
                 break
-            if e2 < 0.81 * attempt_best:
-                attempt_best, since = e2, 0
-            else:
-                since += 1
-            if k > s.max_iterations or since >= s.stall_iterations:
-                if not s.restarts or time.perf_counter() > deadline or iterations >= budget:
+            if search.k > s.max_iterations or search.since >= s.stall_iterations:
+                stop = time.perf_counter() > deadline or search.iterations >= budget
+                if not s.restarts or stop:
                     break
-                q = self._restart_seed(rng, T)
-                limited = False
-                k = since = 0
-                attempt_best = np.inf
-                restarts += 1
+                self._restart(search, rng, T)
                 continue
-            if iterations >= budget or time.perf_counter() > deadline:
+            if search.iterations >= budget or time.perf_counter() > deadline:
                 break
-            J = jacobian(model, data, fid, local)
-            if position_only:
-                J = J[:3]
-            if limited:
-                # joints resting on a limit that the error pulls outward stay there (active set)
-                g = J.T.dot(e)  # -grad |e|^2 / 2: the direction that reduces the error
-                held = np.subtract(q >= hi, q <= lo, dtype=float) * g > 0.0  # pulled outward
-                if held.any():
-                    free = ~held
-                    dq = step(J * free, e)
-                else:
-                    limited = False
-                    dq = step(J, e)
+            search.q = self._step(search, e)
+        return self._result(search, T, time.perf_counter() - t0)
+
+    def _evaluate(self, search: _Search, T: pin.SE3) -> np.ndarray:
+        """FK and Jacobians at the iterate; the error; the bookkeeping of best and stall."""
+        kin, fid = self.kin, self.frame_id
+        kin.invalidate()  # the hot loop writes the data itself (one frame placement, not all)
+        pin.computeJointJacobians(kin.model, kin.data, self.robot.q_pin(search.q))
+        M = pin.updateFramePlacement(kin.model, kin.data, fid)
+        e = M.actInv(T.translation) if self.settings.position_only else pin.log6(M.actInv(T)).vector
+        e2 = e.dot(e)
+        search.iterations += 1
+        search.k += 1
+        if e2 < search.best_e2:
+            search.best_q, search.best_e2 = search.q, e2
+        if e2 < 0.81 * search.attempt_best:
+            search.attempt_best, search.since = e2, 0
+        else:
+            search.since += 1
+        return e
+
+    def _restart(self, search: _Search, rng: np.random.Generator, T: pin.SE3) -> None:
+        """A new attempt from the best of a few random configurations."""
+        search.q = self._restart_seed(rng, T)
+        search.limited = False
+        search.k = search.since = 0
+        search.attempt_best = np.inf
+        search.restarts += 1
+
+    def _step(self, search: _Search, e: np.ndarray) -> np.ndarray:
+        """The next iterate: the method's step, capped, with joint limits by an active set."""
+        q, lo, hi = search.q, self._lower, self._upper
+        step, max_step = self.method.step, self.settings.max_step
+        J = pin.getFrameJacobian(self.kin.model, self.kin.data, self.frame_id, _LOCAL)
+        if self.settings.position_only:
+            J = J[:3]
+        free = search.free
+        if search.limited:
+            # joints resting on a limit that the error pulls outward stay there (active set)
+            g = J.T.dot(e)  # -grad |e|^2 / 2: the direction that reduces the error
+            held = np.subtract(q >= hi, q <= lo, dtype=float) * g > 0.0  # pulled outward
+            if held.any():
+                free = ~held
+                dq = step(J * free, e)
             else:
+                search.limited = False
                 dq = step(J, e)
+        else:
+            dq = step(J, e)
+        peak = np.abs(dq).max()
+        if peak > max_step:
+            dq *= max_step / peak
+        qn = q + dq
+        out = (qn < lo) | (qn > hi)
+        if out.any():
+            # the joints this step pushes past a limit stop there; the others take the rest
+            np.minimum(np.maximum(qn, lo, out=qn), hi, out=qn)
+            fixed = (qn - q) * out
+            free = ~out if not search.limited else ~out & free
+            dq = step(J * free, e - J.dot(fixed))
             peak = np.abs(dq).max()
             if peak > max_step:
                 dq *= max_step / peak
-            qn = q + dq
-            out = (qn < lo) | (qn > hi)
-            if out.any():
-                # the joints this step pushes past a limit stop there; the others take the rest
-                np.minimum(np.maximum(qn, lo, out=qn), hi, out=qn)
-                fixed = (qn - q) * out
-                free = ~out if not limited else ~out & free
-                dq = step(J * free, e - J.dot(fixed))
-                peak = np.abs(dq).max()
-                if peak > max_step:
-                    dq *= max_step / peak
-                qn = q + fixed + dq * free
-                np.minimum(np.maximum(qn, lo, out=qn), hi, out=qn)
-                limited = True
-            q = qn
-        q_out = self.robot.wrap(best_q).copy()
+            qn = q + fixed + dq * free
+            np.minimum(np.maximum(qn, lo, out=qn), hi, out=qn)
+            search.limited = True
+        search.free = free
+        return qn
+
+    def _result(self, search: _Search, T: pin.SE3, elapsed: float) -> IkResult:
+        q_out = self.robot.wrap(search.best_q).copy()
         e = self.error(q_out, T)
-        pos = float(np.linalg.norm(e[:3]))
-        rot = 0.0 if position_only else float(np.linalg.norm(e[3:]))
         return IkResult(
             q=q_out,
-            solved=solved,
-            error=float(np.sqrt(best_e2)),
-            iterations=iterations,
-            restarts=restarts,
-            time=time.perf_counter() - t0,
-            method=s.method,
-            position_error=pos,
-            rotation_error=rot,
+            solved=search.solved,
+            error=float(np.sqrt(search.best_e2)),
+            iterations=search.iterations,
+            restarts=search.restarts,
+            time=elapsed,
+            method=self.settings.method,
+            position_error=float(np.linalg.norm(e[:3])),
+            rotation_error=0.0 if self.settings.position_only else float(np.linalg.norm(e[3:])),
         )
 
 
@@ -488,8 +538,6 @@ def solve_ik(
 
     Keyword overrides replace fields of `settings` (e.g. `tolerance=1e-6`).
     """
-    from dataclasses import replace
-
     settings = replace(settings or IkSettings(), **overrides) if overrides else settings
     return IkSolver(robot, frame, settings).solve(target, q_seed)
 

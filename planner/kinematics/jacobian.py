@@ -1,6 +1,6 @@
 """The notes' geometric Jacobian, point Jacobians, finite differences and manipulability indices.
 
-Pinocchio computes frame Jacobians (`Robot.frame_jacobian`); `geometric_jacobian` builds
+Pinocchio computes frame Jacobians (`Kinematics.frame_jacobian`); `geometric_jacobian` builds
 the same matrix column by column from the joint axes, as the notes do: for a revolute
 joint `[z_i x (p_e - p_i); z_i]`, for a prismatic one `[z_i; 0]`, with `z_i` the joint
 axis and `p_i` a point on it, both in world coordinates (RBE 550 notes, "Computing the
@@ -17,27 +17,18 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 from itertools import combinations
-from typing import Literal
 
 import numpy as np
 import pinocchio as pin
 
 from planner.errors import InvalidValue
-from planner.model.robot import Robot
-
-Reference = Literal["world", "local", "local_world_aligned"]
-_REFERENCES = ("world", "local", "local_world_aligned")
+from planner.kinematics.kinematics import Kinematics, Reference, reference_frame
 
 _AXES = {
     "X": np.array([1.0, 0.0, 0.0]),
     "Y": np.array([0.0, 1.0, 0.0]),
     "Z": np.array([0.0, 0.0, 1.0]),
 }
-
-
-def _check_reference(reference: str) -> None:
-    if reference not in _REFERENCES:
-        raise InvalidValue("reference", f"'{reference}' is not one of {', '.join(_REFERENCES)}")
 
 
 def joint_axis(joint_model) -> np.ndarray:
@@ -62,19 +53,19 @@ def _express(J_aligned: np.ndarray, oMf: pin.SE3, reference: str) -> np.ndarray:
 
 
 def geometric_jacobian(
-    robot: Robot, q: np.ndarray, frame: str | int, reference: Reference = "local_world_aligned"
+    kin: Kinematics, q: np.ndarray, frame: str | int, reference: Reference = "local_world_aligned"
 ) -> np.ndarray:
     """The notes' geometric Jacobian (6, dof) of `frame` at `q`, built from the joint axes.
 
     Column i is `[z_i x (p_e - p_i); z_i]` for a revolute (or continuous) joint and
     `[z_i; 0]` for a prismatic one; joints that do not move the frame give zero columns.
-    `reference` as in `Robot.frame_jacobian`.
+    `reference` as in `Kinematics.frame_jacobian`.
     """
-    _check_reference(reference)
-    fid = frame if isinstance(frame, int) else robot.frame_id(frame)
-    model, data = robot.model, robot.data
-    pin.framesForwardKinematics(model, data, robot.q_pin(q))
-    oMf = data.oMf[fid]
+    reference_frame(reference)
+    robot, model = kin.robot, kin.model
+    fid = kin.frame(frame)
+    kin.update(q)
+    oMf = kin.placement(fid)
     p_e = oMf.translation
     supports = set(model.supports[model.frames[fid].parentJoint])
     J = np.zeros((6, robot.dof))
@@ -82,7 +73,7 @@ def geometric_jacobian(
         jid = model.getJointId(joint.name)
         if jid not in supports:
             continue
-        oMi = data.oMi[jid]
+        oMi = kin.joint_placement(jid)
         z = oMi.rotation @ joint_axis(model.joints[jid])
         if joint.kind == "prismatic":
             J[:3, i] = z
@@ -92,27 +83,8 @@ def geometric_jacobian(
     return _express(J, oMf, reference)
 
 
-def point_jacobian(robot: Robot, q: np.ndarray, joint: int, point: np.ndarray) -> np.ndarray:
-    """Linear-velocity Jacobian (3, dof) of a point fixed to the body of Pinocchio joint `joint`.
-
-    `point` (3,) is given in world coordinates at `q`; the result is in world axes:
-    `J_p = J_v - [p - o_joint]x J_w` (the notes' `v = w x r`).
-    """
-    model, data = robot.model, robot.data
-    pin.computeJointJacobians(model, data, robot.q_pin(q))
-    Jj = pin.getJointJacobian(model, data, joint, pin.ReferenceFrame.LOCAL_WORLD_ALIGNED)
-    r = np.asarray(point, dtype=float) - data.oMi[joint].translation
-    return Jj[:3] - skew(r) @ Jj[3:]
-
-
-def skew(v: np.ndarray) -> np.ndarray:
-    """The cross-product matrix (3, 3): `skew(a) @ b == a x b`."""
-    x, y, z = v
-    return np.array([[0.0, -z, y], [z, 0.0, -x], [-y, x, 0.0]])
-
-
 def finite_difference_jacobian(
-    robot: Robot,
+    kin: Kinematics,
     q: np.ndarray,
     frame: str | int,
     reference: Reference = "local_world_aligned",
@@ -121,21 +93,28 @@ def finite_difference_jacobian(
 ) -> np.ndarray:
     """Central finite differences of forward kinematics (6, dof): the independent truth.
 
-    Linear rows differentiate the frame origin; angular rows are `log3` of the rotation
-    between the two perturbed poses, over `2 * step`.
+    Configurations are perturbed on the manifold (`pin.integrate`, right for continuous
+    joints too). Linear rows differentiate the frame origin; angular rows are `log3` of
+    the rotation between the two perturbed poses, over `2 * step`.
     """
-    _check_reference(reference)
-    fid = frame if isinstance(frame, int) else robot.frame_id(frame)
-    q = np.asarray(q, dtype=float)
+    reference_frame(reference)
+    robot, model = kin.robot, kin.model
+    fid = kin.frame(frame)
+    data = model.createData()  # its own: the truth shares nothing with what it checks
+    qp = robot.q_pin(np.asarray(q, dtype=float))
+
+    def placement(dv: np.ndarray) -> pin.SE3:
+        pin.framesForwardKinematics(model, data, pin.integrate(model, qp, dv))
+        return pin.SE3(data.oMf[fid])
+
     J = np.zeros((6, robot.dof))
     for i in range(robot.dof):
-        dq = np.zeros(robot.dof)
-        dq[i] = step
-        Tp = robot.frame_placement(q + dq, fid)
-        Tm = robot.frame_placement(q - dq, fid)
+        dv = np.zeros(model.nv)
+        dv[i] = step
+        Tp, Tm = placement(dv), placement(-dv)
         J[:3, i] = (Tp.translation - Tm.translation) / (2 * step)
         J[3:, i] = pin.log3(Tp.rotation @ Tm.rotation.T) / (2 * step)
-    return _express(J, robot.frame_placement(q, fid), reference)
+    return _express(J, placement(np.zeros(model.nv)), reference)
 
 
 # -- manipulability indices ---------------------------------------------------------------
@@ -219,9 +198,7 @@ __all__ = [
     "joint_axis",
     "manipulability",
     "min_singular_value",
-    "point_jacobian",
     "singular_values",
-    "skew",
     "sub_manipulator_manipulability",
     "yoshikawa",
 ]

@@ -25,24 +25,11 @@ from dataclasses import dataclass
 import numpy as np
 
 from planner.errors import InvalidValue
-from planner.kinematics.ik import IkSolver
-from planner.kinematics.jacobian import point_jacobian, yoshikawa
+from planner.kinematics.ik import IkSolver, as_target
+from planner.kinematics.jacobian import yoshikawa
+from planner.kinematics.kinematics import Kinematics
+from planner.kinematics.linalg import pseudo_inverse
 from planner.model.robot import Robot
-
-
-def pseudo_inverse(
-    J: np.ndarray, *, rcond: float = 1e-10, scale: float | None = None
-) -> np.ndarray:
-    """Moore-Penrose pseudo-inverse (n, m) of J (m, n).
-
-    Singular values below `rcond * scale` are dropped; `scale` defaults to J's largest
-    singular value (pass the unprojected Jacobian's to treat a projected one correctly).
-    """
-    J = np.atleast_2d(np.asarray(J, dtype=float))
-    U, S, Vt = np.linalg.svd(J, full_matrices=False)
-    cut = rcond * (S[0] if scale is None else scale) if S.size else 0.0
-    inv = np.divide(1.0, S, out=np.zeros_like(S), where=S > cut)
-    return (Vt.T * inv) @ U.T
 
 
 def null_space_projector(J: np.ndarray, J_pinv: np.ndarray | None = None) -> np.ndarray:
@@ -118,12 +105,13 @@ class ManipulabilityObjective(Objective):
     ):
         self.robot = robot
         self.frame = frame
+        self.kin = Kinematics(robot)
         self.rows = slice(0, 3) if position_only else slice(0, 6)
         self.step = step  # [rad]
 
     def value(self, q: np.ndarray) -> float:
         """The manipulability measure at q."""
-        return yoshikawa(self.robot.frame_jacobian(q, self.frame, "local_world_aligned")[self.rows])
+        return yoshikawa(self.kin.frame_jacobian(q, self.frame)[self.rows])
 
     def gradient(self, q: np.ndarray) -> np.ndarray:
         """Central differences of `value`, 2 dof Jacobians."""
@@ -145,6 +133,7 @@ class ClearanceObjective(Objective):
 
     def __init__(self, robot: Robot, query, *, influence: float = 0.3):
         self.robot = robot
+        self.kin = Kinematics(robot)
         self.query = query  # a planner.collision.distance.ClearanceQuery
         self.influence = influence  # [m]
 
@@ -158,7 +147,8 @@ class ClearanceObjective(Objective):
         c = self.query.nearest(q)
         if c is None or c.distance >= self.influence:
             return np.zeros(self.robot.dof)
-        return c.normal @ point_jacobian(self.robot, q, c.joint, c.point_robot)
+        self.kin.update(q)
+        return c.normal @ self.kin.joint_point_jacobian(c.joint, c.point_robot)
 
 
 class WeightedSum(Objective):
@@ -300,29 +290,16 @@ def null_space_ascent(
     A step is kept only if it raises the objective and the error returns below the
     solver's tolerance within limits; otherwise the step length is halved.
     """
-    from planner.kinematics.ik import as_target
-
     s = settings or NullSpaceSettings()
     robot = solver.robot
     T = as_target(target, position_only=solver.settings.position_only)
-    tol = solver.settings.tolerance
-    rows = slice(0, 3) if solver.settings.position_only else slice(0, 6)
-
-    def project_back(qc: np.ndarray) -> tuple[np.ndarray, float]:
-        for _ in range(s.corrections):
-            e = solver.error(qc, T)
-            if e @ e < tol * tol:
-                break
-            J = robot.frame_jacobian(qc, solver.frame_id, "local")[rows]
-            qc = np.clip(qc + pseudo_inverse(J) @ e, robot.lower, robot.upper)
-        return qc, float(np.linalg.norm(solver.error(qc, T)))
 
     q = np.asarray(q, dtype=float).copy()
     value = before = objective.value(q)
     step = s.max_step
     steps = 0
     for steps in range(1, s.steps + 1):  # noqa: B007 (the count is reported)
-        J = robot.frame_jacobian(q, solver.frame_id, "local")[rows]
+        J = solver.jacobian(q)
         Jp = pseudo_inverse(J)
         g = objective.gradient(q)
         h = g - Jp @ (J @ g)
@@ -330,10 +307,10 @@ def null_space_ascent(
         if peak < 1e-12:
             break
         q_new = np.clip(q + Jp @ solver.error(q, T) + (step / peak) * h, robot.lower, robot.upper)
-        q_new, err = project_back(q_new)
-        v_new = objective.value(q_new) if err < tol else -np.inf
+        corrected = solver.correct(q_new, T, s.corrections)
+        v_new = -np.inf if corrected is None else objective.value(corrected)
         if v_new > value:
-            q, value = q_new, v_new
+            q, value = corrected, v_new
             step = min(s.max_step, 2 * step)
         else:
             step /= 2
@@ -356,7 +333,6 @@ __all__ = [
     "limit_margin",
     "null_space_ascent",
     "null_space_projector",
-    "pseudo_inverse",
     "recursive_null_space_step",
     "task_priority_step",
 ]

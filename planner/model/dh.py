@@ -34,7 +34,6 @@ CONVENTIONS = ("standard", "modified")
 ROW_KINDS = ("revolute", "prismatic", "fixed")
 
 
-
 @dataclass(frozen=True)
 class DhRow:
     """One row of a DH table: link length and twist, offset and angle, joint type, limits."""

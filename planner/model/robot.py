@@ -226,8 +226,6 @@ class Robot:
             )
         else:
             self.model, self.collision_model, self.visual_model = full, collision, visual
-        self.data = self.model.createData()
-
         self._set_joints(group_names, "planning group")
 
     def _set_joints(self, names: Sequence[str], what: str) -> None:
@@ -311,7 +309,6 @@ class Robot:
         self.group_name = group
         self.locked = {}
         self.model, self.collision_model, self.visual_model = model, collision_model, visual_model
-        self.data = model.createData()
         self._set_joints([model.names[jm.id] for jm in model.joints[1:]], f"robot '{name}'")
         return self
 
@@ -487,45 +484,6 @@ class Robot:
                 return chains[-1][1]
         child = self.urdf.joints[self.joints[-1].name].child
         return child if self.model.existFrame(child) else self.model.frames[-1].name
-
-    def forward_kinematics(self, q: np.ndarray) -> None:
-        """Run FK and frame placements for `q` into `self.data`."""
-        pin.framesForwardKinematics(self.model, self.data, self.q_pin(q))
-
-    def frame_pose(self, q: np.ndarray, frame: str | int) -> np.ndarray:
-        """Homogeneous transform T_world_frame (4, 4) at configuration `q`."""
-        fid = frame if isinstance(frame, int) else self.frame_id(frame)
-        self.forward_kinematics(q)
-        return self.data.oMf[fid].homogeneous.copy()
-
-    def frame_placement(self, q: np.ndarray, frame: str | int) -> pin.SE3:
-        """T_world_frame as a Pinocchio SE3 (a copy)."""
-        fid = frame if isinstance(frame, int) else self.frame_id(frame)
-        self.forward_kinematics(q)
-        return pin.SE3(self.data.oMf[fid])
-
-    def frame_jacobian(
-        self,
-        q: np.ndarray,
-        frame: str | int,
-        reference: Literal["world", "local", "local_world_aligned"] = "local_world_aligned",
-    ) -> np.ndarray:
-        """Frame Jacobian (6, dof), rows [v; w], in the given reference frame.
-
-        `local_world_aligned`: velocity of the frame origin and angular velocity, both
-        in world axes (the notes' geometric Jacobian). `local`: both in the frame's own
-        axes. `world`: Pinocchio's spatial velocity at the world origin.
-        """
-        fid = frame if isinstance(frame, int) else self.frame_id(frame)
-        ref = {
-            "world": pin.ReferenceFrame.WORLD,
-            "local": pin.ReferenceFrame.LOCAL,
-            "local_world_aligned": pin.ReferenceFrame.LOCAL_WORLD_ALIGNED,
-        }[reference]
-        qp = self.q_pin(q)
-        pin.computeJointJacobians(self.model, self.data, qp)
-        pin.updateFramePlacements(self.model, self.data)
-        return pin.getFrameJacobian(self.model, self.data, fid, ref)
 
     @cached_property
     def thinnest_link(self) -> float:

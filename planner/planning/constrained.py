@@ -125,7 +125,9 @@ class _Solver:
         self.N = M.ambient_dim
         self.callbacks = Callbacks()
         self.space_name = space
-        sample_step = ctx.sample_step if (space == Space.PROJECTED and ctx.nullspace_samples) else None
+        sample_step = (
+            ctx.sample_step if (space == Space.PROJECTED and ctx.nullspace_samples) else None
+        )
         self.constraint = _OmplConstraint(
             M, ctx.make_project(sample_step), self.callbacks, ctx.plan_projector.settings.tolerance
         )

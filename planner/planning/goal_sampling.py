@@ -27,7 +27,8 @@ from dataclasses import dataclass, field, replace
 import numpy as np
 
 from planner.collision import CollisionChecker
-from planner.errors import InvalidValue
+from planner.collision.distance import ClearanceQuery
+from planner.errors import GoalUnreachable, InvalidValue
 from planner.kinematics.families import FamilySampler, FamilySettings
 from planner.kinematics.families import _branch_joints as branch_joints
 from planner.kinematics.ik import IkSettings, IkSolver
@@ -38,8 +39,9 @@ from planner.kinematics.nullspace import (
     WeightedSum,
     null_space_ascent,
 )
+from planner.kinematics.workspace import workspace_reach
 from planner.model.robot import Robot
-from planner.planning.goals import PoseGoal, TaskGoal, goal_alternatives
+from planner.planning.goals import GoalSet, PoseGoal, TaskGoal, TSRGoal, goal_alternatives
 
 
 @dataclass(frozen=True)
@@ -144,8 +146,6 @@ class GoalSampler:
         self._branch = branch_joints(robot)  # the same joints `planner.kinematics.families` reports
         objective = JointLimitObjective(robot)
         if checker.world.obstacles:
-            from planner.collision.distance import ClearanceQuery
-
             clearance = ClearanceObjective(robot, ClearanceQuery(robot, checker.world))
             objective = WeightedSum([(1.0, objective), (1.0, clearance)])
         self._objective = objective
@@ -294,7 +294,7 @@ class GoalSampler:
             ],
         }
         if q_end is not None:
-            T = self.robot.frame_pose(q_end, self.frame_id)
+            T = self.solver.kin.frame_pose(q_end, self.frame_id)
             errors = [
                 a.errors(T) if isinstance(a, PoseGoal) else (a.distance(T), 0.0)
                 for a in self.alternatives
@@ -312,7 +312,7 @@ class GoalSampler:
 
     def satisfied_by(self, q: np.ndarray) -> float:
         """Distance of `q`'s frame pose outside the goal (0 inside any alternative)."""
-        T = self.robot.frame_pose(q, self.frame_id)
+        T = self.solver.kin.frame_pose(q, self.frame_id)
         return min(a.distance(T) for a in self.alternatives)
 
     def nearest_goal(self, q: np.ndarray) -> GoalConfiguration | None:
@@ -346,9 +346,6 @@ def make_goal_sampler(
     problem, checker: CollisionChecker, settings=None, *, seed: int = 0
 ) -> GoalSampler:
     """A goal sampler for a problem's pose goal; raise `GoalUnreachable` outside the workspace."""
-    from planner.errors import GoalUnreachable
-    from planner.planning.goals import GoalSet, TSRGoal
-
     goal = problem.goal
     if not isinstance(goal, PoseGoal | TSRGoal | GoalSet):
         raise InvalidValue("goal", f"{type(goal).__name__} is not a pose goal")
@@ -362,35 +359,7 @@ def make_goal_sampler(
         slack = (
             a.position_tolerance if isinstance(a, PoseGoal) else float(np.abs(a.bounds[:3]).max())
         )
-        gaps.append(float(np.linalg.norm(centre - origin)) - reach * 1.02 - slack)
+        gaps.append(float(np.linalg.norm(centre - origin)) - reach - slack)
     if min(gaps) > 0:
         raise GoalUnreachable(sampler.alternatives[0].frame, min(gaps), reach)
     return sampler
-
-
-_REACH: dict[tuple[int, int], tuple[np.ndarray, float]] = {}
-
-
-def workspace_reach(robot: Robot, frame_id: int, n: int = 4000) -> tuple[np.ndarray, float]:
-    """(origin, radius): how far frame `frame_id` gets from the first joint's origin.
-
-    Estimated from `n` FK samples (cached per robot and frame); the first joint's frame
-    is fixed to the base, so every reachable pose lies within the radius of it.
-    """
-    key = (id(robot.model), frame_id)
-    if key in _REACH:
-        return _REACH[key]
-    import pinocchio as pin
-
-    rng = np.random.default_rng(0)
-    data = robot.model.createData()
-    first = robot.model.getJointId(robot.joints[0].name)
-    parent = robot.model.parents[first]
-    pin.framesForwardKinematics(robot.model, data, robot.q_pin(robot.neutral()))
-    origin = (data.oMi[parent] * robot.model.jointPlacements[first]).translation.copy()
-    far = 0.0
-    for _ in range(n):
-        pin.framesForwardKinematics(robot.model, data, robot.q_pin(robot.random_configuration(rng)))
-        far = max(far, float(np.linalg.norm(data.oMf[frame_id].translation - origin)))
-    _REACH[key] = (origin, far)
-    return origin, far

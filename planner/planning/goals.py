@@ -169,5 +169,3 @@ TaskGoal = PoseGoal | TSRGoal | GoalSet
 def goal_alternatives(goal: TaskGoal) -> tuple[PoseGoal | TSRGoal, ...]:
     """The alternatives of a goal (a single goal is its own only alternative)."""
     return goal.alternatives if isinstance(goal, GoalSet) else (goal,)
-
-

@@ -30,7 +30,6 @@ cost; `planner.kinematics.clearance`), then Newton again to remove the second-or
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -38,7 +37,8 @@ import numpy as np
 from planner.constraints.base import Constraint
 from planner.constraints.regions import BallRegion, BoxRegion, Equality
 from planner.errors import InvalidValue
-from planner.kinematics.nullspace import Objective, pseudo_inverse
+from planner.kinematics.linalg import newton_correction, pseudo_inverse
+from planner.kinematics.nullspace import Objective
 from planner.model.robot import Robot
 
 
@@ -174,29 +174,6 @@ class Manifold:
         return all(np.linalg.norm(x[sl]) <= 1.0 + slack for sl in self.balls)
 
 
-def damped_least_squares(J: np.ndarray, e: np.ndarray, eps2: float, lam2: float) -> np.ndarray:
-    """The notes' DLS step `J^T (J J^T + lambda^2 I)^-1 e` (n,), for any number of rows.
-
-    `lambda^2 = (1 - sigma_min^2 / eps^2) lambda_max^2` below `sigma_min < eps` (Chiaverini
-    1997), 0 elsewhere: undamped (Gauss-Newton) away from singularities. `sigma_min^2` is
-    the smallest eigenvalue of `J J^T`, in closed form for one or two rows.
-    (`planner.kinematics.ik.DampedLeastSquares` is the same law, specialised to 3 and 6 rows.)
-    """
-    A = J.dot(J.T)
-    k = A.shape[0]
-    if k == 1:
-        w0 = A[0, 0]
-    elif k == 2:
-        half = 0.5 * (A[0, 0] + A[1, 1])
-        det = A[0, 0] * A[1, 1] - A[0, 1] * A[1, 0]
-        w0 = half - math.sqrt(max(half * half - det, 0.0))
-    else:
-        w0 = np.linalg.eigvalsh(A)[0]
-    if w0 < eps2:
-        A = A + ((1.0 - max(w0, 0.0) / eps2) * lam2 + 1e-12) * np.eye(k)
-    return J.T.dot(np.linalg.solve(A, e))
-
-
 @dataclass(frozen=True)
 class ProjectionSettings:
     """Knobs of the damped Newton projection."""
@@ -216,51 +193,26 @@ class Projector:
         self.settings = settings or ProjectionSettings()
         s = self.settings
         self._eps2, self._lam2 = s.singular_threshold**2, s.damping**2
-        self._tol2 = s.tolerance**2
         self.calls = 0
-        self.iterations = 0
 
     def newton(self, x: np.ndarray, max_iterations: int | None = None) -> bool:
         """Project x onto the manifold in place; True if |F| <= tolerance."""
         M = self.manifold
-        eps2, lam2 = self._eps2, self._lam2
-        max_step = self.settings.max_step
-        iters = self.settings.max_iterations if max_iterations is None else max_iterations
+        s = self.settings
         self.calls += 1
-        best = np.inf
-        stalled = 0
-        for _ in range(iters):
-            F = M.function(x)
-            f2 = F.dot(F)
-            if f2 <= self._tol2:
-                return True
-            if f2 < 0.5 * best:
-                best, stalled = f2, 0
-            else:
-                stalled += 1
-                if stalled > 4:
-                    return False
-            self.iterations += 1
-            J = M.jacobian(x)
-            dx = damped_least_squares(J, -F, eps2, lam2)
-            peak = np.abs(dx).max()
-            if peak > max_step:
-                dx *= max_step / peak
-            xn = x + dx
-            out = (xn < M.lower) | (xn > M.upper)
-            if out.any():
-                # active set: coordinates stop at their bound, the others take the rest
-                np.clip(xn, M.lower, M.upper, out=xn)
-                fixed = (xn - x) * out
-                dx = damped_least_squares(J * ~out, -F - J.dot(fixed), eps2, lam2)
-                peak = np.abs(dx).max()
-                if peak > max_step:
-                    dx *= max_step / peak
-                xn = x + fixed + dx * ~out
-            M.clamp(xn)
-            x[:] = xn
-        F = M.function(x)
-        return bool(F.dot(F) <= self._tol2)
+        return newton_correction(
+            x,
+            M.function,
+            M.jacobian,
+            tolerance=s.tolerance,
+            max_iterations=s.max_iterations if max_iterations is None else max_iterations,
+            eps2=self._eps2,
+            lam2=self._lam2,
+            max_step=s.max_step,
+            lower=M.lower,
+            upper=M.upper,
+            clamp=M.clamp,
+        )
 
     def geodesic(
         self,

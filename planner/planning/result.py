@@ -70,5 +70,3 @@ class PlanResult:
         }
         d.update(self.extras)
         return d
-
-

@@ -80,6 +80,8 @@ from planner.errors import (
 from planner.world.shapes import Box, Cylinder, Mesh, Sphere
 from planner.world.world import Obstacle, World
 
+from planner.kinematics.kinematics import Kinematics
+
 if TYPE_CHECKING:
     from planner.model.robot import Robot
     from planner.planning.problem import Problem
@@ -859,13 +861,14 @@ class _Poser:
 
     def __init__(self, robot: Robot, model: Any):
         self.robot = robot
+        self.kin = Kinematics(robot)
         self.objects = list(model.geometryObjects)
         self.names = _unique_names([g.name for g in self.objects])
 
     def poses(self, q: np.ndarray) -> list[np.ndarray]:
         """T_world_geometry (4, 4) of every object at `q` (placements are in the parent joint)."""
-        self.robot.forward_kinematics(q)
-        oMi = self.robot.data.oMi
+        self.kin.update(q)
+        oMi = self.kin.data.oMi
         return [oMi[g.parentJoint].homogeneous @ g.placement.homogeneous for g in self.objects]
 
 
@@ -1047,7 +1050,7 @@ class Viewer:
                 line = np.stack([-0.25 * m.axis, 0.25 * m.axis]).T.astype(np.float32)
                 material = mg.LineBasicMaterial(color=_rgb_int(AXIS_RGBA))
                 node["axis"].set_object(mg.Line(mg.PointsGeometry(line), material))
-            node.set_transform(robot.frame_pose(q, m.frame))
+            node.set_transform(Kinematics(robot).frame_pose(q, m.frame))
         return frames
 
     def _draw_trace(self, robot: Robot, tip_frame: str) -> np.ndarray:
@@ -1056,7 +1059,8 @@ class Viewer:
         count = max(2, int(math.ceil(_path_length(robot, self.path) / 0.01)) + 1)
         tip = robot.frame_id(tip_frame)
         qs = _sample_path(robot, self.path, count)
-        trace = np.array([robot.frame_pose(q, tip)[:3, 3] for q in qs])
+        kin = Kinematics(robot)
+        trace = np.array([kin.frame_pose(q, tip)[:3, 3] for q in qs])
         tube = _tube(trace, 0.004)
         if tube is not None:
             self.root["trace"].set_object(_Object(tube, _material(TRACE_RGBA)))
@@ -1073,13 +1077,14 @@ class Viewer:
         if not (np.isfinite(duration) and duration > 0):
             raise InvalidValue("duration", f"must be a positive number of seconds, got {duration}")
         qs = _sample_path(robot, self.path, max(2, int(round(duration * FPS)) + 1))
+        kin = visual.kin
         anim = Animation(default_framerate=FPS)
         for k, q in enumerate(qs):
             with anim.at_frame(self.vis, k) as frame:
                 for name, T in zip(visual.names, visual.poses(q), strict=True):
                     frame[f"{ROOT}/robot/{name}"].set_transform(T)
                 for name, m in frames:
-                    frame[f"{ROOT}/constraints/{name}"].set_transform(robot.frame_pose(q, m.frame))
+                    frame[f"{ROOT}/constraints/{name}"].set_transform(kin.frame_pose(q, m.frame))
         self.vis.set_animation(anim, play=True, repetitions=1)
         self.duration = (len(qs) - 1) / FPS
         self.frames = qs

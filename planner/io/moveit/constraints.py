@@ -32,6 +32,7 @@ from planner.errors import InvalidValue
 from planner.io.moveit.messages import CONSTRAINTS_KEYS, read_primitive
 from planner.io.poses import read_ros_pose
 from planner.io.yamlio import check_keys, mapping
+from planner.kinematics.kinematics import Kinematics
 from planner.model.robot import Robot
 from planner.world.shapes import Box, Cylinder, Sphere
 
@@ -65,7 +66,7 @@ def _frame_pose(robot: Robot, header: Any, where: str) -> np.ndarray:
         raise InvalidValue(
             f"{where}.header.frame_id", f"'{frame}' moves with the joints; use a fixed frame"
         )
-    return robot.frame_pose(robot.neutral(), fid)
+    return Kinematics(robot).frame_pose(robot.neutral(), fid)
 
 
 def _orientation(robot: Robot, d: Any, where: str) -> Constraint:

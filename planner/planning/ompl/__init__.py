@@ -1,0 +1,26 @@
+"""OMPL glue, in one place: spaces and state conversion, callbacks that never raise, seeding,
+a solve block shared by every planner set-up, the sampled goal region, constrained spaces.
+
+Nothing outside this package touches an `ob.State`; everything else speaks numpy.
+"""
+
+from planner.planning.ompl.callbacks import Callbacks, MotionValidator, validity_function
+from planner.planning.ompl.constrained import ConstrainedSetup
+from planner.planning.ompl.goals import SampledGoalRegion
+from planner.planning.ompl.seed import ompl_log_level, seed_ompl
+from planner.planning.ompl.setup import GraphSize, OmplSetup
+from planner.planning.ompl.spaces import JointSpace, real_vector_space
+
+__all__ = [
+    "Callbacks",
+    "ConstrainedSetup",
+    "GraphSize",
+    "JointSpace",
+    "MotionValidator",
+    "OmplSetup",
+    "SampledGoalRegion",
+    "ompl_log_level",
+    "real_vector_space",
+    "seed_ompl",
+    "validity_function",
+]

@@ -1,0 +1,88 @@
+"""Callbacks handed to OMPL, which never raise.
+
+An exception in a Python callback can abort the whole process with some planners (see
+STACK-NOTES): each callback records the exception, stops the planner, and
+`Callbacks.raise_pending()` re-raises it after `solve()` returns.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+
+import numpy as np
+import ompl.base as ob
+
+
+class Callbacks:
+    """Holds the first exception raised inside an OMPL callback and stops the planner."""
+
+    def __init__(self):
+        self.error: BaseException | None = None
+        self.ptc: ob.PlannerTerminationCondition | None = None
+        self.tick: Callable[[], None] | None = None  # background work between checks
+
+    def fail(self, e: BaseException) -> None:
+        """Record `e` (the first one wins) and ask the planner to stop."""
+        if self.error is None:
+            self.error = e
+        if self.ptc is not None:
+            self.ptc.terminate()
+
+    def raise_pending(self) -> None:
+        """Re-raise the recorded exception, if any."""
+        if self.error is not None:
+            e, self.error = self.error, None
+            raise e
+
+
+def validity_function(
+    to_array: Callable[[object], np.ndarray],
+    is_valid: Callable[[np.ndarray], bool],
+    callbacks: Callbacks,
+) -> Callable:
+    """A state validity function for OMPL that never raises: `is_valid(to_array(state))`."""
+
+    def valid(state) -> bool:
+        try:
+            if callbacks.tick is not None:
+                callbacks.tick()
+            return bool(is_valid(to_array(state)))
+        except BaseException as e:  # noqa: BLE001 - must not propagate into OMPL
+            callbacks.fail(e)
+            return False
+
+    return valid
+
+
+class MotionValidator(ob.MotionValidator):
+    """OMPL motion validator backed by a segment check `check(qa, qb) -> bool`."""
+
+    def __init__(
+        self,
+        si: ob.SpaceInformation,
+        to_array: Callable[[object], np.ndarray],
+        segments,
+        callbacks: Callbacks,
+    ):
+        super().__init__(si)
+        self._to_array = to_array
+        self.segments = segments  # has .check(qa, qb)
+        self._callbacks = callbacks
+
+    def checkMotion(self, s1, s2, *args) -> bool:  # noqa: N802 - OMPL's name
+        """True if the straight motion s1 -> s2 is valid (s1 assumed valid)."""
+        try:
+            if self._callbacks.tick is not None:
+                self._callbacks.tick()
+            return bool(self.segments.check(self._to_array(s1), self._to_array(s2)))
+        except BaseException as e:  # noqa: BLE001 - must not propagate into OMPL
+            self._callbacks.fail(e)
+            return False
+
+    def release(self) -> None:
+        """Cut the links back to Python (the checker, the callbacks): OMPL may outlive us."""
+        self.segments = None
+        self._callbacks = None
+
+
+__all__ = ["Callbacks", "MotionValidator", "validity_function"]
