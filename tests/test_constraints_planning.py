@@ -19,7 +19,6 @@ from planner.kinematics.kinematics import Kinematics
 from planner.model.robot import erd_robot
 from planner.model.spatial import pose_from_xyz_rpy
 from planner.planning import plan
-from planner.planning.constrained import plan_constrained
 from planner.planning.manifold import (
     Manifold,
     NullSpaceStep,
@@ -64,11 +63,11 @@ def assert_path_on_manifold_and_free(problem, path, step=0.005):
 def test_bundled_glass_scene_default_settings_keep_the_glass_upright(glass, glass_checker):
     r = plan(glass.problem, plan_settings(glass, seed=1), checker=glass_checker)
     assert r.solved, r.message
-    assert r.extras["space"] == "TangentBundle" and r.extras["projection"] == "nullspace"
+    assert r.constrained.space == "TangentBundle" and r.constrained.projection == "nullspace"
     np.testing.assert_allclose(r.path[0], glass.problem.start, atol=1e-9)  # inside the cone: kept
     np.testing.assert_allclose(r.path[-1], glass.problem.goal.q, atol=1e-9)
     assert_path_on_manifold_and_free(glass.problem, r.path)
-    assert r.extras["within_tolerance"] and r.extras["max_residual"] <= 1e-3
+    assert r.constrained.within_tolerance and r.constrained.max_residual <= 1e-3
     # the cone itself, measured as an angle, holds everywhere along the path
     cone = glass.problem.constraints[0]
     angles = [cone.axis_angle(q) for q in interpolate_path(glass.robot, r.path, 0.005)]
@@ -79,11 +78,9 @@ def test_bundled_glass_scene_default_settings_keep_the_glass_upright(glass, glas
 @pytest.mark.parametrize("space", list(Space))
 def test_every_space_returns_paths_within_tolerance(glass, glass_checker, space):
     cset = ConstrainedSettings(space=space, projection="plain")
-    r = plan_constrained(
-        glass.problem, plan_settings(glass, seed=2), checker=glass_checker, constrained=cset
-    )
+    r = plan(glass.problem, replace(plan_settings(glass, seed=2), constrained=cset), checker=glass_checker)
     assert r.solved, r.message
-    assert r.extras["space"] == space
+    assert r.constrained.space == space
     assert_path_on_manifold_and_free(glass.problem, r.path)
 
 
@@ -92,7 +89,7 @@ def test_two_constraints_orientation_and_plane():
     checker = make_checker(spec.robot, spec.world)
     r = plan(spec.problem, plan_settings(spec, seed=0), checker=checker)
     assert r.solved, r.message
-    assert [c["name"] for c in r.extras["constraint_residuals"]] == ["tool_locked", "on_table"]
+    assert [c.name for c in r.constrained.constraint_residuals] == ["tool_locked", "on_table"]
     assert_path_on_manifold_and_free(spec.problem, r.path)
     T = [Kinematics(spec.robot).frame_pose(q, "panda_hand_tcp") for q in r.path]
     assert max(abs(t[2, 3] - 0.03) for t in T) <= 1e-3  # the tool tip stayed on the plane
@@ -100,9 +97,7 @@ def test_two_constraints_orientation_and_plane():
 
 def test_slack_formulation_plans_too(glass, glass_checker):
     cset = ConstrainedSettings(space="Projected", projection="plain", slack=True)
-    r = plan_constrained(
-        glass.problem, plan_settings(glass, seed=3), checker=glass_checker, constrained=cset
-    )
+    r = plan(glass.problem, replace(plan_settings(glass, seed=3), constrained=cset), checker=glass_checker)
     assert r.solved, r.message
     assert_path_on_manifold_and_free(glass.problem, r.path)
 
@@ -331,12 +326,10 @@ def test_plane_slide_every_projection_variant(panda):
     checker = make_checker(spec.robot, spec.world)
     for projection in Projection:
         cset = ConstrainedSettings(projection=projection)
-        r = plan_constrained(
-            spec.problem, plan_settings(spec, seed=6), checker=checker, constrained=cset
-        )
+        r = plan(spec.problem, replace(plan_settings(spec, seed=6), constrained=cset), checker=checker)
         assert r.solved, (projection, r.message)
         assert_path_on_manifold_and_free(spec.problem, r.path)
-        assert isinstance(r.extras["constraint_residuals"][0]["max_residual"], float)
+        assert isinstance(r.constrained.constraint_residuals[0].max_residual, float)
     plane = spec.problem.constraints[0]
     assert isinstance(plane, PlaneConstraint)
     with pytest.raises(InvalidValue):
@@ -368,9 +361,8 @@ def test_an_error_inside_a_constraint_callback_surfaces_after_solve(panda):
     checker = make_checker(panda, World(()))
     for space in Space:
         with pytest.raises(ValueError, match="deliberate"):
-            plan_constrained(
+            plan(
                 problem,
-                PlanSettings(time_limit=5),
+                PlanSettings(time_limit=5, constrained=ConstrainedSettings(space=space)),
                 checker=checker,
-                constrained=ConstrainedSettings(space=space),
             )

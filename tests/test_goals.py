@@ -41,10 +41,10 @@ def test_pose_goal_reaches_the_pose_and_reports_families(shelf):
     assert r.solved, r.message
     assert goal.satisfied_by(Kinematics(robot).frame_pose(r.path[-1], "panda_hand_tcp"))
     assert recheck_path(robot, shelf.world, r.path, step=0.005).valid
-    e = r.extras
-    assert e["goal_family"] in e["goals_per_family"]
-    assert sum(e["goals_per_family"].values()) == e["goals_sampled"] >= 1
-    assert e["goal_position_error"] <= 1e-3 and e["goal_orientation_error"] <= 1e-2
+    g = r.goal
+    assert g.family in g.goals_per_family
+    assert sum(g.goals_per_family.values()) == g.goals_sampled >= 1
+    assert g.position_error <= 1e-3 and g.orientation_error <= 1e-2
     again = plan(_pose_problem(shelf, goal), PlanSettings(seed=0))
     assert np.array_equal(again.path, r.path)  # goal sampling is seeded too
 

@@ -1,6 +1,6 @@
 """Planning: `plan()` dispatches a problem to joint-space or constrained planning (one pipeline)."""
 
-from planner.planning.joint_space import plan
+from planner.planning.dispatch import plan
 from planner.planning.problem import JointGoal, Problem
 from planner.planning.result import PlanResult, PlanStatus
 from planner.planning.settings import (

@@ -1,16 +1,15 @@
 """Task-space constrained planning: OMPL's constrained state spaces over a constraint manifold.
 
-`plan_constrained()` is what `plan()` runs when a problem has constraints:
+The pipeline (`planner.planning.pipeline`) on the manifold, which `plan()` runs when a
+problem has constraints:
 
-1. stack the constraints and build the manifold `F(x) = 0` (`planner.planning.manifold`: an
-   inequality row enters F as its violation, or through a slack variable); project the
+1. stack the constraints and build the manifold `F(x) = 0` (`planner.planning.manifold`:
+   an inequality row enters F as its violation, or through a slack variable); project the
    start and the goal onto it (an error if either is off by more than its tolerance) and
-   check them like `plan()` does;
+   check them like joint-space planning does;
 2. solve with any joint-space planner in OMPL's `Projected`, `Atlas` or `TangentBundle`
-   space (Kingston, Moll and Kavraki, "Exploring implicit spaces for constrained
-   sampling-based planning", IJRR 2019); the constraint is a Python `ob.Constraint` with
-   analytic Jacobians whose `project()` is our damped Newton projection. States between
-   start and goal keep `clearance_margin` of hull distance to the obstacles;
+   space (`planner.planning.ompl.ConstrainedSetup`). States between start and goal keep
+   `clearance_margin` of hull distance to the obstacles;
 3. simplify with OMPL's simplifier on the planner's own checks, then take the path along
    the space's geodesics, project every state, and check every straight segment between
    consecutive states: the residual of every constraint at `check_step` (a projected
@@ -23,27 +22,21 @@
 
 Every returned path therefore satisfies each constraint within its tolerance at every
 state of its straight-line interpolation, and is certified collision-free.
-`PlanResult.extras` holds `max_residual` (along the path interpolated at 0.005 rad),
-`constraint_residuals`, `within_tolerance`, `space` and `projection`.
+`PlanResult.constrained` holds the residuals along the path (interpolated at 0.005 rad).
 """
 
 from __future__ import annotations
 
 import time
-from collections.abc import Sequence
 from dataclasses import fields, replace
-from typing import Any
 
 import numpy as np
-import ompl.base as ob
-import ompl.geometric as og
 
 from planner.collision import CollisionChecker
 from planner.constraints.base import Constraint
 from planner.constraints.stack import StackedConstraint
-from planner.errors import ConstraintNotSatisfied, InvalidValue, PlannerFailure
+from planner.errors import ConstraintNotSatisfied, InvalidValue
 from planner.kinematics.clearance import ClearanceField
-from planner.planning.joint_space import check_state
 from planner.planning.manifold import (
     Manifold,
     NullSpaceStep,
@@ -58,214 +51,70 @@ from planner.planning.motion import (
     path_length,
     point_speed_bounds,
 )
-from planner.planning.ompl_bridge import Callbacks, seed_ompl
-from planner.planning.planners import allocate, planner_spec
+from planner.planning.ompl import ConstrainedSetup, seed_ompl
+from planner.planning.pipeline import Run, ShortcutChoice, check_state, shortcut, splice
+from planner.planning.planners import PlannerSettings, planner_spec
 from planner.planning.problem import JointGoal, Problem
-from planner.planning.result import PlanResult, PlanStatus
+from planner.planning.result import (
+    ConstrainedReport,
+    ConstraintResidual,
+    PlanResult,
+    PlanStatus,
+)
 from planner.planning.settings import ConstrainedSettings, PlanSettings, Projection, Space
 
 RESIDUAL_STEP = 0.005  # [rad] the step of the reported `max_residual` (as verify.recheck_path)
 
 
-# -- OMPL adapters (they never raise: errors are recorded and the planner stopped) ----------
+def _use_slack(constraint: Constraint, space: Space) -> bool:
+    """True: slack variables for the inequality rows; False: their violations (0 inside) as F.
+
+    Violations keep the ambient space the joint space and leave a state inside its region
+    alone, so the Projected space never needs slacks. Atlas and TangentBundle build
+    charts of dimension n - k from the Jacobian, every inequality row counted as an
+    equality: a chart then slides along the region's level sets. For a cone or a slab
+    (up to 2 inequality rows) that was 2 to 6 times faster than slacks on the glass scene
+    (scripts/bench_constrained.py); with more rows the charts get too thin to explore
+    the region (a MoveIt box region plus an orientation box leaves 2 of 7 dimensions),
+    and slacks (charts of dimension n - equality rows) are used instead.
+    """
+    if space is Space.PROJECTED:
+        return False
+    rows = sum(int(region.free_rows.sum()) for _, region, _ in constraint.blocks)
+    return rows > 2
 
 
-class _OmplConstraint(ob.Constraint):
-    """The manifold as an OMPL constraint; `project()` is our projection."""
-
-    def __init__(self, manifold: Manifold, project, callbacks: Callbacks, tolerance: float):
-        super().__init__(manifold.ambient_dim, manifold.k, tolerance)
-        self._function = manifold.function
-        self._jacobian = manifold.jacobian
-        self._project = project
-        self._callbacks = callbacks
-        self.setMaxIterations(50)
-
-    def function(self, x, out) -> None:
-        """F(x), in place (x and out arrive as numpy arrays)."""
-        try:
-            self._function(x, out)
-        except BaseException as e:  # noqa: BLE001 - must not propagate into OMPL
-            self._callbacks.fail(e)
-            out[:] = 1e6
-
-    def jacobian(self, x, out) -> None:
-        """dF/dx, in place."""
-        try:
-            self._jacobian(x, out)
-        except BaseException as e:  # noqa: BLE001
-            self._callbacks.fail(e)
-            out[:] = 0.0
-
-    def project(self, x) -> bool:
-        """Project x in place (damped Newton, then the optional null-space step)."""
-        try:
-            return bool(self._project(x))
-        except BaseException as e:  # noqa: BLE001
-            self._callbacks.fail(e)
-            return False
+def _stack(problem: Problem) -> Constraint:
+    constraints = list(problem.constraints)
+    for c in constraints:
+        if not isinstance(c, Constraint):
+            raise InvalidValue("problem.constraints", f"not a constraint: {c!r}")
+    return constraints[0] if len(constraints) == 1 else StackedConstraint(constraints)
 
 
-def _real_vector(lower: np.ndarray, upper: np.ndarray) -> ob.RealVectorStateSpace:
-    space = ob.RealVectorStateSpace(len(lower))
-    b = ob.RealVectorBounds(len(lower))
-    for i, (lo, hi) in enumerate(zip(lower, upper, strict=True)):
-        b.setLow(i, float(lo))
-        b.setHigh(i, float(hi))
-    space.setBounds(b)
-    return space
-
-
-class _Solver:
-    """One OMPL constrained setup: ambient space, constraint, space, planner."""
-
-    def __init__(self, ctx: _Context, space: str, delta: float, planner: str, planner_settings):
-        self.ctx = ctx
-        M = ctx.manifold
-        self.N = M.ambient_dim
-        self.callbacks = Callbacks()
-        self.space_name = space
-        sample_step = (
-            ctx.sample_step if (space == Space.PROJECTED and ctx.nullspace_samples) else None
-        )
-        self.constraint = _OmplConstraint(
-            M, ctx.make_project(sample_step), self.callbacks, ctx.plan_projector.settings.tolerance
-        )
-        rv = _real_vector(M.lower, M.upper)
-        if space == Space.PROJECTED:
-            self.css = ob.ProjectedStateSpace(rv, self.constraint)
-            self.si = ob.ConstrainedSpaceInformation(self.css)
-        elif space == Space.ATLAS:
-            self.css = ob.AtlasStateSpace(rv, self.constraint)
-            self.si = ob.ConstrainedSpaceInformation(self.css)
-        else:
-            self.css = ob.TangentBundleStateSpace(rv, self.constraint)
-            self.si = ob.TangentBundleSpaceInformation(self.css)
-        self._rv = rv
-        self.css.setDelta(float(delta))
-        self.css.setLambda(float(ctx.settings.lambda_))
-        s = ctx.settings
-        if space != Space.PROJECTED:
-            # measured (scripts/bench_constrained.py): larger charts for larger manifolds;
-            # OMPL's default (5 delta) stalls on the 7-dimensional cone manifold
-            rho = s.atlas_rho or float(np.clip(0.2 * M.manifold_dim, 0.4, 1.5))
-            self.css.setRho(rho)
-            self.css.setEpsilon(float(s.atlas_epsilon))
-            if s.atlas_exploration is not None:
-                self.css.setExploration(float(s.atlas_exploration))
-        self.ss = og.SimpleSetup(self.si)
-        self.ss.setStateValidityChecker(ctx.validity_function(self.callbacks))
-        self.planner = allocate(planner, self.si, planner_settings)
-        self.ss.setPlanner(self.planner)
-        self.planner_name = planner
-
-    def close(self) -> None:
-        """Let go of the OMPL objects and cut their links back to Python (as `plan()` does).
-
-        A planner or space kept alive by a reference cycle in OMPL then holds a few OMPL
-        objects, not the collision checker and the robot.
-        """
-        if self.ss is not None:
-            try:
-                self.ss.clear()
-            except RuntimeError:
-                pass
-        self.constraint._function = self.constraint._jacobian = self.constraint._project = None
-        self.constraint._callbacks = None
-        self.callbacks.ptc = None
-        self.ss = self.si = self.css = self.planner = self._rv = None
-        self.ctx = None
-
-    def graph_size(self) -> dict[str, int]:
-        """States and motions of the planner's graph (as `plan()` reports them)."""
-        graph = ob.PlannerData(self.si)
-        self.planner.getPlannerData(graph)
-        return {"graph_states": graph.numVertices(), "graph_motions": graph.numEdges()}
-
-    def _state(self, x: np.ndarray):
-        s = self.css.allocState()
-        s.copy([float(v) for v in x])
-        return s
-
-    def solve(self, xa: np.ndarray, xb: np.ndarray, time_limit: float) -> bool:
-        """True if an exact solution from xa to xb was found within the time limit."""
-        self._start, self._goal = self._state(xa), self._state(xb)
-        self.ss.setStartAndGoalStates(self._start, self._goal)
-        if self.space_name != "Projected":
-            self.css.anchorChart(self._start)
-            self.css.anchorChart(self._goal)
-        try:
-            self.ss.setup()
-        except RuntimeError as e:
-            raise PlannerFailure(self.planner_name, str(e)) from None
-        ptc = ob.timedPlannerTerminationCondition(max(float(time_limit), 1e-3))
-        self.callbacks.ptc = ptc
-        try:
-            self.ss.solve(ptc)
-        except RuntimeError as e:
-            self.callbacks.raise_pending()
-            raise PlannerFailure(self.planner_name, str(e)) from None
-        self.callbacks.raise_pending()
-        self._ends = xa, xb
-        return bool(self.ss.haveExactSolutionPath())
-
-    def waypoints(self, *, along_geodesics: bool = False) -> np.ndarray:
-        """The solution's states (K, n + m); with `along_geodesics`, about delta apart.
-
-        `PathGeometric.interpolate()` walks each edge the way the planner's motion checks
-        did (charts for Atlas and TangentBundle, projections for Projected) and puts the
-        states on the manifold, so a path densified from them follows what was checked.
-        """
-        path = og.PathGeometric(self.ss.getSolutionPath())
-        if along_geodesics:
-            path.interpolate()
-        N = self.N
-        X = np.array([[st[i] for i in range(N)] for st in path.getStates()], dtype=float)
-        X[0], X[-1] = self._ends
-        return X
-
-    def simplify(self, time_limit: float) -> None:
-        """OMPL's simplifier (vertex reduction, shortcuts, smoothing) on the solution, in place.
-
-        Its motions are checked like the planner's (geodesics at delta), so this is the
-        coarse stage: the result is densified and certified afterwards like any path.
-        """
-        ptc = ob.timedPlannerTerminationCondition(max(float(time_limit), 1e-3))
-        self.callbacks.ptc = ptc
-        try:
-            self.ss.getPathSimplifier().simplify(self.ss.getSolutionPath(), ptc)
-        except RuntimeError:
-            self.callbacks.raise_pending()
-        self.callbacks.raise_pending()
-
-
-# -- the pipeline ------------------------------------------------------------------------
-
-
-class _Context:
-    """Everything one constrained plan shares: manifold, projector, checks, counters."""
+class _Manifold:
+    """Everything one constrained plan shares: manifold, projections, checks, counters."""
 
     def __init__(
         self,
         problem: Problem,
         settings: PlanSettings,
-        cset: ConstrainedSettings,
         checker: CollisionChecker,
     ):
+        cset = settings.constrained
         self.problem = problem
         self.robot = robot = problem.robot
         self.settings = cset
-        self.plan_settings = settings
         self.checker = checker
-        constraints = list(problem.constraints)
-        for c in constraints:
-            if not isinstance(c, Constraint):
-                raise InvalidValue("problem.constraints", f"not a constraint: {c!r}")
-        self.constraint = (
-            constraints[0] if len(constraints) == 1 else StackedConstraint(constraints)
-        )
+        if not hasattr(checker, "is_valid_with_margins"):
+            raise InvalidValue(
+                "collision backend",
+                f"constrained planning needs the coal backend, got {checker.backend}",
+            )
+        self.constraint = _stack(problem)
         slack = cset.slack if cset.slack is not None else _use_slack(self.constraint, cset.space)
         self.manifold = Manifold(robot, self.constraint, slack=slack)
+        self.n = self.manifold.n
         tmin = float(self.constraint.tolerances.min())
         tol = cset.projection_tolerance or tmin / 10
         self.projector = Projector(
@@ -281,46 +130,51 @@ class _Context:
         )
         m = settings.motion
         self.planning_step = m.resolved_planning_step(problem)
-        r = point_speed_bounds(robot)
         self.delta = float(cset.delta)
         self.step = min(cset.densify_step, self.delta)
-        if not hasattr(checker, "is_valid_with_margins"):
-            raise InvalidValue(
-                "collision backend",
-                f"constrained planning needs the coal backend, got {checker.backend}",
-            )
         W = pair_motion_weights(robot, checker.pairs)
-        self.fine = CertifiedSegmentValidator(robot, checker, W, m.certify_tolerance)
+        self.fine = CertifiedSegmentValidator(
+            robot, checker, W, m.certify_tolerance, exact_margin=m.exact_margin
+        )
+        self._nullspace(problem, cset)
+        self._obstacle_margins(cset)
+        self.ends: list[np.ndarray] = []  # start and goal: only plain validity is asked of them
+        self.coarse_margin = SegmentValidator(
+            robot, self.valid, self.planning_step, speed_bounds=point_speed_bounds(robot)
+        )
+        self.inserted = 0
+
+    def _nullspace(self, problem: Problem, cset: ConstrainedSettings) -> None:
+        """The clearance field and the null-space step, with `projection="nullspace"`."""
         self.nullspace = cset.projection is Projection.NULLSPACE
         self.nullspace_samples = self.nullspace and cset.nullspace_samples
         self.field: ClearanceField | None = None
         self.sample_step: NullSpaceStep | None = None
         if self.nullspace:
             self.field = ClearanceField(
-                robot,
+                self.robot,
                 problem.world,
-                checker,
+                self.checker,
                 influence=cset.influence,
                 limit_weight=cset.limit_weight,
             )
             self.sample_step = NullSpaceStep(self.projector, self.field.objective, cset.nullspace)
-        self._lower, self._upper = robot.lower, robot.upper
-        self._balls = bool(self.manifold.balls)
-        # States between start and goal keep `clearance_margin` of hull distance to obstacles:
-        # the certificate of a segment costs about (motion / clearance) margin queries, so
-        # near-contact states would make certification crawl. Self pairs are checked as usual.
-        geoms = robot.collision_model.geometryObjects
+
+    def _obstacle_margins(self, cset: ConstrainedSettings) -> None:
+        """States between start and goal keep `clearance_margin` of hull distance to obstacles.
+
+        The certificate of a segment costs about (motion / clearance) margin queries, so
+        near-contact states would make certification crawl. Self pairs are checked as usual.
+        """
+        geoms = self.robot.collision_model.geometryObjects
         moving_obstacle = np.array(
-            [p.b_is_obstacle and geoms[p.a].parentJoint > 0 for p in checker.pairs], dtype=bool
+            [p.b_is_obstacle and geoms[p.a].parentJoint > 0 for p in self.checker.pairs],
+            dtype=bool,
         )
         self._m_obstacles = np.where(moving_obstacle, cset.clearance_margin, -1.0)
         self._margins = cset.clearance_margin > 0
-        self.ends: list[np.ndarray] = []  # start and goal: only plain validity is asked of them
-        self.coarse_margin = SegmentValidator(robot, self.valid, self.planning_step, speed_bounds=r)
-        self.residual_checks = 0
-        self.inserted = 0
 
-    # -- callbacks ---------------------------------------------------------------------
+    # -- checks --------------------------------------------------------------------------
 
     def valid(self, q: np.ndarray) -> bool:
         """Collision-free, `clearance_margin` (hulls) from obstacles unless q is an end."""
@@ -331,7 +185,16 @@ class _Context:
         # where the meshes do not), then the plain check (hulls, then meshes where they touch)
         return checker.is_valid_with_margins(q, self._m_obstacles) and checker.is_valid(q)
 
-    def make_project(self, step: NullSpaceStep | None):
+    def valid_ambient(self, x: np.ndarray) -> bool:
+        """OMPL's state validity on x = [q; slacks]: limits, slack regions, collisions."""
+        q = x[: self.n]
+        if np.any(q < self.robot.lower) or np.any(q > self.robot.upper):
+            return False
+        if self.manifold.balls and not self.manifold.in_regions(x, 1e-6):
+            return False
+        return bool(self.valid(q))
+
+    def project_function(self, step: NullSpaceStep | None):
         """The projection OMPL calls: Newton, then (for samples, if asked) the null-space step.
 
         The Projected space projects both its samples and every state of a geodesic; only a
@@ -343,7 +206,7 @@ class _Context:
             return newton
         near = self.field.near
         function = self.manifold.function
-        n = self.manifold.n
+        n = self.n
         far2 = self.settings.sample_violation**2
 
         def project(x: np.ndarray) -> bool:
@@ -357,28 +220,26 @@ class _Context:
 
         return project
 
-    def validity_function(self, callbacks: Callbacks):
-        """OMPL validity: joint limits, slack regions, collisions; never raises."""
-        N, n = self.manifold.ambient_dim, self.manifold.n
-        lower, upper, is_valid = self._lower, self._upper, self.valid
-        in_regions, balls = self.manifold.in_regions, self._balls
-
-        def valid(state) -> bool:
-            try:
-                x = np.array([state[i] for i in range(N)])
-                q = x[:n]
-                if np.any(q < lower) or np.any(q > upper):
-                    return False
-                if balls and not in_regions(x, 1e-6):
-                    return False
-                return bool(is_valid(q))
-            except BaseException as e:  # noqa: BLE001 - must not propagate into OMPL
-                callbacks.fail(e)
-                return False
-
-        return valid
-
-    # -- start and goal ----------------------------------------------------------------
+    def setup(
+        self, space: Space, delta: float, planner: str, settings: PlannerSettings | None
+    ) -> ConstrainedSetup:
+        """An OMPL constrained set-up on this manifold with planner `planner`."""
+        cset = self.settings
+        nullspace_samples = space is Space.PROJECTED and self.nullspace_samples
+        setup = ConstrainedSetup(
+            self.manifold,
+            self.project_function(self.sample_step if nullspace_samples else None),
+            self.valid_ambient,
+            space=space,
+            tolerance=self.plan_projector.settings.tolerance,
+            delta=delta,
+            lambda_=cset.lambda_,
+            rho=cset.atlas_rho,
+            epsilon=cset.atlas_epsilon,
+            exploration=cset.atlas_exploration,
+        )
+        setup.set_planner(planner, settings)
+        return setup
 
     def on_manifold(self, q: np.ndarray, what: str) -> np.ndarray:
         """`x` on the manifold for configuration q; raise if q is off by more than a tolerance."""
@@ -394,17 +255,16 @@ class _Context:
             raise ConstraintNotSatisfied(
                 what, self.constraint.name, float(res.max()), float(tols.min())
             )
-        check_state(self.problem, self.checker, x[: self.manifold.n], what)
+        check_state(self.problem, self.checker, x[: self.n], what)
         return x
 
-    # -- checking returned segments ----------------------------------------------------
+    # -- checking returned segments ------------------------------------------------------
 
     def segment_residual_ok(self, qa: np.ndarray, qb: np.ndarray) -> bool:
         """True if every state of the straight segment (at `check_step`) is within tolerance."""
         d = qb - qa
         k = max(2, int(np.ceil(np.linalg.norm(d) / self.settings.check_step)))
         t = np.arange(1, k) / k
-        self.residual_checks += k - 1
         res = self.constraint.residuals_along(qa + t[:, None] * d)
         return bool(np.all(res <= self.settings.residual_margin * self.constraint.tolerances))
 
@@ -414,7 +274,7 @@ class _Context:
         [] if the straight segment passes; projected midpoints where the residual is too
         large; None if a piece is not collision-free (or cannot be brought into tolerance).
         """
-        n = self.manifold.n
+        n = self.n
         qa, qb = xa[:n], xb[:n]
         if self.segment_residual_ok(qa, qb):
             return [] if self.fine.check(qa, qb) else None
@@ -448,9 +308,9 @@ class _Context:
                 pts.append(x)
         return np.array(pts), bad
 
-    def geodesic_checked(self, xa: np.ndarray, xb: np.ndarray) -> np.ndarray | None:
+    def geodesic_checked(self, xa: np.ndarray, xb: np.ndarray) -> list[np.ndarray] | None:
         """A densified, verified geodesic xa -> xb (coarse collision check first), or None."""
-        n = self.manifold.n
+        n = self.n
         coarse = self.coarse_margin.check
         seg = self.projector.geodesic(xa, xb, self.step, accept=lambda a, b: coarse(a[:n], b[:n]))
         if seg is None:
@@ -462,254 +322,161 @@ class _Context:
                 return None
             out += extra
             out.append(x)
-        return np.array(out)
+        return out
+
+
+# -- the pipeline --------------------------------------------------------------------------
 
 
 def plan_constrained(
-    problem: Problem,
-    settings: PlanSettings | None = None,
-    *,
-    checker: CollisionChecker,
-    constrained: ConstrainedSettings | None = None,
+    problem: Problem, settings: PlanSettings, checker: CollisionChecker
 ) -> PlanResult:
-    """Plan a path on which every constraint of `problem.constraints` holds (see the module doc).
-
-    `constrained` defaults to the settings attached to the problem's constraint list (a
-    scene's `constraints:` mapping), else `ConstrainedSettings()`.
-    """
-    settings = settings or PlanSettings()
-    cset = constrained or settings.constrained
-    robot = problem.robot
+    """Plan a path on which every constraint of `problem.constraints` holds (see the module doc)."""
     if not isinstance(problem.goal, JointGoal):
         raise InvalidValue(
             "goal", f"constrained planning needs a joint goal, got {type(problem.goal).__name__}"
         )
-    spec = planner_spec(settings.planner)
-    if spec.informed:
+    if planner_spec(settings.planner).informed:
         raise InvalidValue(
             f"planner {settings.planner}",
             "uses informed sampling, which OMPL's constrained spaces do not support; "
             "choose e.g. RRTConnect or RRTstar",
         )
-    ctx = _Context(problem, settings, cset, checker)
+    ctx = _Manifold(problem, settings, checker)
     xs = ctx.on_manifold(problem.start, "start")
     xg = ctx.on_manifold(problem.goal.q, "goal")
-    n = ctx.manifold.n
-    ctx.ends = [xs[:n].copy(), xg[:n].copy()]
-    checks0 = checker.checks
+    ctx.ends = [xs[: ctx.n].copy(), xg[: ctx.n].copy()]
     seed_ompl(settings.seed)
-    t0 = time.perf_counter()
-    deadline = t0 + settings.time_limit
-    planner_settings = settings.planner_settings
-    if planner_settings is None:
-        # OMPL's default range (a fifth of the space's extent): on the manifold a long
-        # extension costs little more than a short one (interpolation walks to the sample
-        # anyway), and 1.5 rad was slower than 3 (scripts/bench_constrained.py)
-        planner_settings = replace(
-            planner_spec(settings.planner).settings_type(), **_no_range(settings.planner)
-        )
-    solver = _Solver(ctx, cset.space, ctx.delta, settings.planner, planner_settings)
-    raw = X = None
-    simplify_time = 0.0
-    try:
-        found = solver.solve(xs, xg, settings.time_limit)
-        solve_time = time.perf_counter() - t0
-        graph = solver.graph_size()
-        if found:
-            raw = solver.waypoints()
-            if settings.simplify and len(raw) > 2:
-                # OMPL's simplifier first, on the planner's coarse checks: it is cheap and
-                # the shorter path is what pays the dense verification below
-                t1 = time.perf_counter()
-                solver.simplify(cset.ompl_simplify_fraction * settings.simplify_time)
-                simplify_time = time.perf_counter() - t1
-            X = solver.waypoints(along_geodesics=True)
-    finally:
-        solver.close()
-    common = dict(
-        planner=settings.planner,
-        joint_names=tuple(robot.joint_names),
-        solve_time=solve_time,
-        planning_step=ctx.planning_step,
-        verify_step=float(settings.motion.certify_tolerance),
-        seed=settings.seed,
+    cset = settings.constrained
+    run = Run(
+        problem, settings, checker, ctx.planning_step, float(settings.motion.certify_tolerance)
     )
-    extras = {"space": cset.space, "projection": cset.projection, "delta": ctx.delta, **graph}
-    empty = np.zeros((0, robot.dof))
-    if raw is None or X is None:
-        return PlanResult(
+    run.constrained = ConstrainedReport(cset.space.value, cset.projection.value, ctx.delta)
+    raw, X = _solve(ctx, run, xs, xg)
+    if raw is None:
+        return run.result(
             PlanStatus.TIMEOUT,
-            path=empty,
-            raw_path=empty,
-            planning_time=solve_time,
-            simplify_time=0.0,
-            validity_checks=checker.checks - checks0,
-            planning_checks=checker.checks - checks0,
-            path_length=0.0,
-            raw_path_length=0.0,
             message=f"no path on the constraint manifold within {settings.time_limit:g} s",
-            extras=extras,
-            **common,
         )
-    t2 = time.perf_counter()
     dense, bad = ctx.densify(X)
-    repaired = len(bad)
     if bad:
-        dense = _repair(ctx, dense, bad, deadline + simplify_time)
-    planning_time = solve_time + time.perf_counter() - t2
-    planning_checks = checker.checks - checks0
+        dense = _repair(ctx, run, dense, bad)
+    run.planning_done()
+    n = ctx.n
     if dense is None:
-        return PlanResult(
+        return run.result(
             PlanStatus.INVALID_PATH,
-            path=empty,
             raw_path=raw[:, :n],
-            planning_time=planning_time,
-            simplify_time=simplify_time,
-            validity_checks=planning_checks,
-            planning_checks=planning_checks,
-            path_length=0.0,
-            raw_path_length=path_length(robot, raw[:, :n]),
-            repaired_segments=repaired,
+            repaired=len(bad),
             message="the planner's path failed verification and could not be repaired in time",
-            extras=extras,
-            **common,
         )
-    t1 = time.perf_counter()
-    budget = t1 + max(settings.simplify_time - simplify_time, 0.0)
-    if settings.simplify and len(dense) > 2:
-        dense = _shortcut(ctx, dense, budget, settings.seed)
-    if ctx.nullspace and len(dense) > 2:
-        dense = _clearance_sweeps(ctx, dense, budget)
-    simplify_time += time.perf_counter() - t1
+    with run.simplifying():
+        budget = run.t0 + run.planning_time + settings.simplify_time
+        if settings.simplify and len(dense) > 2:
+            dense = _shortcut(ctx, dense, budget, settings.seed)
+        if ctx.nullspace and len(dense) > 2:
+            dense = _clearance_sweeps(ctx, dense, budget)
     path = dense[:, :n]
-    extras.update(residual_report(ctx.constraint, robot, path))
-    extras["inserted_midpoints"] = ctx.inserted
-    if ctx.field is not None:
-        extras["clearance_queries"] = ctx.field.query.queries
-    return PlanResult(
-        PlanStatus.SOLVED,
-        path=path,
-        raw_path=raw[:, :n],
-        planning_time=planning_time,
-        simplify_time=simplify_time,
-        validity_checks=checker.checks - checks0,
-        planning_checks=planning_checks,
-        path_length=path_length(robot, path),
-        raw_path_length=path_length(robot, raw[:, :n]),
-        repaired_segments=repaired,
-        extras=extras,
-        **common,
-    )
+    run.constrained = _report(ctx, run.constrained, path)
+    return run.result(PlanStatus.SOLVED, path=path, raw_path=raw[:, :n], repaired=len(bad))
 
 
-def _use_slack(constraint: Constraint, space: str) -> bool:
-    """True: slack variables for the inequality rows; False: their violations (0 inside) as F.
+def _default_planner_settings(planner: str) -> PlannerSettings:
+    """The planner's settings with its range left at OMPL's default.
 
-    Violations keep the ambient space the joint space and leave a state inside its region
-    alone, so the Projected space never needs slacks. Atlas and TangentBundle build
-    charts of dimension n - k from the Jacobian, every inequality row counted as an
-    equality: a chart then slides along the region's level sets. For a cone or a slab
-    (up to 2 inequality rows) that was 2 to 6 times faster than slacks on the glass scene
-    (scripts/bench_constrained.py); with more rows the charts get too thin to explore
-    the region (a MoveIt box region plus an orientation box leaves 2 of 7 dimensions),
-    and slacks (charts of dimension n - equality rows) are used instead.
+    On the manifold a long extension costs little more than a short one (interpolation
+    walks to the sample anyway), and 1.5 rad was slower than 3 (scripts/bench_constrained.py).
     """
-    if space == Space.PROJECTED:
-        return False
-    rows = sum(int(region.free_rows.sum()) for _, region, _ in constraint.blocks)
-    return rows > 2
+    settings = planner_spec(planner).settings_type()
+    if "range" in {f.name for f in fields(settings)}:
+        settings = replace(settings, range=None)
+    return settings
 
 
-def _no_range(planner: str) -> dict[str, Any]:
-    """Settings overrides that leave a planner's range at OMPL's default."""
-    names = {f.name for f in fields(planner_spec(planner).settings_type)}
-    return {"range": None} if "range" in names else {}
+def _solve(
+    ctx: _Manifold, run: Run, xs: np.ndarray, xg: np.ndarray
+) -> tuple[np.ndarray | None, np.ndarray | None]:
+    """Solve, OMPL-simplify, and walk the geodesics: (raw waypoints, geodesic states), or Nones."""
+    settings = run.settings
+    planner_settings = settings.planner_settings or _default_planner_settings(settings.planner)
+    setup = ctx.setup(settings.constrained.space, ctx.delta, settings.planner, planner_settings)
+    try:
+        with run.solving():
+            found = setup.solve_between(xs, xg, settings.time_limit)
+        run.graph = setup.graph_size()
+        if not found:
+            return None, None
+        raw = setup.waypoints()
+        if settings.simplify and len(raw) > 2:
+            # OMPL's simplifier first, on the planner's coarse checks: it is cheap and
+            # the shorter path is what pays the dense verification below
+            with run.simplifying():
+                setup.simplify(settings.constrained.ompl_simplify_fraction * settings.simplify_time)
+        return raw, setup.waypoints(along_geodesics=True)
+    finally:
+        setup.close()
 
 
-def residual_report(constraint: Constraint, robot, path: np.ndarray) -> dict[str, Any]:
-    """`max_residual` and per-constraint maxima along `path` interpolated at 0.005 rad."""
-    per = constraint.residuals_along(interpolate_path(robot, path, RESIDUAL_STEP)).max(axis=0)
-    return {
-        "max_residual": float(per.max()),
-        "constraint_residuals": [
-            {"name": c.name, "max_residual": float(v), "tolerance": c.tolerance}
-            for (_, _, c), v in zip(constraint.blocks, per, strict=True)
-        ],
-        "within_tolerance": bool(np.all(per <= constraint.tolerances)),
-    }
+def _repair(ctx: _Manifold, run: Run, dense: np.ndarray, bad: list[int]) -> np.ndarray | None:
+    """Re-plan each failing segment, with two states either side, at half the step.
 
+    The repair may use the planning time limit plus what OMPL's simplifier took.
+    """
+    deadline = run.deadline + run.simplify_time
+    n = ctx.n
 
-def _repair(
-    ctx: _Context, dense: np.ndarray, bad: Sequence[int], deadline: float
-) -> np.ndarray | None:
-    """Re-plan each failing segment, with `window` states either side, at half the step."""
-    pieces = []
-    last = 0
-    window = 2
-    n = ctx.manifold.n
-    for k in sorted(set(bad)):
-        if k < last:
-            continue  # inside the window of the previous repair
-        a, b = max(last, k - window), min(len(dense) - 1, k + 1 + window)
-        # geodesic states were not checked on their own: end the window at valid ones
-        while a > last and not ctx.valid(dense[a][:n]):
-            a -= 1
-        while b < len(dense) - 1 and not ctx.valid(dense[b][:n]):
-            b += 1
-        pieces.append(dense[last : a + 1])
+    def replan(xa: np.ndarray, xb: np.ndarray) -> np.ndarray | None:
         remaining = deadline - time.perf_counter()
-        if remaining <= 0:
-            return None
-        sub = _replan(ctx, dense[a], dense[b], remaining)
-        if sub is None:
-            return None
-        pieces.append(sub[1:-1])
-        last = b
-    pieces.append(dense[last:])
-    return np.vstack(pieces)
+        return _replan(ctx, xa, xb, remaining) if remaining > 0 else None
+
+    # geodesic states were not checked on their own: end the window at valid ones
+    return splice(dense, bad, replan, window=2, valid=lambda x: ctx.valid(x[:n]))
 
 
-def _replan(ctx: _Context, xa: np.ndarray, xb: np.ndarray, time_limit: float) -> np.ndarray | None:
+def _replan(ctx: _Manifold, xa: np.ndarray, xb: np.ndarray, time_limit: float) -> np.ndarray | None:
     """A verified dense path xa -> xb, planned in `repair_space` at delta / 2."""
-    n = ctx.manifold.n
+    n = ctx.n
     ends = ctx.ends
     ctx.ends = [*ends, xa[:n].copy(), xb[:n].copy()]  # states of a checked path: plain validity
     try:
-        solver = _Solver(ctx, ctx.settings.repair_space, ctx.delta / 2, "RRTConnect", None)
+        setup = ctx.setup(ctx.settings.repair_space, ctx.delta / 2, "RRTConnect", None)
         try:
-            if not solver.solve(xa, xb, time_limit):
+            if not setup.solve_between(xa, xb, time_limit):
                 return None
-            X = solver.waypoints(along_geodesics=True)
+            X = setup.waypoints(along_geodesics=True)
         finally:
-            solver.close()
+            setup.close()
         dense, bad = ctx.densify(X)
     finally:
         ctx.ends = ends
     return None if bad else dense
 
 
-def _shortcut(ctx: _Context, dense: np.ndarray, deadline: float, seed: int) -> np.ndarray:
+def _pick_vertices(path: list[np.ndarray], rng: np.random.Generator, ctx: _Manifold):
+    i, j = np.sort(rng.choice(len(path), 2, replace=False))
+    if j - i < 2:
+        return None
+    old = path_length(ctx.robot, np.array(path[i : j + 1])[:, : ctx.n])
+    return ShortcutChoice(int(i) - 1, path[i], int(j), path[j], old)
+
+
+def _shortcut(ctx: _Manifold, dense: np.ndarray, deadline: float, seed: int) -> np.ndarray:
     """Shortcuts along geodesics: replace dense[i..j] by a checked geodesic when it is shorter."""
-    rng = np.random.default_rng(seed)
-    path = list(dense)
-    n = ctx.manifold.n
-    for _ in range(ctx.settings.shortcut_attempts):
-        if time.perf_counter() > deadline or len(path) < 3:
-            break
-        i, j = np.sort(rng.choice(len(path), 2, replace=False))
-        if j - i < 2:
-            continue
-        old = path_length(ctx.robot, np.array(path[i : j + 1])[:, :n])
-        if np.linalg.norm(path[j][:n] - path[i][:n]) >= old - 1e-6:
-            continue
-        seg = ctx.geodesic_checked(path[i], path[j])
-        if seg is None or path_length(ctx.robot, seg[:, :n]) >= old - 1e-6:
-            continue
-        path = path[:i] + list(seg) + path[j + 1 :]
-    return np.array(path)
+    n = ctx.n
+    out = shortcut(
+        list(dense),
+        attempts=ctx.settings.shortcut_attempts,
+        rng=np.random.default_rng(seed),
+        pick=lambda path, rng: _pick_vertices(path, rng, ctx),
+        connect=ctx.geodesic_checked,
+        length=lambda seg: path_length(ctx.robot, np.array(seg)[:, :n]),
+        expired=lambda: time.perf_counter() > deadline,
+        eps=1e-6,
+    )
+    return np.array(out)
 
 
-def _clearance_sweeps(ctx: _Context, dense: np.ndarray, deadline: float) -> np.ndarray:
+def _clearance_sweeps(ctx: _Manifold, dense: np.ndarray, deadline: float) -> np.ndarray:
     """Push the states near obstacles away by null-space motion, a little per sweep.
 
     A moved state is kept only if both of its segments still pass the residual and
@@ -729,7 +496,7 @@ def _clearance_sweeps(ctx: _Context, dense: np.ndarray, deadline: float) -> np.n
             check_improvement=False,  # one small gradient step; the checks below decide
         ),
     )
-    n = ctx.manifold.n
+    n = ctx.n
     path = dense.copy()
     for _ in range(ctx.settings.clearance_sweeps):
         moved = 0
@@ -739,9 +506,7 @@ def _clearance_sweeps(ctx: _Context, dense: np.ndarray, deadline: float) -> np.n
             if not field_.near(path[k][:n]):
                 continue
             x = path[k].copy()
-            if not step(x):
-                continue
-            if not ctx.valid(x[:n]):
+            if not step(x) or not ctx.valid(x[:n]):
                 continue
             if ctx.refine(path[k - 1], x) == [] and ctx.refine(x, path[k + 1]) == []:
                 path[k] = x
@@ -751,7 +516,21 @@ def _clearance_sweeps(ctx: _Context, dense: np.ndarray, deadline: float) -> np.n
     return path
 
 
-__all__ = [
-    "plan_constrained",
-    "residual_report",
-]
+def _report(ctx: _Manifold, report: ConstrainedReport, path: np.ndarray) -> ConstrainedReport:
+    """The residuals along `path` interpolated at 0.005 rad, and the counters."""
+    constraint = ctx.constraint
+    per = constraint.residuals_along(interpolate_path(ctx.robot, path, RESIDUAL_STEP)).max(axis=0)
+    return replace(
+        report,
+        max_residual=float(per.max()),
+        constraint_residuals=tuple(
+            ConstraintResidual(c.name, float(v), float(c.tolerance))
+            for (_, _, c), v in zip(constraint.blocks, per, strict=True)
+        ),
+        within_tolerance=bool(np.all(per <= constraint.tolerances)),
+        inserted_midpoints=ctx.inserted,
+        clearance_queries=ctx.field.query.queries if ctx.field is not None else None,
+    )
+
+
+__all__ = ["RESIDUAL_STEP", "plan_constrained"]

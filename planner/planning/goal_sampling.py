@@ -42,6 +42,7 @@ from planner.kinematics.nullspace import (
 from planner.kinematics.workspace import workspace_reach
 from planner.model.robot import Robot
 from planner.planning.goals import GoalSet, PoseGoal, TaskGoal, TSRGoal, goal_alternatives
+from planner.planning.result import GoalConfigurationReport, GoalReport
 
 
 @dataclass(frozen=True)
@@ -277,38 +278,40 @@ class GoalSampler:
             attempts += 1
         return list(self.goals)
 
-    def report(self, q_end: np.ndarray | None) -> dict:
-        """JSON-ready facts: families sampled, the one reached, the pose error at the end."""
+    def report(self, q_end: np.ndarray | None) -> GoalReport:
+        """What was sampled (families, attempts), and which goal `q_end` reached (if given)."""
         n_alt = len(self.alternatives)
-        per_family = {_label(f, n_alt): n for f, n in sorted(self.families().items())}
-        out = {
-            "goal_frame": self.alternatives[0].frame,
-            "goals_sampled": len(self.goals),
-            "goals_per_family": per_family,
-            "ik_attempts": self.stats.attempts,
-            "ik_solutions": self.stats.ik_solved,
-            "ik_in_collision": self.stats.in_collision,
-            "goal_sampling_time": self.stats.time,
-            "goal_configurations": [
-                {"q": g.q.tolist(), "family": _label(g.family, n_alt)} for g in self.goals
-            ],
-        }
-        if q_end is not None:
-            T = self.solver.kin.frame_pose(q_end, self.frame_id)
-            errors = [
-                a.errors(T) if isinstance(a, PoseGoal) else (a.distance(T), 0.0)
-                for a in self.alternatives
-            ]
-            k = int(np.argmin([self.alternatives[i].distance(T) for i in range(len(errors))]))
-            reached = self.nearest_goal(q_end)
-            if reached is not None and np.allclose(reached.q, q_end, atol=1e-9):
-                out["goal_family"] = _label(reached.family, n_alt)
-            else:  # a planner that stopped anywhere inside the goal region
-                out["goal_family"] = _label(self.family_of(q_end, k), n_alt)
-            out["goal_alternative"] = k
-            out["goal_position_error"] = float(errors[k][0])
-            out["goal_orientation_error"] = float(errors[k][1])
-        return out
+        report = GoalReport(
+            frame=self.alternatives[0].frame,
+            goals_sampled=len(self.goals),
+            goals_per_family={_label(f, n_alt): n for f, n in sorted(self.families().items())},
+            ik_attempts=self.stats.attempts,
+            ik_solutions=self.stats.ik_solved,
+            ik_in_collision=self.stats.in_collision,
+            sampling_time=self.stats.time,
+            goal_configurations=tuple(
+                GoalConfigurationReport(tuple(g.q.tolist()), _label(g.family, n_alt))
+                for g in self.goals
+            ),
+        )
+        if q_end is None:
+            return report
+        T = self.solver.kin.frame_pose(q_end, self.frame_id)
+        k = int(np.argmin([a.distance(T) for a in self.alternatives]))
+        alt = self.alternatives[k]
+        errors = alt.errors(T) if isinstance(alt, PoseGoal) else (alt.distance(T), 0.0)
+        reached = self.nearest_goal(q_end)
+        if reached is not None and np.allclose(reached.q, q_end, atol=1e-9):
+            family = _label(reached.family, n_alt)
+        else:  # a planner that stopped anywhere inside the goal region
+            family = _label(self.family_of(q_end, k), n_alt)
+        return replace(
+            report,
+            family=family,
+            alternative=k,
+            position_error=float(errors[0]),
+            orientation_error=float(errors[1]),
+        )
 
     def satisfied_by(self, q: np.ndarray) -> float:
         """Distance of `q`'s frame pose outside the goal (0 inside any alternative)."""

@@ -161,12 +161,6 @@ class SegmentValidator:
         self.step = float(step)
         self.r = point_speed_bounds(robot) if speed_bounds is None else speed_bounds
         self._diff = robot.difference
-        self.segments = 0
-
-    def intervals(self, qa: np.ndarray, qb: np.ndarray) -> int:
-        """Number of intervals the segment is cut into (>= 1)."""
-        bound = float(self.r @ np.abs(self._diff(qa, qb)))
-        return max(1, int(np.ceil(bound / self.step)))
 
     def states(self, qa: np.ndarray, qb: np.ndarray) -> np.ndarray:
         """Interior states (n-1, dof) of the segment, in bisection order."""
@@ -186,7 +180,6 @@ class SegmentValidator:
 
         Past `deadline` (a `time.perf_counter()` value) the check gives up and says False.
         """
-        self.segments += 1
         if check_end and not self.is_valid(qb):
             return False
         valid = self.is_valid
@@ -196,15 +189,6 @@ class SegmentValidator:
             if deadline is not None and not k % 16 and time.perf_counter() > deadline:
                 return False
         return True
-
-    def first_invalid(self, qa: np.ndarray, qb: np.ndarray) -> float | None:
-        """Fraction along the segment of the first invalid state (sequential order), or None."""
-        d = self._diff(qa, qb)
-        n = self.intervals(qa, qb)
-        for k in range(1, n + 1):
-            if not self.is_valid(qa + d * (k / n)):
-                return k / n
-        return None
 
 
 class CertifiedSegmentValidator:
@@ -228,12 +212,19 @@ class CertifiedSegmentValidator:
     margin is asked of the exact geometry, if it is at most `exact_margin` [m]: a hull
     spans the gap between a hand's fingers, where grasped objects sit, so near a grasp
     the hulls alone would split down to `tolerance`; larger margins that the hulls miss
-    the exact geometry nearly always misses too, and each such query costs a mesh check.
+    the exact geometry nearly always misses too, and each such query costs a mesh check
+    (`MotionCheckSettings.exact_margin`).
     """
 
-    exact_margin = 0.02  # [m] largest margin asked of the exact geometry
-
-    def __init__(self, robot: Robot, checker, weights: np.ndarray, tolerance: float):
+    def __init__(
+        self,
+        robot: Robot,
+        checker,
+        weights: np.ndarray,
+        tolerance: float,
+        *,
+        exact_margin: float = 0.02,  # [m] largest margin asked of the exact geometry
+    ):
         if not tolerance > 0:
             raise ValueError(f"tolerance must be positive, got {tolerance}")
         self.robot = robot
@@ -244,7 +235,7 @@ class CertifiedSegmentValidator:
         self.step = float(tolerance)
         self._diff = robot.difference
         self._zero = np.zeros(len(self.W))
-        self.segments = 0
+        self.exact_margin = float(exact_margin)
 
     def check(
         self,
@@ -258,7 +249,6 @@ class CertifiedSegmentValidator:
 
         Past `deadline` (a `time.perf_counter()` value) the check gives up and says False.
         """
-        self.segments += 1
         if check_end and not self.is_valid(qb):
             return False
         d = self._diff(qa, qb)

@@ -15,6 +15,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from planner.model.robot import Robot
+from planner.planning.pipeline import ShortcutChoice, shortcut
 
 SegmentCheck = Callable[..., bool]  # check(qa, qb, *, deadline=None) -> bool
 
@@ -78,33 +79,43 @@ def _arc_lengths(robot: Robot, path: list[np.ndarray]) -> np.ndarray:
     return np.concatenate([[0.0], np.cumsum(d)])
 
 
-def _shortcuts(
-    robot: Robot, path: list[np.ndarray], ok: _Checks, rng: np.random.Generator, attempts: int
-) -> list[np.ndarray]:
-    """Random shortcuts between two points of the path (not only vertices)."""
-    for _ in range(attempts):
-        if ok.expired() or len(path) < 3:
-            break
+def _pick_anywhere(robot: Robot):
+    """Shortcut candidates between two points drawn uniformly along the path's arc length."""
+
+    def pick(path: list[np.ndarray], rng: np.random.Generator) -> ShortcutChoice | None:
         cum = _arc_lengths(robot, path)
         total = cum[-1]
         if total <= 0:
-            break
+            return None
         s1, s2 = np.sort(rng.uniform(0.0, total, 2))
         k1, p1 = _point_at(robot, path, cum, s1)
         k2, p2 = _point_at(robot, path, cum, s2)
         if k2 <= k1:  # both points on one segment: nothing to gain
-            continue
+            return None
         old = np.linalg.norm(robot.difference(p1, path[k1 + 1])) + (cum[k2] - cum[k1 + 1])
         old += np.linalg.norm(robot.difference(path[k2], p2))
-        if np.linalg.norm(robot.difference(p1, p2)) >= old - 1e-9:
-            continue
-        # the pieces p1 -> path[k1+1] and path[k2] -> p2 lie on checked segments
-        if ok(p1, p2):
-            path = path[: k1 + 1] + [p1, p2] + path[k2 + 1 :]
-            path = [
-                q for i, q in enumerate(path) if i == 0 or np.linalg.norm(q - path[i - 1]) > 1e-9
-            ]
-    return path
+        return ShortcutChoice(k1, p1, k2, p2, float(old))
+
+    return pick
+
+
+def _shortcuts(
+    robot: Robot, path: list[np.ndarray], ok: _Checks, rng: np.random.Generator, attempts: int
+) -> list[np.ndarray]:
+    """Random shortcuts between two points of the path (not only vertices).
+
+    The pieces p1 -> path[k1+1] and path[k2] -> p2 lie on checked segments: only the
+    chord p1 -> p2 is new.
+    """
+    return shortcut(
+        path,
+        attempts=attempts,
+        rng=rng,
+        pick=_pick_anywhere(robot),
+        connect=lambda p1, p2: [p1, p2] if ok(p1, p2) else None,
+        length=lambda seg: float(_arc_lengths(robot, list(seg))[-1]),
+        expired=ok.expired,
+    )
 
 
 def _smooth(

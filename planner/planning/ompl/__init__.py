@@ -7,19 +7,21 @@ Nothing outside this package touches an `ob.State`; everything else speaks numpy
 from planner.planning.ompl.callbacks import Callbacks, MotionValidator, validity_function
 from planner.planning.ompl.constrained import ConstrainedSetup
 from planner.planning.ompl.goals import SampledGoalRegion
+from planner.planning.ompl.joint import JointSpaceSetup, plan_segment
 from planner.planning.ompl.seed import ompl_log_level, seed_ompl
-from planner.planning.ompl.setup import GraphSize, OmplSetup
+from planner.planning.ompl.setup import OmplSetup
 from planner.planning.ompl.spaces import JointSpace, real_vector_space
 
 __all__ = [
     "Callbacks",
     "ConstrainedSetup",
-    "GraphSize",
     "JointSpace",
+    "JointSpaceSetup",
     "MotionValidator",
     "OmplSetup",
     "SampledGoalRegion",
     "ompl_log_level",
+    "plan_segment",
     "real_vector_space",
     "seed_ompl",
     "validity_function",

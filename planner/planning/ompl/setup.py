@@ -7,8 +7,6 @@ set-up lets go of its OMPL objects the same way.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
-
 import ompl.base as ob
 import ompl.geometric as og
 
@@ -16,14 +14,7 @@ from planner.errors import PlannerFailure
 from planner.planning.ompl.callbacks import Callbacks
 from planner.planning.ompl.seed import ompl_log_level
 from planner.planning.planners import PlannerSettings, allocate
-
-
-@dataclass(frozen=True)
-class GraphSize:
-    """States and motions in the planner's graph (tree or roadmap) when it stopped."""
-
-    states: int = 0
-    motions: int = 0
+from planner.planning.result import GraphSize
 
 
 class OmplSetup:
@@ -126,4 +117,4 @@ class OmplSetup:
         self._release.clear()
 
 
-__all__ = ["GraphSize", "OmplSetup"]
+__all__ = ["OmplSetup"]
