@@ -2,11 +2,21 @@
 
 from __future__ import annotations
 
+import warnings
 from collections.abc import Iterable, Sequence
 
 
 class PlannerError(Exception):
     """Root of every error this library raises on purpose."""
+
+
+class PlannerWarning(UserWarning):
+    """Input that was accepted after a documented fix (a clamp, an ignored name): say so."""
+
+
+def warn(message: str) -> None:
+    """Emit a `PlannerWarning` (the CLI prints each as one line on stderr)."""
+    warnings.warn(message, PlannerWarning, stacklevel=3)
 
 
 class InputError(PlannerError):
@@ -146,8 +156,8 @@ class JointLimitViolation(InputError):
         self.lower = lower
         self.upper = upper
         super().__init__(
-            f"{what}: joint '{joint}' = {value:.6g} is outside its limits "
-            f"[{lower:.6g}, {upper:.6g}]"
+            f"{what}: joint '{joint}' = {float(value)!r} is outside its limits "
+            f"[{float(lower)!r}, {float(upper)!r}]"
         )
 
 

@@ -133,7 +133,7 @@ def test_unknown_backend():
 def test_mesh_obstacles_in_both_backends(panda):
     import os
 
-    from planner.model.robot import erd_share_dir
+    from planner.model.erd import erd_share_dir
     from planner.world.shapes import Mesh
 
     stl = os.path.join(

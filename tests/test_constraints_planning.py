@@ -16,7 +16,7 @@ from planner.constraints import AxisConstraint, PlaneConstraint
 from planner.errors import ConstraintNotSatisfied, InvalidValue
 from planner.io.scene import load_scene, plan_settings
 from planner.kinematics.kinematics import Kinematics
-from planner.model.robot import erd_robot
+from planner.model.erd import erd_robot
 from planner.model.spatial import pose_from_xyz_rpy
 from planner.planning import plan
 from planner.planning.manifold import (

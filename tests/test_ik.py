@@ -193,10 +193,11 @@ def test_tolerance_is_an_argument(panda):
 
 def test_joint_limits_hold_and_restarts_use_the_budget(panda):
     T = pin.SE3(np.eye(3), np.array([1.5, 0.0, 0.5]))  # out of reach
-    res = IkSolver(panda, FLANGE, IkSettings(time_budget=0.01)).solve(T)
+    budget = IkSettings(time_budget=60.0, iteration_budget=300)  # the count ends it, not time
+    res = IkSolver(panda, FLANGE, budget).solve(T)
     assert not res.solved
     assert res.restarts > 0
-    assert 0.01 <= res.time < 0.2
+    assert res.iterations == 300
     assert panda.within_limits(res.q)
     single = IkSolver(panda, FLANGE, IkSettings(time_budget=0.01, restarts=False)).solve(T)
     assert single.restarts == 0 and single.iterations <= IkSettings().max_iterations + 1

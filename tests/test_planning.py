@@ -12,6 +12,7 @@ from planner.errors import (
     InvalidValue,
     JointLimitViolation,
     PlannerNotFound,
+    PlannerWarning,
     StateInCollision,
     UnknownKey,
 )
@@ -34,9 +35,13 @@ def shelf():
     return load_scene(os.path.join(SCENES, "panda_shelf.yaml"))
 
 
+# Simplification bounded by its attempt counts, not the clock: the same path on any machine.
+COUNTED = {"simplify_time": float("inf")}
+
+
 @pytest.fixture(scope="module")
 def shelf_result(shelf):
-    return plan(shelf.problem, PlanSettings(seed=1))
+    return plan(shelf.problem, PlanSettings(seed=1, **COUNTED))
 
 
 def test_bundled_scene_is_solved_and_every_path_passes_the_independent_recheck(shelf, shelf_result):
@@ -64,8 +69,8 @@ def test_bundled_scene_is_solved_and_every_path_passes_the_independent_recheck(s
 
 
 def test_same_seed_same_path_whatever_ran_before(shelf, shelf_result):
-    other = plan(shelf.problem, PlanSettings(seed=2))
-    again = plan(shelf.problem, PlanSettings(seed=1))
+    other = plan(shelf.problem, PlanSettings(seed=2, **COUNTED))
+    again = plan(shelf.problem, PlanSettings(seed=1, **COUNTED))
     assert np.array_equal(again.path, shelf_result.path)
     assert np.array_equal(again.raw_path, shelf_result.raw_path)
     assert not np.array_equal(other.raw_path, shelf_result.raw_path)
@@ -115,7 +120,7 @@ def test_goal_outside_limits_names_joint_and_limits(panda):
     problem = _easy_problem(panda)
     goal = problem.goal.q.copy()
     goal[5] = 4.0
-    with pytest.raises(JointLimitViolation, match=r"goal: joint 'panda_joint6' = 4 is outside"):
+    with pytest.raises(JointLimitViolation, match=r"goal: joint 'panda_joint6' = 4.0 is outside"):
         plan(Problem(panda, problem.world, problem.start, goal), PlanSettings())
 
 
@@ -131,10 +136,12 @@ def test_bad_vectors_and_settings(panda):
         PlanSettings(seed=-1)
 
 
-def test_no_path_in_time_is_a_status_not_an_error(shelf):
-    r = plan(shelf.problem, PlanSettings(time_limit=1e-4))
+def test_no_path_within_the_budget_is_a_status_not_an_error(shelf):
+    r = plan(shelf.problem, PlanSettings(check_budget=20))
     assert r.status is PlanStatus.TIMEOUT and not r.solved
     assert r.path.shape == (0, shelf.robot.dof)
+    assert "20 collision checks" in r.message
+    assert r.planning_checks < 200  # the solve stopped at its budget (plus the last motion)
 
 
 class _Exploding(CoalChecker):
@@ -198,3 +205,16 @@ def test_kpiece_on_a_space_with_continuous_joints_and_informed_planners_refused(
     assert plan(problem, PlanSettings(planner="KPIECE1", time_limit=2)).solved
     with pytest.raises(InvalidValue, match="informed sampling.*r_forearm_roll_joint"):
         plan(problem, PlanSettings(planner="BITstar"))
+
+
+def test_values_just_outside_a_limit_are_clamped_with_a_warning_farther_ones_are_errors(panda):
+    problem = _easy_problem(panda)
+    goal = problem.goal.q.copy()
+    goal[6] = panda.upper[6] + 3e-5  # float rounding of a captured state
+    with pytest.warns(PlannerWarning, match=r"goal: clamped onto the joint limits.*panda_joint7"):
+        clamped = Problem(panda, problem.world, problem.start, goal)
+    assert clamped.goal.q[6] == panda.upper[6]
+    goal[6] = panda.upper[6] + 2e-4  # beyond the tolerance: kept, and rejected with digits
+    far = Problem(panda, problem.world, problem.start, goal)
+    with pytest.raises(JointLimitViolation, match=repr(float(goal[6]))):
+        plan(far, PlanSettings())

@@ -19,7 +19,8 @@ from planner.errors import (
     SceneFileError,
 )
 from planner.kinematics.kinematics import Kinematics
-from planner.model.robot import Robot, erd_robot_names
+from planner.model.erd import erd_robot_names
+from planner.model.robot import Robot
 from tests.conftest import MBM, needs_mbm
 
 

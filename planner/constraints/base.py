@@ -134,10 +134,6 @@ class Constraint(ABC):
         """Tolerance of every block."""
         return np.array([c.tolerance for _, _, c in self.blocks])
 
-    def is_satisfied(self, q: np.ndarray) -> bool:
-        """True if every block's residual is within its tolerance."""
-        return bool(np.all(self.residuals(q) <= self.tolerances))
-
     def use_kinematics(self, kin: Kinematics) -> None:
         """Share `kin` (a stack gives all its members one)."""
         if kin.robot is not self.robot:

@@ -63,7 +63,7 @@ class OrientationConstraint(Constraint):
     ):
         super().__init__(robot, tolerance=tolerance, name=name or "orientation")
         self.frame_id = self._frame(frame)
-        self.R_target = rotation_matrix(R_world_target, f"{self.name} target")
+        self.set_target(R_world_target)
         if parameterization not in PARAMETERIZATIONS:
             raise InvalidValue(
                 f"{self.name} parameterization",

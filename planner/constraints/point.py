@@ -37,7 +37,7 @@ class PointConstraint(Constraint):
     ):
         super().__init__(robot, tolerance=tolerance, name=name or "point")
         self.frame_id = self._frame(frame)
-        self.target = vector3(target, f"{self.name} target")
+        self.set_target(target)
         self.offset = vector3(offset, f"{self.name} offset")
         self.R_region = (
             np.eye(3) if R_world_region is None else rotation_matrix(R_world_region, self.name)

@@ -20,7 +20,8 @@ from planner.io.goal_spec import pose_goal_from_spec
 from planner.io.moveit.messages import read_planning_scene
 from planner.io.poses import read_pose
 from planner.io.yamlio import check_keys, load_document, numbers, positive
-from planner.model.robot import Robot, erd_robot
+from planner.model.erd import erd_robot
+from planner.model.robot import Robot
 from planner.planning.planners import settings_from_mapping
 from planner.planning.problem import JointGoal, Problem
 from planner.planning.settings import ConstrainedSettings, MotionCheckSettings, PlanSettings

@@ -35,6 +35,7 @@ from dataclasses import dataclass, field, replace
 
 import numpy as np
 
+from planner.collision.distance import ClearanceQuery
 from planner.errors import InvalidValue
 from planner.kinematics.ik import IkSettings, IkSolver, as_target
 from planner.kinematics.linalg import newton_correction
@@ -106,7 +107,7 @@ class FamilyResult:
         return np.array([f.representative for f in self.families])
 
 
-def _branch_joints(robot: Robot) -> tuple[int, ...]:
+def branch_joints(robot: Robot) -> tuple[int, ...]:
     """Joints whose signs separate a shoulder-elbow-wrist arm's branches (q2, q4, q6 of 7)."""
     return (1, 3, 5) if robot.dof == 7 else ()
 
@@ -132,8 +133,6 @@ class FamilySampler:
         self.objective: Objective = JointLimitObjective(robot)
         self._clearance: ClearanceObjective | None = None
         if world is not None and world.obstacles:
-            from planner.collision.distance import ClearanceQuery
-
             self._clearance = ClearanceObjective(robot, ClearanceQuery(robot, world))
             self.objective = WeightedSum(
                 [(1.0, self.objective), (self.settings.clearance_weight, self._clearance)]
@@ -263,7 +262,7 @@ class FamilySampler:
         t0 = time.perf_counter()
         s = self.settings
         T = as_target(target, position_only=self.solver.settings.position_only)
-        arcs: list[dict] = []
+        index = FamilyIndex(self, T)
         found = 0
         for i in range(s.samples):
             seed = (q_seed if q_seed is not None else self.robot.neutral()) if i == 0 else None
@@ -273,30 +272,12 @@ class FamilySampler:
             if not res.solved or not self._within(res.q):
                 continue
             found += 1
-            q = res.q
-            home = None
-            for f in arcs:
-                k, dist = self._nearest(f["arc"], q)
-                if self.redundancy == 1 and dist > 3 * s.join_distance:
-                    continue  # not on this traced arc
-                if self.walk(f["arc"][k], q, T):
-                    home = f
-                    break
-            if home is not None:
-                home["members"].append(q)
-                if self.redundancy != 1:
-                    home["arc"] = np.vstack([home["arc"], q])
-                continue
-            if self.redundancy == 1:
-                arc, closed, ends = self.trace(q, T)
-            else:
-                arc, closed, ends = q[None, :].copy(), False, ()
-            arcs.append({"arc": arc, "closed": closed, "ends": ends, "members": [q]})
-        families = tuple(self._family(i, f, T) for i, f in enumerate(arcs))
+            index.assign(res.q)
+        families = tuple(self._family(i, f, T) for i, f in enumerate(index.arcs))
         return FamilyResult(families, found, time.perf_counter() - t0)
 
-    def _family(self, index: int, f: dict, T) -> IkFamily:
-        arc = f["arc"]
+    def _family(self, index: int, f: _Arc, T) -> IkFamily:
+        arc = f.arc
         rep = arc[int(np.argmax([self.score(q) for q in arc]))].copy()
         if self.settings.push:
             pushed = null_space_ascent(self.solver, T, rep, self.objective, NullSpaceSettings()).q
@@ -304,20 +285,64 @@ class FamilySampler:
             ok = e @ e < self.solver.settings.tolerance**2 and self._within(pushed)
             if ok and self.score(pushed) >= self.score(rep) and self.walk(rep, pushed, T):
                 rep = pushed  # better, and still in the same family
-        branch = _branch_joints(self.robot)
+        branch = branch_joints(self.robot)
         return IkFamily(
             id=index,
             representative=rep,
-            members=np.array(f["members"]),
+            members=np.array(f.members),
             arc=arc,
-            closed=bool(f["closed"]),
-            ends=tuple(f["ends"]),
+            closed=f.closed,
+            ends=f.ends,
             signature=tuple(int(np.sign(rep[j])) for j in branch),
             redundancy_range=(
                 float(min(arc[:, -1].min(), rep[-1])),
                 float(max(arc[:, -1].max(), rep[-1])),
             ),
         )
+
+
+@dataclass
+class _Arc:
+    """One family as traced so far: its self-motion arc and the solutions assigned to it."""
+
+    arc: np.ndarray  # (m, dof)
+    members: list[np.ndarray]
+    closed: bool = False
+    ends: tuple[str, ...] = ()
+
+
+class FamilyIndex:
+    """The families of one fixed target pose, grown solution by solution.
+
+    A solution belongs to a known family if a null-space walk from the nearest point of
+    that family's arc reaches it (for one degree of redundancy only arcs passing near
+    it are tried); otherwise it starts a new family, whose arc is traced (or, with more
+    redundancy, is the solution itself, grown by each later member).
+    """
+
+    def __init__(self, sampler: FamilySampler, target):
+        self.sampler = sampler
+        self.target = target
+        self.arcs: list[_Arc] = []
+
+    def assign(self, q: np.ndarray) -> int:
+        """The family index of solution `q` (a new one if no known family reaches it)."""
+        fs = self.sampler
+        for i, f in enumerate(self.arcs):
+            k, dist = fs._nearest(f.arc, q)
+            if fs.redundancy == 1 and dist > 3 * fs.settings.join_distance:
+                continue  # not on this traced arc
+            if fs.walk(f.arc[k], q, self.target):
+                f.members.append(q)
+                if fs.redundancy != 1:
+                    f.arc = np.vstack([f.arc, q])
+                return i
+        if fs.redundancy == 1:
+            arc, closed, ends = fs.trace(q, self.target)
+            self.arcs.append(_Arc(arc, [q], bool(closed), tuple(ends)))
+        else:
+            self.arcs.append(_Arc(q[None, :].copy(), [q]))
+        return len(self.arcs) - 1
 
 
 def ik_families(
@@ -332,4 +357,12 @@ def ik_families(
     return FamilySampler(robot, frame, settings, world=world).sample(target)
 
 
-__all__ = ["FamilyResult", "FamilySampler", "FamilySettings", "IkFamily", "ik_families"]
+__all__ = [
+    "FamilyIndex",
+    "FamilyResult",
+    "FamilySampler",
+    "FamilySettings",
+    "IkFamily",
+    "branch_joints",
+    "ik_families",
+]

@@ -1,0 +1,17 @@
+"""The robot model: URDF/SRDF or DH tables to a Pinocchio model reduced to a planning group."""
+
+from planner.model.dh import DhRow, DhTable, dh_forward_kinematics, robot_from_dh
+from planner.model.erd import RobotSource, erd_robot, erd_robot_names
+from planner.model.robot import Joint, Robot
+
+__all__ = [
+    "DhRow",
+    "DhTable",
+    "Joint",
+    "Robot",
+    "RobotSource",
+    "dh_forward_kinematics",
+    "erd_robot",
+    "erd_robot_names",
+    "robot_from_dh",
+]

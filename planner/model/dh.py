@@ -20,6 +20,7 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 from typing import Literal
 
+import coal
 import numpy as np
 import pinocchio as pin
 
@@ -164,6 +165,18 @@ def model_from_dh(
     variable acts; frames `base`, `link<i>` (DH frame i, counting every row) and `tool`.
     With `link_radius` [m], a capsule joins each joint origin to the next.
     """
+    model, segments = _kinematic_chain(table)
+    collision = pin.GeometryModel()
+    if link_radius is not None:
+        if not link_radius > 0:
+            raise InvalidValue("DH link_radius", f"expected a positive radius, got {link_radius}")
+        for obj in _capsules(model, segments, float(link_radius)):
+            collision.addGeometryObject(obj)
+    return model, collision, collision.copy()
+
+
+def _kinematic_chain(table: DhTable) -> tuple[pin.Model, list[tuple[int, np.ndarray]]]:
+    """The joints and frames of the table, and each link segment (joint, end in its frame)."""
     model = pin.Model()
     model.name = "dh"
     names = iter(table.joint_names())
@@ -208,33 +221,34 @@ def model_from_dh(
     tool = pending @ table.tool
     segments.append((parent_joint, tool[:3, 3].copy()))
     model.addFrame(pin.Frame("tool", parent_joint, parent_frame, se3(tool), pin.FrameType.BODY))
+    return model, segments
 
-    collision = pin.GeometryModel()
-    if link_radius is not None:
-        import coal
 
-        if not link_radius > 0:
-            raise InvalidValue("DH link_radius", f"expected a positive radius, got {link_radius}")
-        for jid, end in segments:
-            length = float(np.linalg.norm(end))
-            if length < 1e-9:
-                continue
-            frame = next(
-                k
-                for k, f in enumerate(model.frames)
-                if f.parentJoint == jid and f.type == pin.FrameType.BODY
-            )
-            R = pin.Quaternion.FromTwoVectors(np.array([0.0, 0.0, 1.0]), end / length).matrix()
-            obj = pin.GeometryObject(
+def _capsules(
+    model: pin.Model, segments: list[tuple[int, np.ndarray]], radius: float
+) -> list[pin.GeometryObject]:
+    """A capsule of `radius` [m] along each non-empty link segment."""
+    out = []
+    for jid, end in segments:
+        length = float(np.linalg.norm(end))
+        if length < 1e-9:
+            continue
+        frame = next(
+            k
+            for k, f in enumerate(model.frames)
+            if f.parentJoint == jid and f.type == pin.FrameType.BODY
+        )
+        R = pin.Quaternion.FromTwoVectors(np.array([0.0, 0.0, 1.0]), end / length).matrix()
+        out.append(
+            pin.GeometryObject(
                 f"{model.names[jid]}_capsule",
                 jid,
                 frame,
                 pin.SE3(R, end / 2),
-                coal.Capsule(float(link_radius), length),
+                coal.Capsule(radius, length),
             )
-            collision.addGeometryObject(obj)
-    visual = collision.copy()
-    return model, collision, visual
+        )
+    return out
 
 
 def robot_from_dh(

@@ -9,7 +9,6 @@ interpolation wrap around (see `planner.planning.ompl_bridge`).
 
 from __future__ import annotations
 
-import importlib.metadata
 import os
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
@@ -17,6 +16,7 @@ from functools import cached_property
 from pathlib import Path
 from typing import Literal
 
+import coal
 import numpy as np
 import pinocchio as pin
 
@@ -25,12 +25,14 @@ from planner.errors import (
     InvalidValue,
     JointLimitViolation,
     JointNotFound,
-    RobotNotFound,
     SceneFileError,
+    warn,
 )
+from planner.model.erd import RobotSource, erd_robot, erd_share_dir
 from planner.model.urdf import (
     SrdfInfo,
     UrdfInfo,
+    UrdfJoint,
     check_meshes,
     group_joint_names,
     read_srdf,
@@ -49,6 +51,9 @@ _CONTINUOUS = (
 _PRISMATIC = ("JointModelPX", "JointModelPY", "JointModelPZ", "JointModelPrismaticUnaligned")
 
 
+LIMIT_TOLERANCE = 1e-4  # [rad] or [m]: start/goal values this close outside a limit are clamped
+
+
 @dataclass(frozen=True)
 class Joint:
     """A joint of the planning group."""
@@ -60,87 +65,41 @@ class Joint:
     index: int  # position in the planning vector
 
 
-@dataclass(frozen=True)
-class RobotSource:
-    """Where a robot's files are: URDF, optional SRDF, folders for `package://` URIs."""
-
-    urdf: str
-    srdf: str | None = None
-    package_dirs: tuple[str, ...] = ()
-    default_group: str | None = None
-    default_joints: tuple[str, ...] = ()
-
-
-def erd_share_dir() -> str:
-    """The `share` folder of the installed example-robot-data package."""
-    dist = importlib.metadata.distribution("example-robot-data")
-    return str(dist.locate_file("cmeel.prefix/share"))
-
-
-# example-robot-data's arms, by name: (urdf, srdf, default SRDF group, default joints).
-_ERD_ROBOTS: dict[str, tuple[str, str | None, str | None, tuple[str, ...]]] = {
-    "panda": ("panda_description/urdf/panda.urdf", "panda_description/srdf/panda.srdf", "arm", ()),
-    "xarm7": ("xarm_description/urdf/xarm7.urdf", "xarm_description/srdf/xarm7.srdf", "xarm7", ()),
-    "kinova": (
-        "kinova_description/robots/kinova.urdf",
-        "kinova_description/srdf/kinova.srdf",
-        "end_effector",
-        (),
-    ),
-    "ur5": (
-        "ur_description/urdf/ur5_robot.urdf",
-        "ur_description/srdf/ur5.srdf",
-        None,
-        (),
-    ),
-    "ur10": ("ur_description/urdf/ur10_robot.urdf", None, None, ()),
-    "ur3": ("ur_description/urdf/ur3_robot.urdf", None, None, ()),
-    "z1": ("z1_description/urdf/z1.urdf", "z1_description/srdf/z1.srdf", None, ()),
-    "pr2": (
-        "pr2_description/urdf/pr2.urdf",
-        "pr2_description/srdf/pr2.srdf",
-        "right_arm",
-        (),
-    ),
-    "tiago": (
-        "tiago_description/robots/tiago.urdf",
-        None,
-        None,
-        ("torso_lift_joint",) + tuple(f"arm_{i}_joint" for i in range(1, 8)),
-    ),
-    "baxter": (
-        "baxter_description/urdf/baxter.urdf",
-        "baxter_description/srdf/baxter_manipulation.srdf",
-        None,
-        tuple(f"right_{j}" for j in ("s0", "s1", "e0", "e1", "w0", "w1", "w2")),
-    ),
-}
-
-
-def erd_robot_names() -> list[str]:
-    """Names of the example-robot-data robots this library knows by name."""
-    return sorted(_ERD_ROBOTS)
-
-
-def erd_robot(name: str) -> RobotSource:
-    """Files of an example-robot-data robot known by name (`panda`, `xarm7`, `kinova`, ...)."""
-    if name not in _ERD_ROBOTS:
-        raise RobotNotFound(name, _ERD_ROBOTS)
-    share = erd_share_dir()
-    robots = os.path.join(share, "example-robot-data", "robots")
-    urdf, srdf, group, joints = _ERD_ROBOTS[name]
-    return RobotSource(
-        urdf=os.path.join(robots, urdf),
-        srdf=os.path.join(robots, srdf) if srdf else None,
-        package_dirs=(share,),
-        default_group=group,
-        default_joints=joints,
-    )
-
-
 def _default_package_dirs(urdf: str) -> list[str]:
     here = Path(urdf).resolve().parent
     return [str(here), str(here.parent), erd_share_dir()]
+
+
+def _locked_configuration(
+    full: pin.Model, group_names: Sequence[str], locked: dict[str, float], urdf: UrdfInfo
+) -> tuple[dict[str, float], list[int], np.ndarray]:
+    """Values of the joints outside the group, their ids, and the full configuration they fix.
+
+    A locked joint takes its given value, else 0 clipped into its limits (MoveIt's start
+    state semantics fill the given ones); floating or planar joints stay neutral.
+    """
+    movable = {full.names[j.id]: j for j in full.joints[1:]}
+    for n in locked:
+        if n not in movable and n not in urdf.joints:
+            raise JointNotFound(n, movable)
+    q_ref = pin.neutral(full)
+    values: dict[str, float] = {}
+    ids = []
+    for n, jm in movable.items():
+        if n in group_names:
+            continue
+        value = float(locked.get(n, 0.0))
+        if jm.nq == 1:
+            lo = full.lowerPositionLimit[jm.idx_q]
+            hi = full.upperPositionLimit[jm.idx_q]
+            if n not in locked:
+                value = float(np.clip(value, lo, hi))
+            q_ref[jm.idx_q] = value
+        elif jm.shortname() in _CONTINUOUS:
+            q_ref[jm.idx_q : jm.idx_q + 2] = (np.cos(value), np.sin(value))
+        values[n] = value
+        ids.append(jm.id)
+    return values, ids, q_ref
 
 
 class Robot:
@@ -177,49 +136,10 @@ class Robot:
             raise SceneFileError(urdf, f"Pinocchio cannot build the model ({e})") from None
         self.full_model = full
         self.group_name = group
-
-        movable = {full.names[j.id]: j for j in full.joints[1:]}
-        if joints is not None:
-            wanted = list(joints)
-        elif group is not None:
-            wanted = group_joint_names(self.srdf, self.urdf, group)
-        else:
-            wanted = [n for n in full.names[1:]]
-        group_names: list[str] = []
-        for n in wanted:
-            if n in movable:
-                if n not in group_names:
-                    group_names.append(n)
-            elif n in self.urdf.joints:
-                continue  # fixed or floating joints carry no planning variable
-            else:
-                raise JointNotFound(n, movable)
-        if not group_names:
-            raise InvalidValue("planning group", f"'{group or joints}' has no movable joint")
-        group_names.sort(key=lambda n: full.getJointId(n))
-
-        locked = dict(locked or {})
-        for n in locked:
-            if n not in movable and n not in self.urdf.joints:
-                raise JointNotFound(n, movable)
-        q_ref = pin.neutral(full)
-        self.locked: dict[str, float] = {}
-        lock_ids = []
-        for n, jm in movable.items():
-            if n in group_names:
-                continue
-            value = float(locked.get(n, 0.0))
-            if jm.nq == 1:
-                lo = full.lowerPositionLimit[jm.idx_q]
-                hi = full.upperPositionLimit[jm.idx_q]
-                if n not in locked:
-                    value = float(np.clip(value, lo, hi))
-                q_ref[jm.idx_q] = value
-            elif jm.shortname() in _CONTINUOUS:
-                q_ref[jm.idx_q : jm.idx_q + 2] = (np.cos(value), np.sin(value))
-            # other joint types (floating, planar) stay at their neutral configuration
-            self.locked[n] = value
-            lock_ids.append(jm.id)
+        group_names = self._group_joints(full, group, joints)
+        self.locked, lock_ids, q_ref = _locked_configuration(
+            full, group_names, dict(locked or {}), self.urdf
+        )
         if lock_ids:
             self.model, (self.collision_model, self.visual_model) = pin.buildReducedModel(
                 full, [collision, visual], lock_ids, q_ref
@@ -227,6 +147,28 @@ class Robot:
         else:
             self.model, self.collision_model, self.visual_model = full, collision, visual
         self._set_joints(group_names, "planning group")
+
+    def _group_joints(
+        self, full: pin.Model, group: str | None, joints: Sequence[str] | None
+    ) -> list[str]:
+        """The movable joints of the planning group, in the model's joint order."""
+        movable = {full.names[j.id] for j in full.joints[1:]}
+        if joints is not None:
+            wanted = list(joints)
+        elif group is not None:
+            wanted = group_joint_names(self.srdf, self.urdf, group)
+        else:
+            wanted = list(full.names[1:])
+        names: list[str] = []
+        for n in wanted:
+            if n in movable:
+                if n not in names:
+                    names.append(n)
+            elif n not in self.urdf.joints:  # fixed or floating joints carry no variable
+                raise JointNotFound(n, movable)
+        if not names:
+            raise InvalidValue("planning group", f"'{group or joints}' has no movable joint")
+        return sorted(names, key=full.getJointId)
 
     def _set_joints(self, names: Sequence[str], what: str) -> None:
         """The joint table of `self.model` (kinds, limits, Pinocchio slices) for `names`."""
@@ -393,17 +335,26 @@ class Robot:
         return q
 
     def configuration_from_names(
-        self, names: Sequence[str], values: Sequence[float], what: str, *, base=None
+        self,
+        names: Sequence[str],
+        values: Sequence[float],
+        what: str,
+        *,
+        base=None,
+        ignore_unknown: bool = False,
     ) -> np.ndarray:
         """A planning vector from (name, value) pairs; joints not named keep `base`'s values.
 
         Names of locked or fixed joints are accepted and ignored (a MoveIt start state
-        lists every joint); unknown names raise `JointNotFound`.
+        lists every joint). Unknown names raise `JointNotFound`, or with `ignore_unknown`
+        (robot states captured on a fuller robot, e.g. MBM Fetch's wheels) are skipped
+        with one warning.
         """
         if len(names) != len(values):
             raise InvalidValue(what, f"{len(names)} joint names but {len(values)} positions")
         q = self.neutral() if base is None else np.array(base, dtype=float)
         given = set()
+        unknown = []
         index = {n: i for i, n in enumerate(self.joint_names)}
         for n, v in zip(names, values, strict=True):
             if n in index:
@@ -411,12 +362,37 @@ class Robot:
                 given.add(n)
             elif n in self.locked or n in self.urdf.joints:
                 continue
+            elif ignore_unknown:
+                unknown.append(n)
             else:
                 raise JointNotFound(n, list(index) + list(self.locked))
+        if unknown:
+            warn(f"{what}: ignoring joint(s) this robot does not have: {', '.join(unknown)}")
         if base is None and len(given) != self.dof:
             missing = [n for n in self.joint_names if n not in given]
             raise InvalidValue(what, f"no value for joint(s) {', '.join(missing)}")
         return self.as_configuration(q, what)
+
+    def clamp_near_limits(
+        self, q: np.ndarray, what: str, tolerance: float = LIMIT_TOLERANCE
+    ) -> np.ndarray:
+        """`q` with values at most `tolerance` outside a limit put onto it, with a warning.
+
+        Real robot states sit outside a limit by float rounding (a URDF that says 3.14159,
+        a state that says pi); MoveIt's start-state bounds fixing does the same. Values
+        farther out are left for `check_configuration` to reject.
+        """
+        below = (q < self.lower) & (q >= self.lower - tolerance)
+        above = (q > self.upper) & (q <= self.upper + tolerance)
+        if not (below.any() or above.any()):
+            return q
+        fixed = np.where(below, self.lower, np.where(above, self.upper, q))
+        moved = [
+            f"{self.joint_names[i]} {float(q[i])!r} -> {float(fixed[i])!r}"
+            for i in np.flatnonzero(below | above)
+        ]
+        warn(f"{what}: clamped onto the joint limits (within {tolerance:g}): {', '.join(moved)}")
+        return fixed
 
     def limit_violation(self, q: np.ndarray, tol: float = 1e-9) -> tuple[int, float] | None:
         """The first joint (index, value) outside its limits, or None."""
@@ -511,8 +487,6 @@ class Robot:
 
         Built once per robot (about 15 ms for the Panda); callers clone before use.
         """
-        import coal
-
         hulls = []
         for g in self.collision_model.geometryObjects:
             geo = g.geometry.clone()
@@ -530,8 +504,6 @@ class Robot:
 
 def _urdf_info_from_model(model: pin.Model, name: str) -> UrdfInfo:
     """The URDF view (links, movable joints) of a model built in code; it has no meshes."""
-    from planner.model.urdf import UrdfJoint
-
     bodies = [f for f in model.frames if f.type == pin.FrameType.BODY]
     link_of = {}
     for f in bodies:

@@ -401,6 +401,7 @@ def _solve(
     planner_settings = settings.planner_settings or _default_planner_settings(settings.planner)
     setup = ctx.setup(settings.constrained.space, ctx.delta, settings.planner, planner_settings)
     try:
+        setup.callbacks.exhausted = run.budget_spent()
         with run.solving():
             found = setup.solve_between(xs, xg, settings.time_limit)
         run.graph = setup.graph_size()

@@ -29,9 +29,8 @@ import numpy as np
 from planner.collision import CollisionChecker
 from planner.collision.distance import ClearanceQuery
 from planner.errors import GoalUnreachable, InvalidValue
-from planner.kinematics.families import FamilySampler, FamilySettings
-from planner.kinematics.families import _branch_joints as branch_joints
-from planner.kinematics.ik import IkSettings, IkSolver
+from planner.kinematics.families import FamilyIndex, FamilySampler, FamilySettings, branch_joints
+from planner.kinematics.ik import IkSettings, IkSolver, as_target
 from planner.kinematics.nullspace import (
     ClearanceObjective,
     JointLimitObjective,
@@ -70,31 +69,6 @@ class GoalConfiguration:
     q: np.ndarray  # (dof,)
     family: tuple[int, ...]  # (alternative, family index, branch-joint signs...)
     alternative: int
-
-
-class _FamilyIndex:
-    """The families of one fixed target pose, grown solution by solution (`planner.kinematics.families`)."""
-
-    def __init__(self, sampler: FamilySampler, target):
-        self.sampler = sampler
-        self.target = target
-        self.arcs: list[np.ndarray] = []
-
-    def index(self, q: np.ndarray) -> int:
-        """The family of solution `q` (a new one if no known family's self-motion reaches it)."""
-        fs, s = self.sampler, self.sampler.settings
-        for i, arc in enumerate(self.arcs):
-            k = int(np.argmin(np.linalg.norm(fs.robot.difference(arc, q), axis=1)))
-            near = np.linalg.norm(fs.robot.difference(arc[k], q))
-            if fs.redundancy == 1 and near > 3 * s.join_distance:
-                continue  # not on this traced arc
-            if fs.walk(arc[k], q, self.target):
-                if fs.redundancy != 1:
-                    self.arcs[i] = np.vstack([arc, q])
-                return i
-        arc = fs.trace(q, self.target)[0] if fs.redundancy == 1 else q[None, :].copy()
-        self.arcs.append(arc)
-        return len(self.arcs) - 1
 
 
 @dataclass
@@ -137,7 +111,7 @@ class GoalSampler:
         self.frame_id = self.solver.frame_id
         tracer = FamilySampler(robot, frame, FamilySettings(samples=1, push=False, ik=ik))
         self._families = {
-            k: _FamilyIndex(tracer, a.pose)
+            k: FamilyIndex(tracer, as_target(a.pose, position_only=ik.position_only))
             for k, a in enumerate(self.alternatives)
             if isinstance(a, PoseGoal)
         }
@@ -180,7 +154,7 @@ class GoalSampler:
     def family_of(self, q: np.ndarray, alternative: int) -> tuple[int, ...]:
         """The family label of a solution: (alternative, family index or -1, branch signs...)."""
         families = self._families.get(alternative)
-        index = families.index(q) if families is not None else -1
+        index = families.assign(q) if families is not None else -1
         return (alternative, index) + self._signs(q)
 
     def _full(self, family: tuple[int, ...]) -> bool:

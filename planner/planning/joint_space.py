@@ -149,6 +149,7 @@ def _solve(setup: JointSpaceSetup, run: Run, sampler: GoalSampler | None) -> np.
         setup.callbacks.tick = region.tick
     setup.set_planner(settings.planner, settings.planner_settings)
     setup.setup()  # before anything can fail: some planners crash if destroyed un-setup
+    setup.callbacks.exhausted = run.budget_spent()
     with run.solving():
         found = setup.solve(max(run.remaining(), 1e-3))
     run.graph = setup.graph_size()
@@ -182,7 +183,9 @@ def _unsolved(run: Run, sampler: GoalSampler | None) -> PlanResult:
                     f"({st.attempts} attempts; closest {st.best_distance * 1e3:.1f} mm)"
                 )
             return run.result(PlanStatus.NO_GOAL, message=message)
-    return run.result(PlanStatus.TIMEOUT, message=f"no path found within {limit:g} s")
+    spent = run.settings.check_budget is not None and run.checks() >= run.settings.check_budget
+    within = f"{run.settings.check_budget} collision checks" if spent else f"{limit:g} s"
+    return run.result(PlanStatus.TIMEOUT, message=f"no path found within {within}")
 
 
 def _certify(

@@ -80,6 +80,14 @@ class Run:
         """Collision checks so far in this request."""
         return self.checker.checks - self.checks0
 
+    def budget_spent(self):
+        """A `Callbacks.exhausted` test for the settings' `check_budget` (None without one)."""
+        budget = self.settings.check_budget
+        if budget is None:
+            return None
+        checker, limit = self.checker, self.checker.checks + budget
+        return lambda: checker.checks >= limit
+
     @contextmanager
     def solving(self):
         """Time a block as OMPL solve time."""

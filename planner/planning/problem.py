@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
@@ -34,11 +34,15 @@ class Problem:
     start: np.ndarray
     goal: Any
     name: str = ""
-    constraints: list[Any] = field(default_factory=list)
+    constraints: tuple[Any, ...] = ()
 
     def __post_init__(self):
-        self.start = self.robot.as_configuration(self.start, "start")
+        robot = self.robot
+        start = robot.as_configuration(self.start, "start")
+        self.start = robot.clamp_near_limits(start, "start")
         if isinstance(self.goal, np.ndarray | list | tuple):
             self.goal = JointGoal(self.goal)
         if isinstance(self.goal, JointGoal):
-            self.goal = JointGoal(self.robot.as_configuration(self.goal.q, "goal"))
+            goal = robot.as_configuration(self.goal.q, "goal")
+            self.goal = JointGoal(robot.clamp_near_limits(goal, "goal"))
+        self.constraints = tuple(self.constraints)

@@ -147,13 +147,19 @@ class ConstrainedSettings:
 
 @dataclass(frozen=True)
 class PlanSettings:
-    """A planning request's knobs."""
+    """A planning request's knobs.
+
+    `time_limit` bounds the solve, certification and repair; `check_budget` also stops
+    the solve after that many collision checks, a limit that is the same on every
+    machine (tests and reproducible benchmarks use it).
+    """
 
     planner: str = "RRTConnect"
     time_limit: float = 10.0  # [s] for planning (simplification has its own budget)
     seed: int = 0
     simplify: bool = True
-    simplify_time: float = 1.0  # [s] budget for simplification
+    simplify_time: float = 1.0  # [s] budget for simplification; inf: its attempt counts only
+    check_budget: int | None = None  # stop solving after this many collision checks
     planner_settings: PlannerSettings | None = None
     motion: MotionCheckSettings = field(default_factory=MotionCheckSettings)
     goal_sampling: GoalSamplingSettings = field(default_factory=GoalSamplingSettings)
@@ -172,7 +178,16 @@ class PlanSettings:
         if not isinstance(self.seed, int) or isinstance(self.seed, bool) or self.seed < 0:
             raise InvalidValue("seed", f"must be a non-negative integer, got {self.seed!r}")
         _flag(self.simplify, "simplify")
-        _positive(self.simplify_time, "simplify_time", " of seconds")
+        if self.simplify_time != np.inf:
+            _positive(self.simplify_time, "simplify_time", " of seconds")
+        if self.check_budget is not None and (
+            isinstance(self.check_budget, bool)
+            or not isinstance(self.check_budget, int)
+            or self.check_budget < 1
+        ):
+            raise InvalidValue(
+                "check_budget", f"must be a positive integer, got {self.check_budget!r}"
+            )
 
 
 __all__ = [

@@ -28,7 +28,7 @@ from planner.constraints.orientation import OrientationConstraint
 from planner.constraints.plane import PlaneConstraint
 from planner.constraints.point import PointConstraint
 from planner.constraints.regions import BoxRegion
-from planner.errors import InvalidValue
+from planner.errors import InvalidValue, JointNotFound
 from planner.io.moveit.messages import CONSTRAINTS_KEYS, read_primitive
 from planner.io.poses import read_ros_pose
 from planner.io.yamlio import check_keys, mapping
@@ -165,8 +165,6 @@ def _joint(robot: Robot, d: Any, where: str) -> Constraint:
     d = check_keys(d, _JOINT_KEYS, where)
     name = str(d.get("joint_name", ""))
     if name not in robot.joint_names:
-        from planner.errors import JointNotFound
-
         raise JointNotFound(name, robot.joint_names)
     i = robot.joint_names.index(name)
     pos = float(d.get("position", 0.0))

@@ -26,15 +26,25 @@ def problem_from_moveit(robot, scene: MoveItScene, request: MoveItRequest, name:
     """A `Problem` from a read scene and request, for a robot built for the request's group.
 
     The start state is the request's (MoveIt fills joints it does not name from the
-    scene's robot state); a joint goal is the first of `goal_constraints`.
+    scene's robot state); a joint goal is the first of `goal_constraints`. Robot states
+    may name joints the URDF lacks (captured on a fuller robot): they are ignored with a
+    warning; goal constraints, which are the user's intent, may not.
     """
     base = robot.neutral()
     if scene.joint_names:
         base = robot.configuration_from_names(
-            scene.joint_names, scene.joint_positions, "scene robot_state", base=base
+            scene.joint_names,
+            scene.joint_positions,
+            "scene robot_state",
+            base=base,
+            ignore_unknown=True,
         )
     start = robot.configuration_from_names(
-        request.start_names, request.start_positions, "request start_state", base=base
+        request.start_names,
+        request.start_positions,
+        "request start_state",
+        base=base,
+        ignore_unknown=True,
     )
     if not request.joint_goals:
         goal = pose_goal_from_moveit(robot, request.pose_goals)

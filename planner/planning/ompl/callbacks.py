@@ -20,6 +20,14 @@ class Callbacks:
         self.error: BaseException | None = None
         self.ptc: ob.PlannerTerminationCondition | None = None
         self.tick: Callable[[], None] | None = None  # background work between checks
+        self.exhausted: Callable[[], bool] | None = None  # True: a work budget is spent, stop
+
+    def between_checks(self) -> None:
+        """Run the background work, and stop the planner once its work budget is spent."""
+        if self.tick is not None:
+            self.tick()
+        if self.exhausted is not None and self.ptc is not None and self.exhausted():
+            self.ptc.terminate()
 
     def fail(self, e: BaseException) -> None:
         """Record `e` (the first one wins) and ask the planner to stop."""
@@ -44,8 +52,7 @@ def validity_function(
 
     def valid(state) -> bool:
         try:
-            if callbacks.tick is not None:
-                callbacks.tick()
+            callbacks.between_checks()
             return bool(is_valid(to_array(state)))
         except BaseException as e:  # noqa: BLE001 - must not propagate into OMPL
             callbacks.fail(e)
@@ -72,8 +79,7 @@ class MotionValidator(ob.MotionValidator):
     def checkMotion(self, s1, s2, *args) -> bool:  # noqa: N802 - OMPL's name
         """True if the straight motion s1 -> s2 is valid (s1 assumed valid)."""
         try:
-            if self._callbacks.tick is not None:
-                self._callbacks.tick()
+            self._callbacks.between_checks()
             return bool(self.segments.check(self._to_array(s1), self._to_array(s2)))
         except BaseException as e:  # noqa: BLE001 - must not propagate into OMPL
             self._callbacks.fail(e)

@@ -75,6 +75,7 @@ class OmplSetup:
             raise PlannerFailure(self.planner_name, str(e)) from None
         finally:
             self.callbacks.tick = None
+            self.callbacks.exhausted = None
         self.callbacks.raise_pending()
         return bool(self.ss.haveExactSolutionPath())
 
@@ -112,6 +113,7 @@ class OmplSetup:
             release()
         self.callbacks.ptc = None
         self.callbacks.tick = None
+        self.callbacks.exhausted = None
         self.ss = self.si = self.planner = None
         self._keep.clear()
         self._release.clear()
