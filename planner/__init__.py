@@ -7,13 +7,14 @@ from planner.errors import InputError, PlannerError
 from planner.io.scene import SceneSpec, load_scene, plan_settings
 from planner.kinematics.families import FamilySampler, ik_families
 from planner.kinematics.ik import IkSettings, IkSolver, solve_ik
+from planner.kinematics.kinematics import Kinematics
 from planner.model.dh import DhTable, robot_from_dh
 from planner.model.robot import Robot
 from planner.planning import plan
 from planner.planning.goals import GoalSet, PoseGoal, TSRGoal
 from planner.planning.problem import JointGoal, Problem
 from planner.planning.result import PlanResult, PlanStatus
-from planner.planning.settings import MotionCheckSettings, PlanSettings
+from planner.planning.settings import ConstrainedSettings, MotionCheckSettings, PlanSettings
 from planner.planning.verify import recheck_path
 from planner.world.shapes import Box, Cylinder, Mesh, Sphere
 from planner.world.world import Obstacle, World
@@ -23,6 +24,7 @@ __version__ = "0.1.0"
 __all__ = [
     "Box",
     "CollisionChecker",
+    "ConstrainedSettings",
     "Cylinder",
     "DhTable",
     "FamilySampler",
@@ -31,6 +33,7 @@ __all__ = [
     "IkSolver",
     "InputError",
     "JointGoal",
+    "Kinematics",
     "Mesh",
     "MotionCheckSettings",
     "Obstacle",

@@ -14,9 +14,9 @@ import tempfile
 
 sys.path.insert(0, os.path.join(os.path.dirname(__file__), ".."))
 
+from planner import viz  # noqa: E402
 from planner.io.scene import load_scene, plan_settings  # noqa: E402
 from planner.planning import plan  # noqa: E402
-from planner.viz import viewer as viz  # noqa: E402
 
 
 def size(text: str) -> tuple[int, int]:

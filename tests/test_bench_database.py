@@ -2,20 +2,29 @@
 
 from __future__ import annotations
 
+import ast
+import dataclasses
+import glob
 import os
+import shutil
 import sqlite3
 import textwrap
 
 import numpy as np
+import ompl.base as ob
+import ompl.geometric as og
+import ompl.tools as ot
 import pytest
 
 from planner.bench import expand_sources, load_spec
 from planner.bench.database import ResultsDB, read_results
 from planner.bench.experiment import run_tasks
 from planner.bench.problems import ProblemLoader
-from planner.bench.report import summarise, write_report
-from planner.bench.runs import STATUS_ENUM, Outcome, execute_run
+from planner.bench.report import FAILED, summarise, write_report
+from planner.bench.runs import OUTCOME_OF_STATUS, STATUS_ENUM, Outcome, RunRecord, execute_run
+from planner.cli import main
 from planner.errors import ResultsDatabaseError
+from planner.planning import PlanStatus
 from tests.conftest import ROOT
 
 DATA = os.path.join(ROOT, "tests", "data")
@@ -28,10 +37,6 @@ def columns(conn: sqlite3.Connection, table: str) -> dict[str, str]:
 @pytest.fixture(scope="module")
 def ompl_reference_db(tmp_path_factory) -> str:
     """A database written by OMPL itself: ompl.tools.Benchmark, then readBenchmarkLog."""
-    import ompl.base as ob
-    import ompl.geometric as og
-    import ompl.tools as ot
-
     space = ob.RealVectorStateSpace(2)
     bounds = ob.RealVectorBounds(2)
     bounds.setLow(0.0)
@@ -111,10 +116,6 @@ def test_schema_holds_what_ompl_writes(ompl_reference_db, filled_db):
 
 
 def test_ompl_views_run_on_our_database(filled_db, tmp_path):
-    import shutil
-
-    import ompl.tools as ot
-
     copy = str(tmp_path / "copy.db")
     shutil.copy(filled_db, copy)
     ot.computeViews(copy, False)
@@ -152,8 +153,6 @@ def test_records_round_trip(filled_db, records):
 
 
 def test_a_run_is_written_once(filled_db, spec, records, tmp_path):
-    import shutil
-
     copy = str(tmp_path / "again.db")
     shutil.copy(filled_db, copy)
     db = ResultsDB(copy, spec, expand_sources(spec))
@@ -201,7 +200,62 @@ def test_report_tables_and_plots(filled_db, records, tmp_path):
 
 
 def test_report_cli_errors(tmp_path, capsys):
-    from planner.cli import main
-
     assert main(["report", str(tmp_path / "none.db"), "--out", str(tmp_path / "r")]) == 2
     assert "file not found" in capsys.readouterr().err
+
+
+def test_every_plan_status_has_its_own_outcome():
+    assert set(OUTCOME_OF_STATUS) == set(PlanStatus), "a PlanStatus without an Outcome"
+    outcomes = list(OUTCOME_OF_STATUS.values())
+    assert len(set(outcomes)) == len(outcomes)
+    assert not any(o.failed for o in outcomes), "a planner verdict is not a failed run"
+    assert OUTCOME_OF_STATUS[PlanStatus.NO_GOAL] is Outcome.NO_GOAL
+
+
+def test_every_outcome_has_a_status_and_a_label():
+    statuses = [o.status for o in Outcome]
+    labels = [o.label for o in Outcome]
+    assert len(set(statuses)) == len(statuses) and len(set(labels)) == len(labels)
+    assert all(0 < s < len(STATUS_ENUM) for s in statuses)
+    assert STATUS_ENUM[Outcome.NO_GOAL.status] == "No goal configuration"
+    assert FAILED == ("crashed", "killed", "error")
+
+
+def test_a_run_without_a_goal_configuration_is_stored_as_such(filled_db, spec, records, tmp_path):
+    copy = str(tmp_path / "no_goal.db")
+    shutil.copy(filled_db, copy)
+    key = dataclasses.replace(records[0].key, seed=99)
+    db = ResultsDB(copy, spec, expand_sources(spec))
+    assert db.add(RunRecord(key, Outcome.NO_GOAL, "no IK solution of the pose goal within 2 s"))
+    db.close()
+    conn = sqlite3.connect(copy)
+    assert conn.execute(
+        "SELECT r.status, e.description FROM runs r JOIN enums e"
+        " ON e.name = 'status' AND e.value = r.status WHERE r.seed = 99"
+    ).fetchall() == [(14, "No goal configuration")]
+    [row] = [r for r in read_results(copy) if r.key == key]
+    assert (row.outcome, row.solved) == ("no_goal", False)
+
+
+def test_a_database_name_with_uri_characters_is_read(filled_db, tmp_path):
+    odd = str(tmp_path / "results ?mode=rwc#1%.db")
+    shutil.copy(filled_db, odd)
+    assert len(read_results(odd)) == 8
+    files = write_report(odd, str(tmp_path / "report"))
+    assert "# Benchmark report: db-test" in open(files.markdown).read()
+    assert sorted(os.listdir(tmp_path)) == sorted([os.path.basename(odd), "report"])
+
+
+def test_only_the_database_module_opens_sqlite():
+    bench = os.path.join(ROOT, "planner", "bench")
+    openers = set()
+    for path in glob.glob(os.path.join(bench, "**", "*.py"), recursive=True):
+        for node in ast.walk(ast.parse(open(path, encoding="utf-8").read())):
+            if (
+                isinstance(node, ast.Attribute)
+                and node.attr == "connect"
+                and isinstance(node.value, ast.Name)
+                and node.value.id == "sqlite3"
+            ):
+                openers.add(os.path.relpath(path, bench))
+    assert openers == {"database.py"}

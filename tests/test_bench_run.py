@@ -2,18 +2,22 @@
 
 from __future__ import annotations
 
+import ast
+import glob
+import json
 import os
+import select
 import signal
 import sqlite3
 import subprocess
 import sys
 import textwrap
-import time
 
 import numpy as np
 import pytest
 
-from planner.bench import load_spec, read_results, run_experiment
+from planner.bench import EXECUTORS, load_spec, make_executor, read_results, run_experiment
+from planner.errors import ExecutorUnavailable, InvalidValue, UnknownName
 from tests.conftest import ROOT, default_sigint
 
 DATA = os.path.join(ROOT, "tests", "data")
@@ -26,6 +30,9 @@ def make_spec(folder, text: str, name: str = "spec.yaml"):
     return load_spec(str(path))
 
 
+# Both planners stop at their first solution and simplification is bounded by its attempt
+# counts: the time budgets are far out of reach, so no run is cut short by machine load and
+# the same seeds give the same paths.
 BASELINE = f"""\
     name: baseline
     problems:
@@ -33,7 +40,8 @@ BASELINE = f"""\
       - scenes: {DATA}/bench_blocked_start.yaml
     planners: [RRTConnect, BKPIECE1]
     seeds: [0, 1]
-    time_limit: 5
+    time_limit: 60
+    simplify_time: 60
     """
 
 
@@ -98,15 +106,17 @@ def test_ray_cluster_gives_the_pool_results(baseline, tmp_path):
 
 
 def test_killed_crashed_and_hung_runs_are_recorded_and_the_rest_goes_on(tmp_path):
+    # RRT* plans until its time limit even after a solution (no cost threshold): an attempt
+    # lives for at least a second, so it is still running when `on_started` signals it.
     spec = make_spec(
         tmp_path,
         f"""\
         problems: [{{scenes: {DATA}/bench_table.yaml}}]
-        planners: [RRTConnect]
+        planners: [RRTstar]
         repeats: 6
         time_limit: 1
         simplify_time: 0.5
-        grace: 1
+        grace: 2
         """,
     )
     victims: dict[str, object] = {}
@@ -131,7 +141,7 @@ def test_killed_crashed_and_hung_runs_are_recorded_and_the_rest_goes_on(tmp_path
     assert rows[victims["attempt"]].outcome == "crashed"
     assert "killed by SIGKILL" in rows[victims["attempt"]].message
     assert rows[victims["hang"]].outcome == "killed"
-    assert "hard time limit of 2.5 s" in rows[victims["hang"]].message
+    assert "hard time limit of 3.5 s" in rows[victims["hang"]].message
     assert rows[victims["worker"]].outcome == "crashed"
     assert "worker process was killed by SIGKILL" in rows[victims["worker"]].message
     others = [r for k, r in rows.items() if k not in victims.values()]
@@ -140,23 +150,48 @@ def test_killed_crashed_and_hung_runs_are_recorded_and_the_rest_goes_on(tmp_path
     assert sorted(status.values()) == [6, 6, 6, 7, 7, 11]
 
 
-def _bench_workers(parent: int) -> set[int]:
-    out = set()
-    for pid in filter(str.isdigit, os.listdir("/proc")):
-        try:
-            with open(f"/proc/{pid}/status") as f:
-                ppid = next(int(line.split()[1]) for line in f if line.startswith("PPid:"))
-            with open(f"/proc/{pid}/cmdline", "rb") as f:
-                cmd = f.read()
-        except (OSError, StopIteration):
-            continue
-        if ppid == parent and b"planner.bench.worker" in cmd:
-            out.add(int(pid))
-    return out
+# `planner bench` in a child process, with a gate on its records: once `rows` of them are
+# committed and every warm worker has started an attempt, it writes the workers' pids to
+# the file descriptor `report` and waits for a signal, committing nothing more. The test
+# then stops a command that is mid-experiment, in a state it knows exactly.
+GATED_BENCH = """
+import json, os, signal, sys
+import planner.cli.bench as command
+from planner.cli import main
+
+report, rows, workers = (int(a) for a in sys.argv[1:4])
+run_experiment = command.run_experiment
+
+
+def gated(*args, **kwargs):
+    committed, pids = 0, set()
+
+    def gate():
+        if committed >= rows and len(pids) == workers:
+            line = json.dumps({"rows": committed, "workers": sorted(pids)}) + "\\n"
+            os.write(report, line.encode())
+            signal.pause()  # the test's SIGINT raises KeyboardInterrupt here
+
+    def on_record(record):
+        nonlocal committed
+        committed += 1  # the record is in the database when this is called
+        gate()
+
+    def on_started(event):
+        pids.add(event.worker_pid)
+        gate()
+
+    return run_experiment(*args, on_record=on_record, on_started=on_started, **kwargs)
+
+
+command.run_experiment = gated  # what `planner bench` calls
+sys.exit(main(sys.argv[4:]))
+"""
 
 
 def _rows(db: str) -> dict:
-    conn = sqlite3.connect(db, timeout=10)
+    """(experiment, planner, problem, seed) -> (run id, time) of every stored run."""
+    conn = sqlite3.connect(db)
     try:
         return {
             (e, p, pid, seed): (rid, t)
@@ -164,10 +199,22 @@ def _rows(db: str) -> dict:
                 "SELECT id, experimentid, plannerid, problem_id, seed, time FROM runs"
             )
         }
-    except sqlite3.OperationalError:  # not created yet
-        return {}
     finally:
         conn.close()
+
+
+def _wait_for_line(fd: int, guard: float = 300.0) -> bytes:
+    """One line from `fd`, or b"" if the writer exits first (`guard` [s] against a hang)."""
+    ready, _, _ = select.select([fd], [], [], guard)
+    assert ready, f"nothing on the pipe in {guard:g} s"
+    with os.fdopen(fd, "rb") as f:
+        return f.readline()
+
+
+def _wait_for_exit(pidfd: int, guard: float = 60.0) -> bool:
+    """True once the process of `pidfd` has exited (`guard` [s] against a hang)."""
+    ready, _, _ = select.select([pidfd], [], [], guard)
+    return bool(ready)
 
 
 @pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGKILL], ids=["SIGINT", "SIGKILL"])
@@ -182,27 +229,39 @@ def test_interrupted_command_resumes_without_duplicates_or_gaps(tmp_path, sig):
         """)
     )
     db = str(tmp_path / "results.db")
-    cmd = [sys.executable, "-m", "planner", "bench", str(spec), "--out", db, "--workers", "2"]
+    args = ["bench", str(spec), "--out", db, "--workers", "2"]
+    r, w = os.pipe()
     proc = subprocess.Popen(
-        cmd, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, preexec_fn=default_sigint
+        [sys.executable, "-c", GATED_BENCH, str(w), "2", "2", *args],
+        pass_fds=[w],
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.PIPE,
+        preexec_fn=default_sigint,
     )
-    deadline = time.monotonic() + 60
-    while len(_rows(db)) < 2 and proc.poll() is None and time.monotonic() < deadline:
-        time.sleep(0.02)
-    workers = _bench_workers(proc.pid)
-    proc.send_signal(sig)
-    err = proc.communicate(timeout=30)[1].decode()
+    os.close(w)
+    try:
+        line = _wait_for_line(r)
+        assert line, proc.communicate(timeout=60)[1].decode()
+        gate = json.loads(line)
+        pidfds = [os.pidfd_open(pid) for pid in gate["workers"]]
+        proc.send_signal(sig)
+        err = proc.communicate(timeout=60)[1].decode()
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+            proc.wait()
     assert proc.returncode == (130 if sig == signal.SIGINT else -signal.SIGKILL), err
     before = _rows(db)
-    assert 2 <= len(before) < 12, "the command should have been stopped mid-experiment"
+    assert len(before) == gate["rows"] and 2 <= len(before) < 12, "stopped mid-experiment"
     if sig == signal.SIGINT:
         assert "interrupted" in err
-    t0 = time.monotonic()
-    while any(os.path.exists(f"/proc/{w}") for w in workers) and time.monotonic() - t0 < 10:
-        time.sleep(0.05)
-    assert workers and not any(os.path.exists(f"/proc/{w}") for w in workers), "orphan workers"
+    assert len(pidfds) == 2
+    for fd in pidfds:
+        assert _wait_for_exit(fd), "orphan worker"
+        os.close(fd)
 
-    done = subprocess.run(cmd, capture_output=True, timeout=120)
+    cmd = [sys.executable, "-m", "planner", *args]
+    done = subprocess.run(cmd, capture_output=True, timeout=300)
     assert done.returncode == 0, done.stderr.decode()
     assert f"{len(before)} already done" in done.stderr.decode()
     after = _rows(db)
@@ -215,3 +274,42 @@ def test_interrupted_command_resumes_without_duplicates_or_gaps(tmp_path, sig):
     assert conn.execute("SELECT COUNT(*) FROM runDetails").fetchone() == (12,)
     assert all(after[k] == v for k, v in before.items()), "a run written before was changed"
     assert {seed for (_, _, _, seed) in after} == set(range(6))
+
+
+def test_ray_executor_without_ray(monkeypatch):
+    monkeypatch.setitem(sys.modules, "ray", None)  # `import ray` fails as if not installed
+    with pytest.raises(ExecutorUnavailable, match="ray is not installed"):
+        make_executor("ray")
+
+
+def test_executors_by_name():
+    assert EXECUTORS == ("local", "ray")
+    assert make_executor("local", workers=3).workers == 3
+    with pytest.raises(UnknownName, match="'slurm'"):
+        make_executor("slurm")
+    with pytest.raises(InvalidValue, match="only with --executor ray"):
+        make_executor("local", address="auto")
+    for bad in (0, -1, True, 1.5):
+        with pytest.raises(InvalidValue, match="expected a positive integer"):
+            make_executor("local", workers=bad)
+
+
+def _imports(path: str) -> set[str]:
+    """The top-level package of every module that `path` imports."""
+    out = set()
+    for node in ast.walk(ast.parse(open(path, encoding="utf-8").read())):
+        if isinstance(node, ast.Import):
+            out.update(a.name.split(".")[0] for a in node.names)
+        elif isinstance(node, ast.ImportFrom) and node.level == 0 and node.module:
+            out.add(node.module.split(".")[0])
+    return out
+
+
+def test_only_the_ray_executor_imports_ray():
+    bench = os.path.join(ROOT, "planner", "bench")
+    importers = {
+        os.path.relpath(p, bench)
+        for p in glob.glob(os.path.join(bench, "**", "*.py"), recursive=True)
+        if "ray" in _imports(p)
+    }
+    assert importers == {os.path.join("executors", "ray.py")}

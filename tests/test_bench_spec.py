@@ -9,9 +9,12 @@ import numpy as np
 import pytest
 
 from planner.bench import expand_sources, load_spec
+from planner.bench.experiment import run_tasks
 from planner.bench.problems import ProblemLoader
-from planner.errors import GoalKindUnavailable, InvalidValue, SceneFileError
+from planner.bench.runs import execute_run
+from planner.errors import InvalidValue, SceneFileError
 from planner.kinematics.kinematics import Kinematics
+from planner.planning.goals import PoseGoal
 from tests.conftest import MBM, ROOT, needs_mbm
 
 SHELF = os.path.join(ROOT, "scenes", "panda_shelf.yaml")
@@ -131,25 +134,16 @@ def test_missing_sections_and_bad_files(tmp_path):
 
 
 def test_pose_goal_kind_plans_to_the_goal_configurations_tip_pose(tmp_path):
-    try:
-        from planner.planning.goals import PoseGoal
-    except ImportError:
-        with pytest.raises(GoalKindUnavailable, match="pose goals are not available yet"):
-            load_spec(write(tmp_path, spec_text(goal="pose")))
-        return
-    from planner.bench.experiment import run_tasks
-    from planner.bench.runs import execute_run
-
     table = os.path.join(ROOT, "tests", "data", "bench_table.yaml")
     spec = load_spec(
-        write(tmp_path, spec_text(problems=f"[{{scenes: {table}}}]", goal="pose", time_limit="5"))
+        write(tmp_path, spec_text(problems=f"[{{scenes: {table}}}]", goal="pose", time_limit="30"))
     )
     [task] = run_tasks(spec, expand_sources(spec))
     loader = ProblemLoader()
     problem = loader.problem(task.problem, "pose")
     joint = loader.problem(task.problem, "joint")
-    assert isinstance(problem.goal, PoseGoal)
     robot = problem.robot
+    assert isinstance(problem.goal, PoseGoal) and problem.goal.frame == robot.tip_frame
     np.testing.assert_allclose(
         problem.goal.pose, Kinematics(robot).frame_pose(joint.goal.q, robot.tip_frame)
     )

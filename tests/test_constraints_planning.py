@@ -78,7 +78,11 @@ def test_bundled_glass_scene_default_settings_keep_the_glass_upright(glass, glas
 @pytest.mark.parametrize("space", list(Space))
 def test_every_space_returns_paths_within_tolerance(glass, glass_checker, space):
     cset = ConstrainedSettings(space=space, projection="plain")
-    r = plan(glass.problem, replace(plan_settings(glass, seed=2), constrained=cset), checker=glass_checker)
+    r = plan(
+        glass.problem,
+        replace(plan_settings(glass, seed=2), constrained=cset),
+        checker=glass_checker,
+    )
     assert r.solved, r.message
     assert r.constrained.space == space
     assert_path_on_manifold_and_free(glass.problem, r.path)
@@ -97,7 +101,11 @@ def test_two_constraints_orientation_and_plane():
 
 def test_slack_formulation_plans_too(glass, glass_checker):
     cset = ConstrainedSettings(space="Projected", projection="plain", slack=True)
-    r = plan(glass.problem, replace(plan_settings(glass, seed=3), constrained=cset), checker=glass_checker)
+    r = plan(
+        glass.problem,
+        replace(plan_settings(glass, seed=3), constrained=cset),
+        checker=glass_checker,
+    )
     assert r.solved, r.message
     assert_path_on_manifold_and_free(glass.problem, r.path)
 
@@ -326,7 +334,9 @@ def test_plane_slide_every_projection_variant(panda):
     checker = make_checker(spec.robot, spec.world)
     for projection in Projection:
         cset = ConstrainedSettings(projection=projection)
-        r = plan(spec.problem, replace(plan_settings(spec, seed=6), constrained=cset), checker=checker)
+        r = plan(
+            spec.problem, replace(plan_settings(spec, seed=6), constrained=cset), checker=checker
+        )
         assert r.solved, (projection, r.message)
         assert_path_on_manifold_and_free(spec.problem, r.path)
         assert isinstance(r.constrained.constraint_residuals[0].max_residual, float)

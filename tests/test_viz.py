@@ -3,22 +3,26 @@ result and database input, and the `planner view` command's handling of bad inpu
 
 from __future__ import annotations
 
+import ast
 import base64
 import json
 import os
 import re
 import sqlite3
 import textwrap
+from types import SimpleNamespace
 
 import numpy as np
 import pinocchio as pin
 import pytest
 import umsgpack
 
+from planner import viz
+from planner.bench.stored import problem_of_run, read_run
 from planner.cli import main
-from planner.errors import ResultFileError, ResultsDatabaseError, RunNotFound
+from planner.errors import InvalidValue, ResultFileError, ResultsDatabaseError, RunNotFound
 from planner.kinematics.kinematics import Kinematics
-from planner.viz import viewer as viz
+from planner.planning.result import GoalConfigurationReport, GoalReport
 from planner.world.world import World
 from tests.conftest import SCENES
 
@@ -181,6 +185,46 @@ def test_pose_goals_constraint_frames_and_ik_families_are_drawn(planned):
     assert viz.goal_markers(None).q is None
 
 
+def test_goal_configurations_of_a_plan_result_are_read_from_its_goal_report():
+    report = GoalReport(
+        frame="panda_hand",
+        goals_sampled=3,
+        goals_per_family={"+-+": 2, "--+": 1},
+        ik_attempts=3,
+        ik_solutions=3,
+        ik_in_collision=0,
+        sampling_time=0.0,
+        goal_configurations=(
+            GoalConfigurationReport((0.0,) * 7, "+-+"),
+            GoalConfigurationReport((0.1,) * 7, "+-+"),
+            GoalConfigurationReport((0.2,) * 7, "--+"),
+        ),
+    )
+    found = viz.result_goal_configurations(SimpleNamespace(goal=report))
+    assert [label for label, _ in found] == ["+-+", "--+"]
+    np.testing.assert_allclose(found[1][1], [0.2] * 7)
+    assert viz.result_goal_configurations(SimpleNamespace(goal=None)) == []
+
+
+def test_public_surface_and_no_bench_import():
+    for name in viz.__all__:
+        assert getattr(viz, name) is not None
+    folder = os.path.dirname(viz.__file__)
+    for file in sorted(os.listdir(folder)):
+        if not file.endswith(".py"):
+            continue
+        with open(os.path.join(folder, file), encoding="utf-8") as f:
+            tree = ast.parse(f.read())
+        for node in ast.walk(tree):
+            if isinstance(node, ast.Import):
+                names = [a.name for a in node.names]
+            elif isinstance(node, ast.ImportFrom):
+                names = [node.module or ""]
+            else:
+                continue
+            assert not any(n.startswith("planner.bench") for n in names), (file, names)
+
+
 def test_path_from_result_reorders_and_validates(panda):
     names = panda.joint_names
     path = np.arange(14, dtype=float).reshape(2, 7) / 10
@@ -195,7 +239,7 @@ def test_path_from_result_reorders_and_validates(panda):
         ({"path": "abc"}, "not a list|expected shape"),
         ({"nopath": 1}, "has no path"),
     ):
-        with pytest.raises(viz.InvalidValue, match=match):
+        with pytest.raises(InvalidValue, match=match):
             viz.path_from_result(bad, panda)
 
 
@@ -211,7 +255,7 @@ def test_load_result_file_errors(tmp_path):
 
 
 def tiny_db(folder, path: list | None) -> str:
-    """A database with only the columns `viz.read_run` reads; the problem id is a scene file."""
+    """A database with only the columns `read_run` reads; the problem id is a scene file."""
     db = str(folder / "tiny.db")
     con = sqlite3.connect(db)
     con.executescript("""
@@ -238,22 +282,22 @@ def tiny_db(folder, path: list | None) -> str:
 def test_read_run_and_its_errors(tmp_path, planned):
     _, result = planned
     db = tiny_db(tmp_path, result.path.tolist())
-    run = viz.read_run(db, 7)
+    run = read_run(db, 7)
     assert run.problem_set == "scenes" and run.planner == "geometric_RRTConnect"
     assert run.outcome == "solved"
     np.testing.assert_allclose(run.path, result.path)
-    assert viz.problem_of_run(db, run).name == "panda_shelf"
-    assert viz.read_run(db, 8).path is None
+    assert problem_of_run(db, run).name == "panda_shelf"
+    assert read_run(db, 8).path is None
     with pytest.raises(RunNotFound, match=r"no run 99 \(2 runs, ids 7 to 8\)"):
-        viz.read_run(db, 99)
+        read_run(db, 99)
     (tmp_path / "text.db").write_text("not a database at all, but long enough to look at")
     with pytest.raises(ResultsDatabaseError, match="not a planner results database"):
-        viz.read_run(tmp_path / "text.db", 1)
+        read_run(tmp_path / "text.db", 1)
     sqlite3.connect(tmp_path / "other.db").execute("CREATE TABLE t (x)").connection.close()
     with pytest.raises(ResultsDatabaseError, match="no such table"):
-        viz.read_run(tmp_path / "other.db", 1)
+        read_run(tmp_path / "other.db", 1)
     with pytest.raises(ResultsDatabaseError, match="file not found"):
-        viz.read_run(tmp_path / "missing.db", 1)
+        read_run(tmp_path / "missing.db", 1)
 
 
 @pytest.fixture

@@ -2,7 +2,7 @@
 
 A saved page: the robot and the obstacles are drawn where the camera sees them, and a later
 animation time shows the robot moved. Regions are computed here, independently of
-`planner.viz.viewer`: the robot's collision meshes (which wrap its visual meshes) and the
+`planner.viz`: the robot's collision meshes (which wrap its visual meshes) and the
 obstacles' faces, posed by Pinocchio and projected through the camera the page was given
 (three.js' perspective, 75 deg vertical).
 
@@ -25,8 +25,10 @@ import pinocchio as pin
 import pytest
 from PIL import Image, ImageDraw
 
+from planner import viz
 from planner.io.scene import load_scene
-from planner.viz import viewer as viz
+from planner.viz.screenshot import CHROMIUM_FLAGS
+from planner.viz.viewer import FPS
 from planner.world.shapes import Box
 from tests.conftest import SCENES
 
@@ -196,7 +198,7 @@ class DevTools:
         self.proc = subprocess.Popen(
             [
                 viz.find_chromium(),
-                *viz.CHROMIUM_FLAGS,
+                *CHROMIUM_FLAGS,
                 f"--user-data-dir={folder / 'profile'}",
                 "--window-size=640,400",
                 "--remote-debugging-port=0",
@@ -252,13 +254,13 @@ def test_live_page_gets_the_scene_over_its_websocket(tmp_path):
     with viz.show(spec.robot, spec, path, duration=2.0, print_url=False) as viewer:
         expected = viewer.static_html().count('plannerCommand("')
         k = 33  # a key frame: t = k / FPS
-        q = viewer.configuration_at(k / viz.FPS)
-        url = f"{viewer.url}&t={k / viz.FPS:.6f}"
+        q = viewer.configuration_at(k / FPS)
+        url = f"{viewer.url}&t={k / FPS:.6f}"
         names = [g.name for g in spec.robot.visual_model.geometryObjects]
         state = asyncio.run(live_state(tmp_path, url, expected, names))
     assert state["commands"] == expected and state["failed"] == 0
     assert state["actions"] == len(names)
-    assert state["time"] == pytest.approx(k / viz.FPS)
+    assert state["time"] == pytest.approx(k / FPS)
     assert state["grid"] is False
     x, y, z = viewer.target
     np.testing.assert_allclose(state["target"], [x, z, -y], atol=1e-6)  # three.js is y-up

@@ -15,7 +15,7 @@ import urllib.request
 
 import pytest
 
-from planner.viz import viewer as viz
+from planner import viz
 from tests.conftest import ROOT, SCENES, default_sigint
 
 
@@ -106,7 +106,7 @@ def test_other_host_is_reachable_and_warns(panda):
 
 def test_server_stops_when_its_owner_dies():
     code = (
-        "from planner.viz import viewer as viz; s = viz.MeshcatServer(); print(s.port, flush=True); "
+        "from planner import viz; s = viz.MeshcatServer(); print(s.port, flush=True); "
         "import time; time.sleep(60)"
     )
     owner = subprocess.Popen(

@@ -17,12 +17,14 @@ from __future__ import annotations
 import contextlib
 import json
 import os
+import pathlib
 import platform
 import socket
 import sqlite3
 import time
 from collections.abc import Iterable, Iterator
 from dataclasses import dataclass
+from importlib.metadata import PackageNotFoundError, version
 
 import numpy as np
 
@@ -95,9 +97,44 @@ CREATE TABLE IF NOT EXISTS benchMeta (key VARCHAR(64) PRIMARY KEY, value TEXT);
 PLANNER_PREFIX = "geometric_"  # as OMPL's Benchmark names geometric planners
 
 
-def _version() -> str:
-    from importlib.metadata import PackageNotFoundError, version
+def open_database(path: str, *, writable: bool = False) -> sqlite3.Connection:
+    """The one way bench code opens a results database.
 
+    Read-only (the default) needs the file to exist (`ResultsDatabaseError` otherwise)
+    and never creates or changes it. `writable` creates the file if needed and gives an
+    autocommit connection (the caller writes explicit transactions) with foreign keys on.
+    SQLite errors from the queries are left to the caller, which knows what it was reading.
+    """
+    if writable:
+        conn = sqlite3.connect(path, isolation_level=None)
+        conn.execute("PRAGMA foreign_keys = ON")
+        return conn
+    if not os.path.isfile(path):
+        raise ResultsDatabaseError(path, "file not found")
+    # A URI, so SQLite opens it read-only; as_uri() escapes '?', '#' and '%' in the name.
+    uri = pathlib.Path(os.path.abspath(path)).as_uri() + "?mode=ro"
+    return sqlite3.connect(uri, uri=True)
+
+
+@contextlib.contextmanager
+def reading(path: str) -> Iterator[sqlite3.Connection]:
+    """A read-only connection, closed afterwards; SQLite errors inside say which file."""
+    conn = open_database(path)
+    try:
+        yield conn
+    except sqlite3.DatabaseError as e:
+        raise ResultsDatabaseError(path, f"not a planner bench database ({e})") from None
+    finally:
+        conn.close()
+
+
+def read_meta(path: str) -> dict[str, str]:
+    """The `benchMeta` table: the spec's fingerprint, name, path and text."""
+    with reading(path) as conn:
+        return dict(conn.execute("SELECT key, value FROM benchMeta"))
+
+
+def _version() -> str:
     try:
         return f"OMPL {version('ompl')} (planner {version('planner')})"
     except PackageNotFoundError:
@@ -122,8 +159,7 @@ class ResultsDB:
         with open(spec.path, encoding="utf-8") as f:
             self._spec_text = f.read()
         try:
-            self.conn = sqlite3.connect(path, isolation_level=None)  # explicit transactions
-            self.conn.execute("PRAGMA foreign_keys = ON")
+            self.conn = open_database(path, writable=True)
             new = self._check_belongs(spec)
             with self._transaction():
                 if new:
@@ -327,10 +363,7 @@ class ResultRow:
 
 def read_results(path: str) -> list[ResultRow]:
     """Every run of a results database: problem sets and planners in spec order."""
-    if not os.path.isfile(path):
-        raise ResultsDatabaseError(path, "file not found")
-    conn = sqlite3.connect(f"file:{path}?mode=ro", uri=True)
-    try:
+    with reading(path) as conn:
         rows = conn.execute(
             """SELECT e.name, r.problem_id, p.name, r.seed, d.outcome, r.solved, r.time,
                       r.simplification_time, r.simplified_solution_length, r.path_valid_rechecked,
@@ -340,10 +373,6 @@ def read_results(path: str) -> list[ResultRow]:
                LEFT JOIN runDetails d ON d.runid = r.id
                ORDER BY e.id, p.id, r.problem_id, r.seed"""
         ).fetchall()
-    except sqlite3.DatabaseError as e:
-        raise ResultsDatabaseError(path, f"not a planner bench database ({e})") from None
-    finally:
-        conn.close()
     out = []
     for (
         set_name,

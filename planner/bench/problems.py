@@ -9,18 +9,22 @@ from __future__ import annotations
 
 import dataclasses
 import glob
-import importlib
 import os
 import re
 from collections import OrderedDict
-from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Any
 
 from planner.bench.spec import ExperimentSpec, ProblemSource, RobotRef
-from planner.errors import GoalKindUnavailable, InvalidValue
+from planner.collision import CollisionChecker, make_checker
+from planner.errors import InvalidValue
+from planner.io.mbm import MbmSuite
+from planner.io.moveit import problem_from_moveit, read_motion_plan_request, read_planning_scene
+from planner.io.scene import load_scene
 from planner.kinematics.kinematics import Kinematics
-from planner.planning.problem import JointGoal, Problem
+from planner.model.robot import Robot
+from planner.planning import JointGoal, Problem
+from planner.planning.goals import PoseGoal
 
 _SCENE_FILE = re.compile(r"scene(\d+)\.ya?ml$")
 
@@ -142,32 +146,11 @@ def _scene_set(source: ProblemSource, where: str) -> ProblemSet:
     return ProblemSet(name, refs, "native scenes: " + ", ".join(files))
 
 
-def pose_goal_hook() -> Callable[[Problem], Any]:
-    """The function that turns a joint-goal problem's goal into a pose goal.
-
-    `planner.planning.goals.pose_goal_for_problem(problem)` if that module defines it, else the
-    goal configuration's tip pose as a `planner.planning.goals.PoseGoal` (default tolerances);
-    raises `GoalKindUnavailable` when `planner.planning.goals` provides neither.
-    """
-    try:
-        goals = importlib.import_module("planner.planning.goals")
-    except ModuleNotFoundError as e:
-        if e.name != "planner.planning.goals":
-            raise
-        raise GoalKindUnavailable("pose", "planner.planning.goals is not built yet") from None
-    hook = getattr(goals, "pose_goal_for_problem", None)
-    if hook is not None:
-        return hook
-    pose_goal = getattr(goals, "PoseGoal", None)
-    if pose_goal is None:
-        raise GoalKindUnavailable("pose", "planner.planning.goals has no PoseGoal")
-
-    def tip_pose_goal(problem: Problem) -> Any:
-        robot = problem.robot
-        T = Kinematics(robot).frame_pose(problem.goal.q, robot.tip_frame)
-        return pose_goal(robot.tip_frame, T)
-
-    return tip_pose_goal
+def tip_pose_goal(problem: Problem) -> PoseGoal:
+    """The robot's tip frame pose at the problem's goal configuration (default tolerances)."""
+    robot = problem.robot
+    T_world_tip = Kinematics(robot).frame_pose(problem.goal.q, robot.tip_frame)
+    return PoseGoal(robot.tip_frame, T_world_tip)
 
 
 def with_goal_kind(problem: Problem, kind: str) -> Problem:
@@ -180,7 +163,7 @@ def with_goal_kind(problem: Problem, kind: str) -> Problem:
         )
     if kind == "joint":
         return problem
-    return dataclasses.replace(problem, goal=pose_goal_hook()(problem))
+    return dataclasses.replace(problem, goal=tip_pose_goal(problem))
 
 
 class ProblemLoader:
@@ -200,10 +183,10 @@ class ProblemLoader:
             entry[key] = with_goal_kind(entry["problem"], goal)
         return entry[key]
 
-    def checker(self, ref: ProblemRef, backend: str, *, convex_hulls: bool = False):
+    def checker(
+        self, ref: ProblemRef, backend: str, *, convex_hulls: bool = False
+    ) -> CollisionChecker:
         """A collision checker for the problem's robot and world (cached with the problem)."""
-        from planner.collision import make_checker
-
         entry = self._entry(ref)
         key = f"checker:{backend}:{convex_hulls}"
         if key not in entry:
@@ -224,30 +207,18 @@ class ProblemLoader:
 
     def _build(self, ref: ProblemRef) -> Problem:
         if ref.kind == "scene":
-            from planner.io.scene import load_scene
-
             return dataclasses.replace(load_scene(ref.scene).problem, name=ref.problem_id)
-        from planner.io.moveit import (
-            problem_from_moveit,
-            read_motion_plan_request,
-            read_planning_scene,
-        )
-
         request = read_motion_plan_request(ref.request)
         scene = read_planning_scene(ref.scene)
         return problem_from_moveit(
             self._robot(ref, request.group), scene, request, name=ref.problem_id
         )
 
-    def _robot(self, ref: ProblemRef, group: str | None):
+    def _robot(self, ref: ProblemRef, group: str | None) -> Robot:
         if ref.robot is None:
-            from planner.io.mbm import MbmSuite
-
             if ref.mbm_root not in self._suites:
                 self._suites[ref.mbm_root] = MbmSuite(ref.mbm_root)
             return self._suites[ref.mbm_root].robot
-        from planner.model.robot import Robot
-
         r = ref.robot
         key = (r.urdf, r.srdf, r.package_dirs, r.group or group)
         if key not in self._robots:

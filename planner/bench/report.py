@@ -10,17 +10,19 @@ run's limit), path-length box plots.
 from __future__ import annotations
 
 import os
-import sqlite3
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 
 import numpy as np
+from matplotlib.axes import Axes
+from matplotlib.figure import Figure
 
-from planner.bench.database import ResultRow, read_results
+from planner.bench.database import ResultRow, read_meta, read_results
+from planner.bench.runs import Outcome
 from planner.errors import ResultsDatabaseError
 
 ALL = "all"  # the pseudo problem set that pools every set
-FAILED = ("crashed", "killed", "error")
+FAILED = tuple(o.label for o in Outcome if o.failed)  # crashed, killed, error
 
 
 @dataclass(frozen=True)
@@ -84,7 +86,7 @@ def summarise(results: Sequence[ResultRow]) -> list[SummaryRow]:
                     _stat(times, 95),
                     _stat(lengths, 50),
                     sum(r.outcome in FAILED for r in rs),
-                    sum(r.outcome == "invalid_input" for r in rs),
+                    sum(r.outcome == Outcome.INVALID_INPUT.label for r in rs),
                 )
             )
     return rows
@@ -116,12 +118,12 @@ def markdown_table(rows: Sequence[SummaryRow]) -> str:
     return "\n".join(lines) + "\n"
 
 
-def _grid(n: int):
-    import matplotlib.pyplot as plt
-
+def _grid(n: int) -> tuple[Figure, list[Axes]]:
+    """A figure with `n` panels, four to a row (a `Figure` of its own: no pyplot state)."""
     cols = min(4, n)
     rows = int(np.ceil(n / cols))
-    fig, axes = plt.subplots(rows, cols, figsize=(3.6 * cols, 3.2 * rows), squeeze=False)
+    fig = Figure(figsize=(3.6 * cols, 3.2 * rows))
+    axes = fig.subplots(rows, cols, squeeze=False)
     for ax in axes.flat[n:]:
         ax.set_visible(False)
     return fig, list(axes.flat[:n])
@@ -133,13 +135,19 @@ def _panels(results: Sequence[ResultRow]) -> tuple[list[str], list[str]]:
     return ([*sets, ALL] if len(sets) > 1 else sets), planners
 
 
-def _select(results, s, p):
+def _select(results: Sequence[ResultRow], s: str, p: str) -> list[ResultRow]:
     return [r for r in results if r.key.planner == p and (s == ALL or r.key.problem_set == s)]
 
 
-def _boxplot(results, value, ylabel: str, title: str, path: str, *, log: bool) -> None:
-    import matplotlib.pyplot as plt
-
+def _boxplot(
+    results: Sequence[ResultRow],
+    value: Callable[[ResultRow], float | None],
+    ylabel: str,
+    title: str,
+    path: str,
+    *,
+    log: bool,
+) -> None:
     panels, planners = _panels(results)
     fig, axes = _grid(len(panels))
     for ax, s in zip(axes, panels, strict=True):
@@ -159,12 +167,9 @@ def _boxplot(results, value, ylabel: str, title: str, path: str, *, log: bool) -
     fig.suptitle(title)
     fig.tight_layout()
     fig.savefig(path, dpi=110)
-    plt.close(fig)
 
 
-def _solve_rate_plot(results, path: str) -> None:
-    import matplotlib.pyplot as plt
-
+def _solve_rate_plot(results: Sequence[ResultRow], path: str) -> None:
     panels, planners = _panels(results)
     fig, axes = _grid(len(panels))
     for ax, s in zip(axes, panels, strict=True):
@@ -188,26 +193,12 @@ def _solve_rate_plot(results, path: str) -> None:
     fig.suptitle("Solve rate vs time limit")
     fig.tight_layout()
     fig.savefig(path, dpi=110)
-    plt.close(fig)
-
-
-def _meta(path: str) -> dict[str, str]:
-    conn = sqlite3.connect(f"file:{path}?mode=ro", uri=True)
-    try:
-        return dict(conn.execute("SELECT key, value FROM benchMeta"))
-    except sqlite3.DatabaseError as e:
-        raise ResultsDatabaseError(path, f"not a planner bench database ({e})") from None
-    finally:
-        conn.close()
 
 
 def write_report(db_path: str, out_dir: str) -> ReportFiles:
     """Write `report.md` and the PNG plots for the database into `out_dir`."""
-    import matplotlib
-
-    matplotlib.use("Agg")
     results = read_results(db_path)
-    meta = _meta(db_path)
+    meta = read_meta(db_path)
     if not results:
         raise ResultsDatabaseError(db_path, "holds no runs yet")
     os.makedirs(out_dir, exist_ok=True)

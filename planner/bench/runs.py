@@ -9,18 +9,20 @@ from __future__ import annotations
 import enum
 import os
 import resource
+from collections.abc import Mapping
 from dataclasses import dataclass, field
+from types import MappingProxyType
+from typing import Any
 
 import numpy as np
 
 from planner.bench.problems import ProblemLoader, ProblemRef
 from planner.bench.spec import RecheckSettings
+from planner.collision import CollisionChecker
 from planner.errors import InputError, JointLimitViolation, StateInCollision
 from planner.model.robot import Robot
-from planner.planning import plan
-from planner.planning.ompl_bridge import seed_ompl
-from planner.planning.result import PlanStatus
-from planner.planning.settings import PlanSettings
+from planner.planning import PlanResult, PlanSettings, PlanStatus, Problem, plan, recheck_path
+from planner.planning.ompl import seed_ompl
 
 
 @dataclass(frozen=True, order=True)
@@ -45,6 +47,7 @@ class Outcome(enum.Enum):
     KILLED = ("killed", 11)  # overran its hard time limit and was killed
     ERROR = ("error", 12)  # an exception inside the run
     INVALID_INPUT = ("invalid_input", 13)  # the problem could not be built or planned as given
+    NO_GOAL = ("no_goal", 14)  # a pose goal without a collision-free goal configuration in time
 
     def __init__(self, label: str, status: int):
         self.label = label
@@ -72,6 +75,17 @@ STATUS_ENUM = (
     "Killed at hard time limit",
     "Error",
     "Invalid input",
+    "No goal configuration",
+)
+
+# The outcome of every verdict `plan()` can return; a test checks that no status is missing.
+OUTCOME_OF_STATUS: Mapping[PlanStatus, Outcome] = MappingProxyType(
+    {
+        PlanStatus.SOLVED: Outcome.SOLVED,
+        PlanStatus.TIMEOUT: Outcome.TIMEOUT,
+        PlanStatus.INVALID_PATH: Outcome.INVALID_PATH,
+        PlanStatus.NO_GOAL: Outcome.NO_GOAL,
+    }
 )
 
 
@@ -125,12 +139,21 @@ class RunRecord:
         return self.outcome is Outcome.SOLVED
 
 
+@dataclass(frozen=True)
+class _Planned:
+    """What the planning phase of a run hands to the measuring phase."""
+
+    problem: Problem
+    checker: CollisionChecker
+    result: PlanResult
+
+
 def worker_id(pid: int | None = None) -> str:
     """The "host:pid" of a worker process (this one by default)."""
     return f"{os.uname().nodename}:{pid or os.getpid()}"
 
 
-def failed_record(task: RunTask, outcome: Outcome, message: str, **values) -> RunRecord:
+def failed_record(task: RunTask, outcome: Outcome, message: str, **values: Any) -> RunRecord:
     """A record for a run that did not produce a planner result."""
     values.setdefault("worker", worker_id())
     return RunRecord(task.key, outcome, message, **values)
@@ -139,57 +162,75 @@ def failed_record(task: RunTask, outcome: Outcome, message: str, **values) -> Ru
 def execute_run(task: RunTask, loader: ProblemLoader) -> RunRecord:
     """Plan the task's problem and measure the result; input errors become records."""
     rss0 = _rss_bytes()
-    m = task.settings.motion
     try:
-        problem = loader.problem(task.problem, task.goal)
-        checker = loader.checker(task.problem, m.backend, convex_hulls=m.convex_hulls)
-        # plan() seeds OMPL after setting up the space, whose default projection (KPIECE,
-        # ...) is drawn at random: seed before, so that draw depends on the seed alone too.
-        seed_ompl(task.settings.seed)
-        result = plan(problem, task.settings, checker=checker)
+        planned = _plan(task, loader)
     except (StateInCollision, JointLimitViolation) as e:
         outcome = Outcome.INVALID_GOAL if e.what == "goal" else Outcome.INVALID_START
         return failed_record(task, outcome, str(e))
     except InputError as e:
         return failed_record(task, Outcome.INVALID_INPUT, str(e))
-    robot = problem.robot
-    values: dict = dict(
+    result = planned.result
+    outcome = OUTCOME_OF_STATUS[result.status]
+    values = _result_values(result)
+    if outcome is Outcome.SOLVED:
+        values.update(_path_values(task, planned))
+        if task.recheck.enabled:
+            values["path_valid"] = _recheck(task, loader, planned)
+    values["memory"] = max(0.0, (_peak_rss_bytes() - rss0) / 2**20)
+    return RunRecord(task.key, outcome, result.message, worker=worker_id(), **values)
+
+
+def _plan(task: RunTask, loader: ProblemLoader) -> _Planned:
+    """Build (or reuse) the problem and its checker, and call `plan()` with the run's seed."""
+    m = task.settings.motion
+    problem = loader.problem(task.problem, task.goal)
+    checker = loader.checker(task.problem, m.backend, convex_hulls=m.convex_hulls)
+    # plan() seeds OMPL after setting up the space, whose default projection (KPIECE,
+    # ...) is drawn at random: seed before, so that draw depends on the seed alone too.
+    seed_ompl(task.settings.seed)
+    return _Planned(problem, checker, plan(problem, task.settings, checker=checker))
+
+
+def _result_values(result: PlanResult) -> dict[str, Any]:
+    """The record's fields every planner verdict has."""
+    # A planner's graph holds at least the start state: 0 states means none was reported.
+    graph = result.graph if result.graph.states else None
+    return dict(
         time=result.planning_time,
         solve_time=result.solve_time,
         validity_checks=result.validity_checks,
         repaired_segments=result.repaired_segments,
-        graph_states=result.extras.get("graph_states"),
-        graph_motions=result.extras.get("graph_motions"),
+        graph_states=graph.states if graph else None,
+        graph_motions=graph.motions if graph else None,
         joint_names=tuple(result.joint_names),
     )
-    if result.status is PlanStatus.SOLVED:
-        outcome = Outcome.SOLVED
-        raw, path = result.raw_path, result.path
-        values.update(
-            simplify_time=result.simplify_time,
-            solution_length=result.raw_path_length,
-            solution_segments=len(raw) - 1,
-            solution_smoothness=smoothness(robot, raw),
-            solution_clearance=_clearance(checker, raw) if task.clearance else None,
-            simplified_length=result.path_length,
-            simplified_segments=len(path) - 1,
-            simplified_smoothness=smoothness(robot, path),
-            simplified_clearance=_clearance(checker, path) if task.clearance else None,
-            path=path,
-        )
-        if task.recheck.enabled:
-            from planner.planning.verify import recheck_path
 
-            rc = loader.checker(task.problem, task.recheck.backend)
-            values["path_valid"] = recheck_path(
-                robot, problem.world, path, step=task.recheck.step, checker=rc
-            ).valid
-    elif result.status is PlanStatus.TIMEOUT:
-        outcome = Outcome.TIMEOUT
-    else:
-        outcome = Outcome.INVALID_PATH
-    values["memory"] = max(0.0, (_peak_rss_bytes() - rss0) / 2**20)
-    return RunRecord(task.key, outcome, result.message, worker=worker_id(), **values)
+
+def _path_values(task: RunTask, planned: _Planned) -> dict[str, Any]:
+    """The metrics of a solved run's paths: before and after simplification."""
+    robot, result, checker = planned.problem.robot, planned.result, planned.checker
+    raw, path = result.raw_path, result.path
+    return dict(
+        simplify_time=result.simplify_time,
+        solution_length=result.raw_path_length,
+        solution_segments=len(raw) - 1,
+        solution_smoothness=smoothness(robot, raw),
+        solution_clearance=_clearance(checker, raw) if task.clearance else None,
+        simplified_length=result.path_length,
+        simplified_segments=len(path) - 1,
+        simplified_smoothness=smoothness(robot, path),
+        simplified_clearance=_clearance(checker, path) if task.clearance else None,
+        path=path,
+    )
+
+
+def _recheck(task: RunTask, loader: ProblemLoader, planned: _Planned) -> bool:
+    """The independent re-check of the returned path, with the spec's backend and step."""
+    problem = planned.problem
+    checker = loader.checker(task.problem, task.recheck.backend)
+    return recheck_path(
+        problem.robot, problem.world, planned.result.path, step=task.recheck.step, checker=checker
+    ).valid
 
 
 def smoothness(robot: Robot, path: np.ndarray) -> float:
@@ -214,7 +255,7 @@ def smoothness(robot: Robot, path: np.ndarray) -> float:
     return float(s)
 
 
-def _clearance(checker, path: np.ndarray) -> float | None:
+def _clearance(checker: CollisionChecker, path: np.ndarray) -> float | None:
     """Smallest distance [m] to anything over the path's waypoints (None without distances)."""
     if not hasattr(checker, "clearance") or len(path) == 0:
         return None

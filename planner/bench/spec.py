@@ -13,11 +13,12 @@ from collections.abc import Mapping
 from dataclasses import dataclass, fields
 from typing import Any
 
+from planner.collision import backend as collision_backend
 from planner.errors import InvalidValue, MissingKey
 from planner.io.yamlio import check_keys as _check_keys
 from planner.io.yamlio import load_document, positive
+from planner.planning import MotionCheckSettings, PlanSettings
 from planner.planning.planners import PlannerSettings, planner_spec, settings_from_mapping
-from planner.planning.settings import MotionCheckSettings, PlanSettings
 
 SPEC_KEYS = {
     "name",
@@ -154,10 +155,6 @@ def spec_from_mapping(d: Mapping[str, Any], path: str) -> ExperimentSpec:
     goal = d.get("goal", "joint")
     if goal not in GOAL_KINDS:
         raise InvalidValue("goal", f"expected one of {', '.join(GOAL_KINDS)}, got {goal!r}")
-    if goal == "pose":
-        from planner.bench.problems import pose_goal_hook
-
-        pose_goal_hook()  # raises GoalKindUnavailable until planner.planning.goals provides it
     sources = _list(d["problems"], "problems")
     planners = _list(d["planners"], "planners")
     return ExperimentSpec(
@@ -315,10 +312,7 @@ def _motion(v: Any) -> MotionCheckSettings:
     if v is None:
         return MotionCheckSettings()
     _check_keys(v, MOTION_KEYS, "motion")
-    from planner.collision import BACKENDS, BackendNotFound
-
-    if v.get("backend", "coal") not in BACKENDS:
-        raise BackendNotFound(v["backend"], BACKENDS)
+    collision_backend(v.get("backend", "coal"))  # BackendNotFound lists the known names
     return MotionCheckSettings(**dict(v))
 
 
@@ -326,9 +320,6 @@ def _recheck(v: Any) -> RecheckSettings:
     if isinstance(v, bool):
         return RecheckSettings(enabled=v)
     _check_keys(v, RECHECK_KEYS, "recheck")
-    backend = v.get("backend", "python-fcl")
-    from planner.collision import BACKENDS, BackendNotFound
-
-    if backend not in BACKENDS:
-        raise BackendNotFound(backend, BACKENDS)
-    return RecheckSettings(True, positive(v.get("step", 0.005), "recheck.step"), backend)
+    name = v.get("backend", "python-fcl")
+    collision_backend(name)  # BackendNotFound lists the known names
+    return RecheckSettings(True, positive(v.get("step", 0.005), "recheck.step"), name)

@@ -6,6 +6,8 @@ import argparse
 import signal
 import sys
 
+from planner.bench import EXECUTORS, load_spec, run_experiment
+
 
 def register(sub: argparse._SubParsersAction) -> None:
     """Add the `bench` sub-command."""
@@ -23,7 +25,7 @@ def register(sub: argparse._SubParsersAction) -> None:
     )
     p.add_argument(
         "--executor",
-        choices=["local", "ray"],
+        choices=EXECUTORS,
         default="local",
         help="local process pool (default) or a Ray cluster (pip install 'planner[ray]')",
     )
@@ -41,8 +43,6 @@ def _interrupt(signum, frame):
 
 def run(args: argparse.Namespace) -> int:
     """Run `planner bench`."""
-    from planner.bench import load_spec, run_experiment
-
     spec = load_spec(args.spec)
     signal.signal(signal.SIGTERM, _interrupt)  # like Ctrl-C: stop workers, keep what is written
     s = run_experiment(

@@ -3,16 +3,20 @@
 from __future__ import annotations
 
 import argparse
+from dataclasses import replace
 
 import numpy as np
 
+from planner.cli.plan import write_json
 from planner.errors import InvalidValue, NoIkSolution
+from planner.kinematics.families import FamilySampler, FamilySettings
+from planner.kinematics.ik import METHODS, IkSettings, IkSolver, make_method
+from planner.model.robot import Robot
+from planner.model.spatial import pose_from_xyz_quat
 
 
 def register(sub: argparse._SubParsersAction) -> None:
     """Add the `ik` sub-command."""
-    from planner.kinematics.ik import METHODS
-
     p = sub.add_parser(
         "ik",
         help="joint configurations that put a frame at a pose",
@@ -47,8 +51,6 @@ def register(sub: argparse._SubParsersAction) -> None:
 
 
 def _robot(args: argparse.Namespace):
-    from planner.model.robot import Robot
-
     if args.robot:
         if args.srdf:
             raise InvalidValue("arguments", "--srdf goes with --urdf, not --robot")
@@ -62,12 +64,6 @@ def _robot(args: argparse.Namespace):
 
 def run(args: argparse.Namespace) -> int:
     """Run `planner ik`."""
-    from dataclasses import replace
-
-    from planner.cli.plan import write_json
-    from planner.kinematics.ik import IkSettings, IkSolver, make_method
-    from planner.model.spatial import pose_from_xyz_quat
-
     robot = _robot(args)
     robot.frame_id(args.frame)  # FrameNotFound lists the links
     if not (args.tolerance > 0 and args.time_budget > 0 and args.samples > 0):
@@ -84,8 +80,6 @@ def run(args: argparse.Namespace) -> int:
     target = T[:3, 3] if args.position_only else T
     solutions: list[dict] = []
     if args.families:
-        from planner.kinematics.families import FamilySampler, FamilySettings
-
         fs = FamilySettings(
             samples=args.samples, ik=replace(settings, restarts=False), seed=args.seed
         )

@@ -9,6 +9,17 @@ import sys
 from typing import Any
 
 from planner.errors import InvalidValue
+from planner.io.moveit import (
+    locked_from_request,
+    problem_from_moveit,
+    read_motion_plan_request,
+    read_planning_scene,
+)
+from planner.io.scene import load_scene, plan_settings
+from planner.model.robot import Robot
+from planner.model.urdf import read_urdf
+from planner.planning import MotionCheckSettings, PlanSettings, plan
+from planner.viz import save_html
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -39,15 +50,11 @@ def register(sub: argparse._SubParsersAction) -> None:
 
 def load_problem(args: argparse.Namespace):
     """(problem, PlanSettings) from the parsed arguments."""
-    from planner.planning.settings import MotionCheckSettings, PlanSettings
-
     if args.scene and (args.urdf or args.moveit_scene or args.moveit_request):
         raise InvalidValue(
             "arguments", "give either SCENE or --urdf/--moveit-scene/--moveit-request"
         )
     if args.scene:
-        from planner.io.scene import load_scene, plan_settings
-
         spec = load_scene(args.scene)
         settings = plan_settings(
             spec,
@@ -62,13 +69,6 @@ def load_problem(args: argparse.Namespace):
         raise InvalidValue(
             "arguments", "need SCENE, or all of --urdf, --moveit-scene and --moveit-request"
         )
-    from planner.io.moveit import (
-        locked_from_request,
-        problem_from_moveit,
-        read_motion_plan_request,
-        read_planning_scene,
-    )
-    from planner.model.robot import Robot
 
     request = read_motion_plan_request(args.moveit_request)
     scene = read_planning_scene(args.moveit_scene)
@@ -93,8 +93,6 @@ def load_problem(args: argparse.Namespace):
 
 def _locked_outside_group(args, request, values: dict[str, float]) -> dict[str, float]:
     """The request's start values of movable joints (the robot keeps the ones outside the group)."""
-    from planner.model.urdf import read_urdf
-
     info = read_urdf(args.urdf, [])
     movable = {
         n for n, j in info.joints.items() if j.type in ("revolute", "continuous", "prismatic")
@@ -125,8 +123,6 @@ def write_json(path: str, data: dict[str, Any]) -> None:
 
 def run(args: argparse.Namespace) -> int:
     """Run `planner plan`."""
-    from planner.planning import plan
-
     problem, settings = load_problem(args)
     result = plan(problem, settings)
     print(summary_line(result))
@@ -135,8 +131,6 @@ def run(args: argparse.Namespace) -> int:
         data["problem"] = problem.name
         write_json(args.json, data)
     if args.html:
-        from planner.viz.viewer import save_html
-
         save_html(problem, result, args.html)
         print(f"wrote {args.html}", file=sys.stderr)
     return 0 if result.solved else 1

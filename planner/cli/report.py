@@ -4,6 +4,8 @@ from __future__ import annotations
 
 import argparse
 
+from planner.bench.report import write_report
+
 
 def register(sub: argparse._SubParsersAction) -> None:
     """Add the `report` sub-command."""
@@ -20,8 +22,6 @@ def register(sub: argparse._SubParsersAction) -> None:
 
 def run(args: argparse.Namespace) -> int:
     """Run `planner report`."""
-    from planner.bench.report import write_report
-
     files = write_report(args.database, args.out)
     with open(files.markdown, encoding="utf-8") as f:
         text = f.read()

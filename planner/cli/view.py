@@ -7,8 +7,13 @@ import os
 import sys
 import time
 import warnings
+from typing import Any
 
+from planner.bench.stored import problem_of_run, read_run
 from planner.errors import InvalidValue, PlannerError, ResultFileError
+from planner.io.scene import load_scene
+from planner.planning.problem import Problem
+from planner.viz import DEFAULT_HOST, is_loopback, load_result_file, path_from_result, show
 
 _SQLITE_MAGIC = b"SQLite format 3\x00"
 _DB_SUFFIXES = (".db", ".sqlite", ".sqlite3")
@@ -37,7 +42,7 @@ def register(sub: argparse._SubParsersAction) -> None:
     )
     p.add_argument(
         "--host",
-        default="127.0.0.1",
+        default=DEFAULT_HOST,
         help="address the live viewer listens on (default 127.0.0.1: this machine only)",
     )
     p.add_argument(
@@ -56,10 +61,8 @@ def is_database(path: str) -> bool:
         return f.read(len(_SQLITE_MAGIC)) == _SQLITE_MAGIC
 
 
-def load_inputs(args: argparse.Namespace):
+def load_inputs(args: argparse.Namespace) -> tuple[Problem, dict[str, Any] | None]:
     """(problem, result) from the parsed arguments; result is None without a path to play."""
-    from planner.viz import viewer as viz
-
     if is_database(args.source):
         if args.run_id is None:
             raise InvalidValue("arguments", f"{args.source} is a results database: give --run ID")
@@ -67,8 +70,8 @@ def load_inputs(args: argparse.Namespace):
             raise InvalidValue(
                 "arguments", "--path plays a result file on a scene, not on a database"
             )
-        stored = viz.read_run(args.source, args.run_id)
-        problem = viz.problem_of_run(args.source, stored)
+        stored = read_run(args.source, args.run_id)
+        problem = problem_of_run(args.source, stored)
         if stored.path is None:
             print(
                 f"run {stored.run_id} returned no path ({stored.outcome or 'no outcome'}): "
@@ -79,14 +82,12 @@ def load_inputs(args: argparse.Namespace):
         return problem, {"path": stored.path, "joint_names": stored.joint_names}
     if args.run_id is not None:
         raise InvalidValue("arguments", f"--run needs a results database, got {args.source}")
-    from planner.io.scene import load_scene
-
     problem = load_scene(args.source).problem
     if not args.path:
         return problem, None
-    result = viz.load_result_file(args.path)
+    result = load_result_file(args.path)
     try:
-        path = viz.path_from_result(result, problem.robot)
+        path = path_from_result(result, problem.robot)
     except InvalidValue as e:
         raise ResultFileError(args.path, str(e)) from None
     if path is None:
@@ -101,21 +102,19 @@ def load_inputs(args: argparse.Namespace):
 
 def run(args: argparse.Namespace) -> int:
     """Run `planner view`."""
-    from planner.viz import viewer as viz
-
     if args.duration is not None and not args.duration > 0:
         raise InvalidValue(
             "--duration", f"must be a positive number of seconds, got {args.duration}"
         )
     problem, result = load_inputs(args)
     if args.html:
-        with viz.show(
+        with show(
             problem.robot, problem, result, duration=args.duration, print_url=False
         ) as viewer:
             viewer.save_html(args.html)
         print(f"wrote {args.html}", file=sys.stderr)
         return 0
-    if not viz.is_loopback(args.host):
+    if not is_loopback(args.host):
         print(
             f"planner view: warning: listening on {args.host}: anyone who can reach this "
             "machine on that address can watch the scene",
@@ -123,7 +122,7 @@ def run(args: argparse.Namespace) -> int:
         )
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")  # the warning is printed above, in one line
-        viewer = viz.show(
+        viewer = show(
             problem.robot,
             problem,
             result,

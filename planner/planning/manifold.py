@@ -268,7 +268,7 @@ class NullSpaceStep:
     `dx = beta N [grad w; 0]`, `N = I - J_F^+ J_F`, scaled so that no joint moves more than
     the current step, then Newton back onto the manifold (the null-space motion leaves it
     only at second order). A step is kept if w increases and the projection succeeds;
-    otherwise the step is halved (as `planner.kinematics.nullspace.null_space_ascent` does for a pose).
+    otherwise the step is halved (as `null_space_ascent` does for a pose).
     Inequality rows that are inactive do not restrict the motion: their slacks follow.
     """
 

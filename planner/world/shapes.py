@@ -67,6 +67,7 @@ class ShapeTable(Generic[T]):
         self._entries = dict(entries)
 
     def __call__(self, shape: Shape, owner: str = "shape") -> T:
+        """The entry for `type(shape)` applied to it; `owner` names the shape in errors."""
         fn = self._entries.get(type(shape))
         if fn is None:
             raise InvalidValue(owner, f"unknown shape {shape!r}")

@@ -1,5 +1,7 @@
-"""OMPL glue, in one place: spaces and state conversion, callbacks that never raise, seeding,
-a solve block shared by every planner set-up, the sampled goal region, constrained spaces.
+"""OMPL glue, in one place: spaces, callbacks, seeding, solve blocks, goal regions.
+
+State conversion, callbacks that never raise, seeding and log level, the solve block
+shared by every planner set-up, the sampled goal region and the constrained spaces.
 
 Nothing outside this package touches an `ob.State`; everything else speaks numpy.
 """

@@ -51,8 +51,9 @@ class OmplSetup:
         return self.planner
 
     def setup(self) -> None:
-        """`SimpleSetup.setup()`: before anything can fail (some planners crash if destroyed
-        un-setup); OMPL's errors become `PlannerFailure`.
+        """`SimpleSetup.setup()`; OMPL's errors become `PlannerFailure`.
+
+        Call it before anything else can fail: some planners crash if destroyed un-setup.
         """
         try:
             with ompl_log_level():

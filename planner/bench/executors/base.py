@@ -1,4 +1,4 @@
-"""Executors: where runs execute. One scheduler, two kinds of slots (local workers, Ray actors).
+"""What every executor shares: the slot interface and the scheduler that keeps slots busy.
 
 A slot runs one task at a time and always returns a record (a crash or a hang is a
 record too). The scheduler keeps every slot busy with batches of runs of one problem
@@ -8,7 +8,6 @@ thread as soon as it exists, which writes it to the database.
 
 from __future__ import annotations
 
-import os
 import queue
 import threading
 from abc import ABC, abstractmethod
@@ -17,8 +16,8 @@ from dataclasses import dataclass
 from typing import Protocol
 
 from planner.bench.runs import RunKey, RunRecord, RunTask
-from planner.bench.worker import Stopped, WorkerHandle
-from planner.errors import ExecutorUnavailable, InvalidValue, UnknownName
+from planner.bench.worker import Stopped
+from planner.errors import InvalidValue
 
 
 @dataclass(frozen=True)
@@ -40,10 +39,24 @@ class Slot(Protocol):
         """Release the slot's processes; `final`: for good."""
 
 
+@dataclass(frozen=True)
+class _SlotFailed:
+    """A slot's thread raised: the caller's thread re-raises it."""
+
+    error: BaseException
+
+
+@dataclass(frozen=True)
+class _SlotDone:
+    """A slot's thread found no more work (or was stopped)."""
+
+
+# What the slots' threads tell the caller's thread.
+_Event = RunRecord | RunStarted | _SlotFailed | _SlotDone
+
+
 class Executor(ABC):
     """Creates slots; `execute` is shared by every executor."""
-
-    name = ""
 
     def __init__(self, workers: int | None = None):
         if workers is not None and (
@@ -74,11 +87,11 @@ class Executor(ABC):
         if n == 0:
             return
         stop = threading.Event()
-        events: queue.Queue = queue.Queue()
-        todo: queue.Queue = queue.Queue()
+        events: queue.Queue[_Event] = queue.Queue()
+        todo: queue.Queue[Sequence[RunTask]] = queue.Queue()
         for b in batches:
             todo.put(b)
-        slots = [self.make_slot(stop, lambda e: events.put(("started", e))) for _ in range(n)]
+        slots = [self.make_slot(stop, events.put) for _ in range(n)]
 
         def serve(slot: Slot) -> None:
             try:
@@ -88,13 +101,13 @@ class Executor(ABC):
                     except queue.Empty:
                         return
                     for task in batch:
-                        events.put(("record", slot.run(task)))
+                        events.put(slot.run(task))
             except Stopped:
                 pass
             except BaseException as e:  # noqa: BLE001 - handed to the caller's thread
-                events.put(("error", e))
+                events.put(_SlotFailed(e))
             finally:
-                events.put(("exit", None))
+                events.put(_SlotDone())
 
         threads = [threading.Thread(target=serve, args=(s,), daemon=True) for s in slots]
         for t in threads:
@@ -102,60 +115,19 @@ class Executor(ABC):
         running = len(threads)
         try:
             while running:
-                kind, item = events.get()
-                if kind == "record":
-                    on_record(item)
-                elif kind == "started":
-                    if on_started is not None:
-                        on_started(item)
-                elif kind == "error":
-                    raise item
-                else:
-                    running -= 1
+                match events.get():
+                    case RunRecord() as record:
+                        on_record(record)
+                    case RunStarted() as started:
+                        if on_started is not None:
+                            on_started(started)
+                    case _SlotFailed(error=error):
+                        raise error
+                    case _SlotDone():
+                        running -= 1
         finally:
             stop.set()
             for s in slots:
                 s.close(final=True)
             for t in threads:
                 t.join(timeout=10)
-
-
-class LocalExecutor(Executor):
-    """A pool of warm worker processes on this machine (one per core by default)."""
-
-    name = "local"
-
-    def default_workers(self) -> int:
-        """One per core this process may use."""
-        try:
-            return len(os.sched_getaffinity(0))
-        except AttributeError:
-            return os.cpu_count() or 1
-
-    def make_slot(self, stop: threading.Event, on_started: Callable[[RunStarted], None]) -> Slot:
-        """A warm worker process (started on its first run)."""
-        handle = WorkerHandle(stop=stop)
-        handle.on_started = lambda key, pid: on_started(RunStarted(key, pid, handle.pid))
-        return handle
-
-
-EXECUTORS = ("local", "ray")
-
-
-def make_executor(name: str, workers: int | None = None, address: str | None = None) -> Executor:
-    """An executor by name: "local" (process pool) or "ray" (needs `pip install .[ray]`)."""
-    if name == "local":
-        if address is not None:
-            raise InvalidValue("--address", "only with --executor ray")
-        return LocalExecutor(workers)
-    if name == "ray":
-        try:
-            from planner.bench.ray_executor import RayExecutor
-        except ModuleNotFoundError as e:
-            if e.name != "ray":
-                raise
-            raise ExecutorUnavailable(
-                "ray", "ray is not installed (pip install 'planner[ray]')"
-            ) from None
-        return RayExecutor(workers, address=address)
-    raise UnknownName(name, EXECUTORS)

@@ -1,0 +1,139 @@
+"""Paths to play: read from results (`PlanResult`, `planner plan --json` files, arrays), resampled.
+
+A result is read through documented attributes or keys (`path`, `joint_names`,
+`goal_configurations`), so a mapping, a `PlanResult` or any object with them will do.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+from collections.abc import Mapping
+from typing import Any
+
+import numpy as np
+
+from planner.errors import InvalidValue, ResultFileError
+from planner.model.robot import Robot
+
+
+def load_result_file(path: str | os.PathLike) -> dict[str, Any]:
+    """Read a `planner plan --json` file: a mapping with `path` (N, dof) and `joint_names`."""
+    path = os.fspath(path)
+    try:
+        with open(path, encoding="utf-8") as f:
+            data = json.load(f)
+    except FileNotFoundError:
+        raise ResultFileError(path, "file not found") from None
+    except (OSError, UnicodeDecodeError, json.JSONDecodeError) as e:
+        raise ResultFileError(path, f"not a JSON result file ({e})") from None
+    if not isinstance(data, Mapping) or "path" not in data:
+        raise ResultFileError(
+            path, "expected a JSON object with a 'path' (as `planner plan --json` writes)"
+        )
+    return dict(data)
+
+
+def path_from_result(result: Any, robot: Robot) -> np.ndarray | None:
+    """The path (N, dof) of a `PlanResult`, a result mapping (`planner plan --json`) or an array.
+
+    Columns are reordered to the robot's joint order when the result names its joints;
+    None for an empty path (no solution).
+    """
+    if result is None:
+        return None
+    if isinstance(result, Mapping):
+        path, names = result.get("path"), result.get("joint_names")
+    elif isinstance(result, np.ndarray | list | tuple):
+        path, names = result, None
+    else:
+        path, names = getattr(result, "path", None), getattr(result, "joint_names", None)
+    if path is None:
+        raise InvalidValue("result", "has no path")
+    try:
+        path = np.array(path, dtype=float)
+    except (TypeError, ValueError):
+        raise InvalidValue("result path", "not a list of configurations (numbers)") from None
+    if path.size == 0:
+        return None
+    if path.ndim != 2:
+        raise InvalidValue("result path", f"expected shape (N, {robot.dof}), got {path.shape}")
+    if names is not None:
+        path = _to_robot_order(path, [str(n) for n in names], robot)
+    if path.shape[1] != robot.dof:
+        names = ", ".join(robot.joint_names)
+        raise InvalidValue(
+            "result path", f"expected {robot.dof} columns ({names}), got {path.shape[1]}"
+        )
+    if not np.all(np.isfinite(path)):
+        raise InvalidValue("result path", "holds non-finite values")
+    return path
+
+
+def _to_robot_order(path: np.ndarray, names: list[str], robot: Robot) -> np.ndarray:
+    """The columns of `path` (N, len(names)), named `names`, in the robot's joint order."""
+    if len(names) != path.shape[1]:
+        raise InvalidValue("result", f"{len(names)} joint names for {path.shape[1]} columns")
+    if names == robot.joint_names:
+        return path
+    missing = sorted(set(robot.joint_names) - set(names))
+    if missing:
+        raise InvalidValue("result", f"path lacks joint(s) {', '.join(missing)}")
+    return path[:, [names.index(n) for n in robot.joint_names]]
+
+
+def result_goal_configurations(result: Any) -> list[tuple[str, np.ndarray]]:
+    """(label, q) of the goal configurations a result reports, one per IK family.
+
+    Read from `goal_configurations`: a key of a result mapping (`planner plan --json`), an
+    attribute of the result, or one of its goal report (`PlanResult.goal`, which `plan()`
+    fills for pose goals). Each entry is a configuration (dof,), a mapping
+    `{"q": (dof,), "family": label}` or an object with `q` and `family` attributes
+    (`GoalConfigurationReport`); the first configuration of each family is kept.
+    """
+    if result is None or isinstance(result, np.ndarray | list | tuple):
+        return []
+    if isinstance(result, Mapping):
+        found = result.get("goal_configurations")
+    else:
+        found = getattr(result, "goal_configurations", None)
+        if found is None:
+            found = getattr(getattr(result, "goal", None), "goal_configurations", None)
+    out: dict[str, np.ndarray] = {}
+    for k, entry in enumerate(found or ()):
+        if isinstance(entry, Mapping):
+            label, q = str(entry.get("family", k)), entry.get("q")
+        elif isinstance(entry, np.ndarray | list | tuple):
+            label, q = str(k), entry
+        else:
+            label, q = str(getattr(entry, "family", k)), getattr(entry, "q", None)
+        if q is not None and label not in out:
+            out[label] = np.asarray(q, dtype=float).reshape(-1)
+    return list(out.items())
+
+
+def path_length(robot: Robot, path: np.ndarray) -> float:
+    """Joint-space length [rad] of a path (N, dof) (continuous joints the short way round)."""
+    return float(np.linalg.norm(robot.difference(path[:-1], path[1:]), axis=1).sum())
+
+
+def sample_path(robot: Robot, path: np.ndarray, count: int) -> np.ndarray:
+    """`count` configurations (count, dof) evenly spaced in joint-space arc length along `path`."""
+    if len(path) == 1:
+        return np.repeat(path, count, axis=0)
+    seg = robot.difference(path[:-1], path[1:])
+    lengths = np.linalg.norm(seg, axis=1)
+    knots = np.r_[0.0, np.cumsum(lengths)]
+    s = np.linspace(0.0, knots[-1], count)
+    i = np.clip(np.searchsorted(knots, s, side="right") - 1, 0, len(path) - 2)
+    frac = (s - knots[i]) / np.where(lengths[i] > 0, lengths[i], 1.0)
+    return robot.wrap(path[i] + np.clip(frac, 0.0, 1.0)[:, None] * seg[i])
+
+
+__all__ = [
+    "load_result_file",
+    "path_from_result",
+    "path_length",
+    "result_goal_configurations",
+    "sample_path",
+]
