@@ -1,6 +1,6 @@
 """Compare the certificate's exact-geometry fallback thresholds on MBM Panda problems.
 
-`CertifiedSegmentValidator.exact_margin` is the largest margin asked of the exact meshes
+`MotionCheckSettings.exact_margin` is the largest margin asked of the exact meshes
 where the convex hulls miss it. Each problem is planned with every threshold in turn
 (interleaved problem by problem, so machine load hits all variants alike), with its
 joint goal and with its goal replaced by the flange pose (family sampling), and the
@@ -16,6 +16,7 @@ import argparse
 import json
 import os
 import sys
+from dataclasses import replace
 
 import numpy as np
 
@@ -25,7 +26,6 @@ from planner.io.mbm import MbmSuite  # noqa: E402
 from planner.kinematics.kinematics import Kinematics
 from planner.planning import plan  # noqa: E402
 from planner.planning.goals import PoseGoal  # noqa: E402
-from planner.planning.motion import CertifiedSegmentValidator  # noqa: E402
 from planner.planning.problem import Problem  # noqa: E402
 from planner.planning.settings import PlanSettings
 
@@ -53,20 +53,16 @@ def main() -> int:
     rows: dict[tuple[str, float], list[tuple[float, float, bool]]] = {
         (k, v): [] for k in ("joint", "pose") for v in args.thresholds
     }
-    default = CertifiedSegmentValidator.exact_margin
-    try:
-        for family in args.scenes:
-            for i in suite.indices(family)[: args.per_scene]:
-                p = suite.problem(family, i)
-                goal = PoseGoal(FRAME, Kinematics(p.robot).frame_pose(p.goal.q, FRAME), 1e-3, 1e-2)
-                pose = Problem(p.robot, p.world, p.start, goal)
-                for kind, problem in (("joint", p), ("pose", pose)):
-                    for v in args.thresholds:
-                        CertifiedSegmentValidator.exact_margin = v
-                        r = plan(problem, settings)
-                        rows[(kind, v)].append((r.planning_time, r.simplify_time, r.solved))
-    finally:
-        CertifiedSegmentValidator.exact_margin = default
+    for family in args.scenes:
+        for i in suite.indices(family)[: args.per_scene]:
+            p = suite.problem(family, i)
+            goal = PoseGoal(FRAME, Kinematics(p.robot).frame_pose(p.goal.q, FRAME), 1e-3, 1e-2)
+            pose = Problem(p.robot, p.world, p.start, goal)
+            for kind, problem in (("joint", p), ("pose", pose)):
+                for v in args.thresholds:
+                    motion = replace(settings.motion, exact_margin=v)
+                    r = plan(problem, replace(settings, motion=motion))
+                    rows[(kind, v)].append((r.planning_time, r.simplify_time, r.solved))
 
     summary = []
     print(

@@ -42,11 +42,10 @@ from planner.io.scene import load_scene, plan_settings  # noqa: E402
 from planner.kinematics.clearance import MovingClearanceQuery  # noqa: E402
 from planner.kinematics.ik import IkSettings, IkSolver  # noqa: E402
 from planner.kinematics.kinematics import Kinematics
-from planner.planning.constrained import plan_constrained  # noqa: E402
-from planner.planning.joint_space import PlanSettings  # noqa: E402
+from planner.planning import plan  # noqa: E402
 from planner.planning.motion import interpolate_path  # noqa: E402
 from planner.planning.problem import Problem  # noqa: E402
-from planner.planning.settings import PROJECTIONS, SPACES, ConstrainedSettings
+from planner.planning.settings import ConstrainedSettings, PlanSettings, Projection, Space  # noqa: E402
 from planner.planning.verify import recheck_path  # noqa: E402
 
 ROOT = os.path.join(os.path.dirname(__file__), "..")
@@ -160,7 +159,7 @@ def run_one(scene, problem, settings, cset, checker, query) -> Run:
     )
     t0 = time.perf_counter()
     try:
-        r = plan_constrained(problem, settings, checker=checker, constrained=cset)
+        r = plan(problem, replace(settings, constrained=cset), checker=checker)
     except PlannerError as e:
         return Run(**run, error=str(e))
     wall = time.perf_counter() - t0
@@ -170,12 +169,12 @@ def run_one(scene, problem, settings, cset, checker, query) -> Run:
     run.update(
         solved=True,
         time=wall,
-        max_residual=r.extras["max_residual"],
+        max_residual=r.constrained.max_residual,
         min_clearance=interior_clearance(query, robot, r.path),
         recheck=recheck_path(robot, problem.world, r.path, step=0.005).valid,
         path_length=r.path_length,
     )
-    return Run(**run, within_tolerance=r.extras["within_tolerance"])
+    return Run(**run, within_tolerance=r.constrained.within_tolerance)
 
 
 def summarise(runs: list[Run]) -> dict:
@@ -206,9 +205,14 @@ def main() -> int:
     ap.add_argument("--seeds", type=int, default=20, help="runs per scene x space x projection")
     ap.add_argument("--json", metavar="OUT", help="write the summary records and the runs here")
     ap.add_argument("--scenes", nargs="*", default=None, help="subset of scenes (default: all)")
-    ap.add_argument("--spaces", nargs="*", default=list(SPACES), help="constrained spaces")
     ap.add_argument(
-        "--projections", nargs="*", default=list(PROJECTIONS), help="projection variants"
+        "--spaces", nargs="*", default=[s.value for s in Space], help="constrained spaces"
+    )
+    ap.add_argument(
+        "--projections",
+        nargs="*",
+        default=[p.value for p in Projection],
+        help="projection variants",
     )
     ap.add_argument("--time-limit", type=float, default=10.0, help="[s] per run")
     ap.add_argument(

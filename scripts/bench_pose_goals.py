@@ -116,7 +116,7 @@ def main() -> int:
                     )
                 row = {"scene": family, "index": index, "solved": solved, "valid": valid, "time": t}
                 if strategy == "families" and r is not None:
-                    row["families"] = len(r.extras.get("goals_per_family", {}))
+                    row["families"] = len(r.goal.goals_per_family) if r.goal is not None else 0
                 rows[strategy].append(row)
                 if not args.quiet:
                     print(

@@ -57,14 +57,19 @@ class MotionCheckSettings:
     planning_margins: bool = False  # skip clear stretches with margin queries while planning
     certify: bool = True  # certify returned paths (coal backend); else discrete at verify_step
     certify_tolerance: float = 1e-4  # [m] motion below which a certified interval stops splitting
-    exact_margin: float = 0.02  # [m] largest certificate margin asked of the exact meshes
+    exact_margin: float = 0.02  # [m] largest certificate margin asked of the exact meshes (0: none)
     verify_step: float = 0.002  # [m] discrete verification step (python-fcl, or certify=False)
     backend: Backend = Backend.COAL
     convex_hulls: bool = False  # check link meshes as their convex hulls (conservative)
 
     def __post_init__(self):
-        for name in ("verify_step", "certify_tolerance", "exact_margin"):
+        for name in ("verify_step", "certify_tolerance"):
             _positive(getattr(self, name), f"motion setting '{name}'", " [m]")
+        m = self.exact_margin
+        if isinstance(m, bool) or not isinstance(m, int | float) or not m >= 0:
+            raise InvalidValue(
+                "motion setting 'exact_margin'", f"expected a number >= 0 [m] (inf: all), got {m!r}"
+            )
         if self.planning_step is not None:
             _positive(self.planning_step, "motion setting 'planning_step'", " [m]")
         for name in ("planning_margins", "certify", "convex_hulls"):
