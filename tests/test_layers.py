@@ -26,8 +26,9 @@ LAYERS = (
     "planner.cli",
 )
 PACKAGE = pathlib.Path(__file__).resolve().parent.parent / "planner"
-# Imports deferred on purpose: heavy optional dependencies, loaded only when asked for.
-DEFERRED = {"ray", "matplotlib", "matplotlib.pyplot"}
+# Imports deferred on purpose: heavy optional dependencies, loaded only when asked for, and
+# the sphere-cover generator (trimesh and scipy: most of a second), needed on a cache miss.
+DEFERRED = {"ray", "matplotlib", "matplotlib.pyplot", "planner.collision.sphere_cover"}
 
 
 @pytest.fixture(scope="module")

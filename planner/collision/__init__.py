@@ -5,6 +5,7 @@ from __future__ import annotations
 from planner.collision.base import Backend, BodyPair, CollisionChecker, body_pairs
 from planner.collision.coal_backend import CoalChecker
 from planner.collision.fcl_backend import FclChecker
+from planner.collision.hierarchy import HierarchicalChecker
 from planner.errors import BackendNotFound
 from planner.model.robot import Robot
 from planner.world.world import World
@@ -26,9 +27,16 @@ def make_checker(
     backend_name: str | Backend = Backend.COAL,
     *,
     convex_hulls: bool = False,
+    hierarchy: bool = False,
 ) -> CollisionChecker:
-    """A collision checker of the named backend ('coal' or 'python-fcl')."""
+    """A collision checker of the named backend ('coal' or 'python-fcl').
+
+    With `hierarchy`, coal's exact check sits behind sphere covers that decide most
+    states (`HierarchicalChecker`); the answers are the same.
+    """
     if backend(backend_name) is Backend.COAL:
+        if hierarchy:
+            return HierarchicalChecker(robot, world, convex_hulls=convex_hulls)
         return CoalChecker(robot, world, convex_hulls=convex_hulls)
     return FclChecker(robot, world)
 
@@ -41,6 +49,7 @@ __all__ = [
     "CoalChecker",
     "CollisionChecker",
     "FclChecker",
+    "HierarchicalChecker",
     "backend",
     "body_pairs",
     "make_checker",

@@ -23,21 +23,7 @@ import pinocchio as pin
 
 from planner.errors import InvalidValue
 from planner.kinematics.kinematics import Kinematics, Reference, reference_frame
-
-_AXES = {
-    "X": np.array([1.0, 0.0, 0.0]),
-    "Y": np.array([0.0, 1.0, 0.0]),
-    "Z": np.array([0.0, 0.0, 1.0]),
-}
-
-
-def joint_axis(joint_model) -> np.ndarray:
-    """Unit axis (3,) of a one-DoF Pinocchio joint, in the joint's own frame."""
-    short = joint_model.shortname()
-    if "Unaligned" in short:
-        axis = np.array(joint_model.extract().axis, dtype=float)
-        return axis / np.linalg.norm(axis)
-    return _AXES[short[-1]]
+from planner.model.robot import joint_axis
 
 
 def _express(J_aligned: np.ndarray, oMf: pin.SE3, reference: str) -> np.ndarray:
@@ -195,7 +181,6 @@ __all__ = [
     "finite_difference_jacobian",
     "geometric_jacobian",
     "isotropy",
-    "joint_axis",
     "manipulability",
     "min_singular_value",
     "singular_values",

@@ -49,6 +49,20 @@ _CONTINUOUS = (
     "JointModelRevoluteUnboundedUnaligned",
 )
 _PRISMATIC = ("JointModelPX", "JointModelPY", "JointModelPZ", "JointModelPrismaticUnaligned")
+_AXES = {
+    "X": np.array([1.0, 0.0, 0.0]),
+    "Y": np.array([0.0, 1.0, 0.0]),
+    "Z": np.array([0.0, 0.0, 1.0]),
+}
+
+
+def joint_axis(joint_model) -> np.ndarray:
+    """Unit axis (3,) of a one-DoF Pinocchio joint, in the joint's own frame."""
+    short = joint_model.shortname()
+    if "Unaligned" in short:
+        axis = np.array(joint_model.extract().axis, dtype=float)
+        return axis / np.linalg.norm(axis)
+    return _AXES[short[-1]]
 
 
 LIMIT_TOLERANCE = 1e-4  # [rad] or [m]: start/goal values this close outside a limit are clamped

@@ -25,7 +25,13 @@ def plan(
     settings = settings or PlanSettings()
     if checker is None:
         m = settings.motion
-        checker = make_checker(problem.robot, problem.world, m.backend, convex_hulls=m.convex_hulls)
+        checker = make_checker(
+            problem.robot,
+            problem.world,
+            m.backend,
+            convex_hulls=m.convex_hulls,
+            hierarchy=m.hierarchy,
+        )
     if problem.constraints:
         return plan_constrained(problem, settings, checker)
     return plan_joint_space(problem, settings, checker)

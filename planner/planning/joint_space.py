@@ -53,7 +53,7 @@ class _Checks:
         self.speed_bounds = point_speed_bounds(robot)
         margins = hasattr(checker, "is_valid_with_margins")
         W = pair_motion_weights(robot, checker.pairs) if margins else None
-        if margins and m.planning_margins:
+        if margins and m.margins_while_planning:
             self.coarse = CertifiedSegmentValidator(
                 robot, checker, W, self.planning_step, exact_margin=m.exact_margin
             )
@@ -72,7 +72,11 @@ class _Checks:
     def discrete(self, step: float) -> SegmentValidator:
         """A discrete check at `step` [m] of point motion, in bisection order."""
         return SegmentValidator(
-            self.robot, self.checker.is_valid, step, speed_bounds=self.speed_bounds
+            self.robot,
+            self.checker.is_valid,
+            step,
+            speed_bounds=self.speed_bounds,
+            all_valid=getattr(self.checker, "all_valid", None),
         )
 
     def failing(self, path: np.ndarray) -> list[int]:

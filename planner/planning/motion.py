@@ -153,11 +153,13 @@ class SegmentValidator:
         step: float,
         *,
         speed_bounds: np.ndarray | None = None,
+        all_valid: Callable[[np.ndarray], bool] | None = None,
     ):
         if not step > 0:
             raise ValueError(f"step must be positive, got {step}")
         self.robot = robot
         self.is_valid = is_valid
+        self.all_valid = all_valid  # batch: True if every row of (N, dof) is valid, in order
         self.step = float(step)
         self.r = point_speed_bounds(robot) if speed_bounds is None else speed_bounds
         self._diff = robot.difference
@@ -179,7 +181,15 @@ class SegmentValidator:
         """True if the end state and every interior state are valid (start assumed valid).
 
         Past `deadline` (a `time.perf_counter()` value) the check gives up and says False.
+        With a batch check (`all_valid`) the states go in one call, end state first.
         """
+        if self.all_valid is not None:
+            if deadline is not None and time.perf_counter() > deadline:
+                return False
+            states = self.states(qa, qb)
+            if check_end:
+                states = np.vstack([qb, states])
+            return len(states) == 0 or self.all_valid(states)
         if check_end and not self.is_valid(qb):
             return False
         valid = self.is_valid
@@ -224,15 +234,23 @@ class CertifiedSegmentValidator:
         tolerance: float,
         *,
         exact_margin: float = 0.02,  # [m] largest margin asked of the exact geometry
+        handoff: float = 0.02,  # [m] sphere kernel: intervals it leaves open at this bound
+        cap: float = 0.05,  # [m] sphere kernel: pairs farther apart keep their coarse bound
     ):
         if not tolerance > 0:
             raise ValueError(f"tolerance must be positive, got {tolerance}")
         self.robot = robot
         self.checker = checker
         self.is_valid = checker.is_valid
-        self._with_margins = checker.is_valid_with_margins
-        self.W = np.asarray(weights, dtype=float)
+        # a checker with distance lower bounds (the sphere hierarchy) answers most margins
+        # itself; the margin queries then go to its exact level for what it leaves short
+        self._bounds = getattr(checker, "clearance_bounds", None)
+        self._kernel = getattr(checker, "certify_motion", None)
+        self._with_margins = getattr(checker, "exact_margins", checker.is_valid_with_margins)
+        self.W = np.ascontiguousarray(weights, dtype=float)
         self.step = float(tolerance)
+        self.handoff = float(handoff)
+        self.cap = float(cap)
         self._diff = robot.difference
         self._zero = np.zeros(len(self.W))
         self.exact_margin = float(exact_margin)
@@ -248,14 +266,39 @@ class CertifiedSegmentValidator:
         """True if the motion qa -> qb is certified free (qa assumed valid).
 
         Past `deadline` (a `time.perf_counter()` value) the check gives up and says False.
+        With the sphere hierarchy, one compiled call certifies what the spheres can; the
+        states they cannot decide go to the exact check and the intervals they cannot
+        certify to the margin queries below.
         """
+        if self._kernel is not None:
+            return self._check_kernel(qa, qb, deadline)
         if check_end and not self.is_valid(qb):
             return False
         d = self._diff(qa, qb)
         b_full = self.W @ np.abs(d)
+        return self._intervals(qa, d, b_full, [(0.0, 1.0, self._zero, self._zero)], deadline)
+
+    def _check_kernel(self, qa: np.ndarray, qb: np.ndarray, deadline: float | None) -> bool:
+        d = self._diff(qa, qb)
+        handoff = self.handoff if self.handoff > self.step else 0.0
+        status, ts, hard, C = self._kernel(qa, d, self.W, self.step, handoff, self.cap)
+        if status < 0:
+            return False
+        exact = self.checker.exact_is_valid
+        for t in ts:
+            if not exact(qa + t * d):
+                return False
+        if not len(hard):
+            return True
+        b_full = self.W @ np.abs(d)
+        queue = [(float(ta), float(tb), C[int(ra)], C[int(rb)]) for ta, tb, ra, rb in hard]
+        return self._intervals(qa, d, b_full, queue, deadline)
+
+    def _intervals(self, qa, d, b_full, queue, deadline) -> bool:
+        """Conservative advancement over the queued intervals (ta, tb, c_a, c_b)."""
         tol = self.step
         zero = self._zero
-        queue = [(0.0, 1.0, zero, zero)]
+        bounds = self._bounds
         head = 0
         while head < len(queue):
             if deadline is not None and not head % 16 and time.perf_counter() > deadline:
@@ -268,14 +311,21 @@ class CertifiedSegmentValidator:
             tm = 0.5 * (ta + tb)
             qm = qa + tm * d
             need = np.maximum(0.5 * b - np.minimum(ca, cb), 0.0)
+            cm = zero
+            if bounds is not None:
+                lb = bounds(qm, need)
+                if np.all(lb >= need):
+                    continue  # the spheres certify both halves
+                cm = np.maximum(lb, 0.0)
+                need = np.where(lb >= need, 0.0, need)  # ask the rest only what they lack
             if self._with_margins(qm, need):
                 continue  # ca + need >= b/2 and need + cb >= b/2: both halves certified
             if not self.is_valid(qm):
                 return False
             if need.max() <= self.exact_margin and self._with_margins(qm, need, exact=True):
                 continue  # the hulls were too coarse here; the exact geometry has the room
-            queue.append((ta, tm, ca, zero))
-            queue.append((tm, tb, zero, cb))
+            queue.append((ta, tm, ca, cm))
+            queue.append((tm, tb, cm, cb))
         return True
 
 

@@ -54,7 +54,9 @@ class MotionCheckSettings:
     """
 
     planning_step: float | None = None  # [m] during planning
-    planning_margins: bool = False  # skip clear stretches with margin queries while planning
+    hierarchy: bool = True  # sphere covers in front of the exact check (coal backend)
+    planning_margins: bool | None = None  # certify clear stretches while planning; None: with
+    # the hierarchy (its distance bounds are nearly free), not without it
     certify: bool = True  # certify returned paths (coal backend); else discrete at verify_step
     certify_tolerance: float = 1e-4  # [m] motion below which a certified interval stops splitting
     exact_margin: float = 0.02  # [m] largest certificate margin asked of the exact meshes (0: none)
@@ -72,9 +74,18 @@ class MotionCheckSettings:
             )
         if self.planning_step is not None:
             _positive(self.planning_step, "motion setting 'planning_step'", " [m]")
-        for name in ("planning_margins", "certify", "convex_hulls"):
+        for name in ("hierarchy", "certify", "convex_hulls"):
             _flag(getattr(self, name), f"motion setting '{name}'")
+        if self.planning_margins is not None:
+            _flag(self.planning_margins, "motion setting 'planning_margins'")
         object.__setattr__(self, "backend", backend(self.backend))
+
+    @property
+    def margins_while_planning(self) -> bool:
+        """Whether planning motions are certified (skipping clear stretches) or discrete."""
+        if self.planning_margins is None:
+            return self.hierarchy and self.backend is Backend.COAL
+        return self.planning_margins
 
     def resolved_planning_step(self, problem: Problem) -> float:
         """The planning step for this problem's world [m]."""

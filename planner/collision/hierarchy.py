@@ -1,0 +1,422 @@
+"""The collision hierarchy: sphere covers in front of the exact coal check.
+
+A state is decided at the cheapest level that can prove the answer:
+
+1. **outer spheres** (`planner.collision.spheres`) contain each link's geometry: if no
+   checked pair's spheres overlap, the state is free on the meshes;
+2. **inner spheres** lie inside the geometry: if one overlaps an obstacle that the link
+   cannot enclose, the state collides on the meshes;
+3. only the states these cannot decide go to the exact check (`CoalChecker`: convex
+   hulls, then meshes).
+
+The same spheres give a **distance lower bound** for every pair at once (the smallest
+distance between their spheres), which certifies motion: a pair whose bound exceeds how
+far its bodies can move towards each other stays apart (`CertifiedSegmentValidator`).
+All of it runs in compiled kernels (`planner.collision.kernels`), one call per state or
+per batch of states.
+
+When is an inner sphere a proof? The exact check treats a mesh as its surface and a
+primitive as a solid. An inner sphere inside a solid primitive that overlaps a solid
+obstacle proves contact. Inside a mesh it proves contact if the obstacle also reaches
+outside the mesh: guaranteed when the obstacle is wider (its diameter) than the link's
+bounding sphere. Mesh obstacles are bounded by their oriented box (outer level only).
+"""
+
+from __future__ import annotations
+
+import weakref
+from dataclasses import dataclass, field
+
+import coal
+import numpy as np
+
+from planner.collision import kernels as K
+from planner.collision.base import CollisionChecker
+from planner.collision.coal_backend import CoalChecker
+from planner.collision.shapes import coal_shape
+from planner.collision.spheres import SphereSet, SphereSettings, cached_spheres
+from planner.model.robot import Robot, joint_axis
+from planner.world.shapes import Box, Cylinder, Mesh, ShapeTable, Sphere
+from planner.world.world import Obstacle, World
+
+_SOLID = (coal.Box, coal.Sphere, coal.Cylinder, coal.Capsule, coal.ConvexBase)
+
+
+@dataclass(frozen=True)
+class HierarchySettings:
+    """Knobs of the sphere level."""
+
+    spheres: SphereSettings = field(default_factory=SphereSettings)
+
+
+def _joint_kind(jm) -> int:
+    short = jm.shortname()
+    if short.startswith("JointModelP"):
+        return K.PRISMATIC
+    return K.REVOLUTE  # revolute, revolute unbounded (continuous), unaligned revolute
+
+
+def joint_table(robot: Robot) -> tuple[np.ndarray, np.ndarray]:
+    """The kinematic tree as kernel arrays: `jf` (J, 15) float and `ji` (J, 3) int."""
+    model = robot.model
+    J = model.njoints
+    jf = np.zeros((J, 15))
+    ji = np.zeros((J, 3), dtype=np.int64)
+    index = {model.getJointId(j.name): i for i, j in enumerate(robot.joints)}
+    for j in range(1, J):
+        M = model.jointPlacements[j]
+        jm = model.joints[j]
+        jf[j, :9] = M.rotation.reshape(-1)
+        jf[j, 9:12] = M.translation
+        jf[j, 12:15] = joint_axis(jm)
+        ji[j] = (model.parents[j], _joint_kind(jm), index[j])
+    return jf, ji
+
+
+def _groups(centres: np.ndarray, radii: np.ndarray, size: int = 6) -> list[np.ndarray]:
+    """Indices of the spheres split into compact groups of about `size` (a few k-means steps)."""
+    n = len(radii)
+    k = max(1, int(np.ceil(n / size)))
+    if k == 1:
+        return [np.arange(n)]
+    seeds = centres[np.linspace(0, n - 1, k).astype(int)].copy()
+    for _ in range(8):
+        label = np.argmin(np.linalg.norm(centres[:, None] - seeds[None], axis=2), axis=1)
+        for j in range(k):
+            if (label == j).any():
+                seeds[j] = centres[label == j].mean(axis=0)
+    return [np.flatnonzero(label == j) for j in range(k) if (label == j).any()]
+
+
+def _enclosing(centres: np.ndarray, radii: np.ndarray) -> tuple[np.ndarray, float]:
+    """A sphere containing the spheres (centre of their box, farthest reach)."""
+    c = 0.5 * (centres.min(axis=0) + centres.max(axis=0))
+    return c, float(np.max(np.linalg.norm(centres - c, axis=1) + radii)) * (1 + 1e-12)
+
+
+# RobotSpheres per robot object (weak: they go when the robot goes)
+_BUILT: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()
+
+
+@dataclass(frozen=True)
+class RobotSpheres:
+    """Every collision geometry's spheres, in its parent joint's frame, as kernel arrays."""
+
+    sets: tuple[SphereSet, ...]  # per geometry, in the geometry's own frame
+    solid: np.ndarray  # (G,) bool: the exact check treats the geometry as a solid
+    jf: np.ndarray
+    ji: np.ndarray
+    so: np.ndarray  # (S, 5) outer: centre (joint frame), radius, joint; sorted by group
+    go: np.ndarray  # (Gr, 5) groups: centre, radius, joint
+    gsph: np.ndarray  # (Gr + 1,) sphere starts per group
+    gg: np.ndarray  # (G + 1,) group starts per geometry
+    gb: np.ndarray  # (G, 5) bounding spheres
+    si: np.ndarray  # (I, 5) inner
+    gi: np.ndarray  # (G + 1,)
+
+    @classmethod
+    def of(cls, robot: Robot, settings: SphereSettings | None = None) -> RobotSpheres:
+        """Covers of `robot`'s collision model (computed once, then read from the disk cache).
+
+        Built once per robot object and settings (held as long as the robot lives): every
+        checker of that robot shares them, since the kernels only read them.
+        """
+        settings = settings or SphereSettings()
+        held = _BUILT.setdefault(robot, {})
+        if settings not in held:
+            held[settings] = cls._build(robot, settings)
+        return held[settings]
+
+    @classmethod
+    def _build(cls, robot: Robot, settings: SphereSettings) -> RobotSpheres:
+        geoms = robot.collision_model.geometryObjects
+        sets, outer, groups, inner, bound = [], [], [], [], []
+        gsph, gg, gi = [0], [0], [0]
+        for g in geoms:
+            s = cached_spheres(g.geometry, settings)
+            sets.append(s)
+            placed = s.transformed(g.placement.homogeneous)  # into the parent joint's frame
+            j = float(g.parentJoint)
+            C, R = placed.outer_centres, placed.outer_radii
+            for idx in _groups(C, R):
+                c, r = _enclosing(C[idx], R[idx])
+                groups.append([*c, r, j])
+                outer.append(np.column_stack([C[idx], R[idx], np.full(len(idx), j)]))
+                gsph.append(gsph[-1] + len(idx))
+            gg.append(len(groups))
+            IC, IR = placed.inner_centres, placed.inner_radii
+            inner.append(np.column_stack([IC, IR, np.full(len(IR), j)]).reshape(-1, 5))
+            gi.append(gi[-1] + len(IR))
+            c, r = _enclosing(C, R)
+            bound.append([*c, r, j])
+        jf, ji = joint_table(robot)
+        return cls(
+            tuple(sets),
+            np.array([isinstance(g.geometry, _SOLID) for g in geoms], dtype=bool),
+            jf,
+            ji,
+            np.vstack(outer) if outer else np.zeros((0, 5)),
+            np.array(groups, dtype=float).reshape(-1, 5),
+            np.array(gsph, dtype=np.int64),
+            np.array(gg, dtype=np.int64),
+            np.array(bound, dtype=float).reshape(-1, 5),
+            np.vstack(inner) if inner else np.zeros((0, 5)),
+            np.array(gi, dtype=np.int64),
+        )
+
+    @property
+    def tables(self) -> tuple[np.ndarray, ...]:
+        """The robot's kernel arguments, in order: jf, ji, so, go, gsph, gg, gb."""
+        return self.jf, self.ji, self.so, self.go, self.gsph, self.gg, self.gb
+
+    def bound_radius(self, g: int) -> float:
+        """Radius of geometry g's bounding sphere [m]."""
+        return float(self.gb[g, 3])
+
+
+def _mesh_box(o: Obstacle) -> tuple[int, np.ndarray, np.ndarray, np.ndarray]:
+    """A mesh obstacle as the oriented box of its vertices (it contains the mesh)."""
+    geom = coal_shape(o.shape, f"obstacle '{o.name}'")
+    V = np.asarray(geom.vertices(), dtype=float)
+    lo, hi = V.min(axis=0), V.max(axis=0)
+    centre = o.pose[:3, :3] @ (0.5 * (lo + hi)) + o.pose[:3, 3]
+    return K.BOX, o.pose[:3, :3], centre, 0.5 * (hi - lo)
+
+
+def _z3(*v: float) -> np.ndarray:
+    return np.array([*v, *([0.0] * (3 - len(v)))], dtype=float)
+
+
+_OBSTACLE: ShapeTable = ShapeTable(
+    "sphere-level obstacle",
+    {
+        Box: lambda s: (K.BOX, 0.5 * np.asarray(s.size, dtype=float)),
+        Sphere: lambda s: (K.SPHERE, _z3(s.radius)),
+        Cylinder: lambda s: (K.CYLINDER, _z3(s.radius, 0.5 * s.length)),
+        Mesh: lambda s: None,  # bounded by its box: see _mesh_box
+    },
+)
+
+
+def obstacle_table(world: World) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """(of (K, 15), ot (K,), solid (K,) bool, diameter (K,)) of the world's obstacles."""
+    n = len(world.obstacles)
+    of = np.zeros((n, 15))
+    ot = np.zeros(n, dtype=np.int64)
+    solid = np.zeros(n, dtype=bool)
+    diameter = np.zeros(n)
+    for k, o in enumerate(world.obstacles):
+        entry = _OBSTACLE(o.shape, f"obstacle '{o.name}'")
+        if entry is None:
+            kind, R, t, size = _mesh_box(o)
+        else:
+            kind, size = entry
+            R, t = o.pose[:3, :3], o.pose[:3, 3]
+            solid[k] = True
+        of[k, :9] = np.asarray(R).reshape(-1)
+        of[k, 9:12] = t
+        of[k, 12:15] = size
+        ot[k] = kind
+        if kind == K.BOX:
+            diameter[k] = 2.0 * float(np.linalg.norm(size))
+        elif kind == K.SPHERE:
+            diameter[k] = 2.0 * size[0]
+        else:
+            diameter[k] = 2.0 * float(np.hypot(size[0], size[1]))
+    return of, ot, solid, diameter
+
+
+class HierarchicalChecker(CollisionChecker):
+    """Sphere covers first, the exact coal check (`CoalChecker`) only for what they leave open.
+
+    Answers exactly as the exact check would (its spheres only ever prove answers), with
+    the same pairs. Counters: `decided_free`, `decided_colliding`, `exact_checks`.
+    """
+
+    backend = "coal"
+
+    def __init__(
+        self,
+        robot: Robot,
+        world: World,
+        *,
+        convex_hulls: bool = False,
+        settings: HierarchySettings | None = None,
+    ):
+        super().__init__(robot, world)
+        self.settings = settings or HierarchySettings()
+        self.exact = CoalChecker(robot, world, convex_hulls=convex_hulls)
+        self.spheres = RobotSpheres.of(robot, self.settings.spheres)
+        self.of, self.ot, solid_obstacle, diameter = obstacle_table(world)
+        s = self.spheres
+        pr = np.zeros((len(self.pairs), 4), dtype=np.int64)
+        for k, p in enumerate(self.pairs):
+            proof = False
+            if p.b_is_obstacle and solid_obstacle[p.b]:
+                proof = bool(s.solid[p.a] or diameter[p.b] > 2.0 * s.bound_radius(p.a))
+            pr[k] = (p.a, p.b, int(p.b_is_obstacle), int(proof))
+        self.pr = pr
+        # decisions try the robot-obstacle pairs first: most collisions are there
+        order = np.argsort(~pr[:, 2].astype(bool), kind="stable")
+        self._pr_decide = np.ascontiguousarray(pr[order])
+        self._bounds = np.empty(len(self.pairs))
+        self._zero = np.zeros(len(self.pairs))
+        self._warm_up()
+        self.decided_free = 0
+        self.decided_colliding = 0
+        self.exact_checks = 0
+
+    def _warm_up(self) -> None:
+        """Run every kernel once: the first call of a process loads (or compiles) it,
+        which must not happen inside a timed planning call."""
+        q = self.robot.neutral()
+        Q = np.vstack([q, q])
+        self._decide(q)
+        self.decide_states(Q)
+        self.clearance_bounds(q)
+        W = np.zeros((len(self.pairs), self.robot.dof))
+        self.certify_motion(q, np.zeros_like(q), W, 0.01, 0.0, 0.05)
+        self.checks = 0
+
+    def _decide(self, q: np.ndarray) -> int:
+        s = self.spheres
+        return K.decide(q, *s.tables, s.si, s.gi, self.of, self.ot, self._pr_decide)
+
+    def is_valid(self, q: np.ndarray) -> bool:
+        """True if `q` is collision-free: spheres first, the exact check where they cannot tell."""
+        self.checks += 1
+        v = self._decide(np.asarray(q, dtype=float))
+        if v == K.FREE:
+            self.decided_free += 1
+            return True
+        if v == K.COLLIDES:
+            self.decided_colliding += 1
+            return False
+        self.exact_checks += 1
+        return self.exact.is_valid(q)
+
+    def decide_states(self, Q: np.ndarray) -> np.ndarray:
+        """Sphere-level verdicts (N,) of states Q (N, dof): FREE, UNDECIDED, or COLLIDES.
+
+        Stops after the first COLLIDES; the rows after it stay UNDECIDED.
+        """
+        out = np.zeros(len(Q), dtype=np.int64)
+        s = self.spheres
+        Q = np.ascontiguousarray(Q, dtype=float)
+        K.decide_many(Q, *s.tables, s.si, s.gi, self.of, self.ot, self._pr_decide, out)
+        return out
+
+    def all_valid(self, Q: np.ndarray) -> bool:
+        """True if every state of Q (N, dof) is collision-free; one kernel call for all.
+
+        The spheres decide all of them at once (stopping at a proven collision); the
+        states they leave open go to the exact check, in Q's order.
+        """
+        out = np.zeros(len(Q), dtype=np.int64)
+        s = self.spheres
+        Q = np.ascontiguousarray(Q, dtype=float)
+        n = K.decide_many(Q, *s.tables, s.si, s.gi, self.of, self.ot, self._pr_decide, out)
+        self.checks += n
+        verdicts = out[:n]
+        if verdicts[-1] == K.COLLIDES:
+            self.decided_colliding += 1
+            self.decided_free += int((verdicts == K.FREE).sum())
+            return False
+        self.decided_free += int((verdicts == K.FREE).sum())
+        for k in np.flatnonzero(verdicts == K.UNDECIDED):
+            self.exact_checks += 1
+            if not self.exact.is_valid(Q[k]):
+                return False
+        return True
+
+    def certify_motion(
+        self, qa: np.ndarray, d: np.ndarray, W: np.ndarray, tol: float, handoff: float, cap: float
+    ) -> tuple[int, np.ndarray, np.ndarray, np.ndarray]:
+        """`kernels.certify_motion` for the motion qa -> qa + d with pair weights W (P, dof).
+
+        Returns (status, ts, hard, C): see the kernel. Each state it bounds counts as a
+        check.
+        """
+        s = self.spheres
+        status, ts, hard, C = K.certify_motion(
+            np.asarray(qa, dtype=float),
+            np.asarray(d, dtype=float),
+            W,
+            float(tol),
+            float(handoff),
+            float(cap),
+            *s.tables,
+            s.si,
+            s.gi,
+            self.of,
+            self.ot,
+            self.pr,
+        )
+        self.checks += len(C)
+        return int(status), ts, hard, C
+
+    def exact_is_valid(self, q: np.ndarray) -> bool:
+        """The exact check alone, for a state the spheres left undecided."""
+        self.checks += 1
+        self.exact_checks += 1
+        return self.exact.is_valid(q)
+
+    def exact_margins(self, q: np.ndarray, margins: np.ndarray, *, exact: bool = False) -> bool:
+        """The exact level's margin query (hulls, or meshes with `exact=True`) alone."""
+        self.checks += 1
+        self.exact_checks += 1
+        return self.exact.is_valid_with_margins(q, margins, exact=exact)
+
+    def clearance_bounds(self, q: np.ndarray, need: np.ndarray | None = None) -> np.ndarray:
+        """Lower bounds (npairs,) [m] on every pair's distance at `q` (negative: spheres overlap).
+
+        A pair is refined to its spheres only where its bounding-sphere bound is below
+        `need` (default: everywhere); the result is a fresh array.
+        """
+        self.checks += 1
+        s = self.spheres
+        out = np.empty(len(self.pairs))
+        need = self._zero + np.inf if need is None else np.asarray(need, dtype=float)
+        q = np.asarray(q, dtype=float)
+        K.bounds(q, need, *s.tables, s.si, self.of, self.ot, self.pr, out)
+        return out
+
+    def is_valid_with_margins(
+        self, q: np.ndarray, margins: np.ndarray, *, exact: bool = False
+    ) -> bool:
+        """True if every pair k is at least `margins[k]` [m] apart at `q`.
+
+        The sphere bounds answer where they can; the coal query (hulls, or meshes with
+        `exact=True`) where they cannot.
+        """
+        if (self.clearance_bounds(q, margins) >= margins).all():
+            return True
+        return self.exact_margins(q, margins, exact=exact)
+
+    def colliding_pairs(self, q: np.ndarray) -> list[tuple[str, str]]:
+        """Names of every colliding pair at `q` (the exact check's answer)."""
+        return self.exact.colliding_pairs(q)
+
+    def clearance(self, q: np.ndarray) -> float:
+        """The smallest exact distance [m] over all checked pairs at `q`."""
+        return self.exact.clearance(q)
+
+
+def world_sphere_centres(spheres: RobotSpheres, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """(outer centres (S, 3) in the world at q, radii (S,)): for tests and viewers."""
+    J = spheres.jf.shape[0]
+    Rw, tw = np.empty((J, 3, 3)), np.empty((J, 3))
+    K.forward_kinematics(np.asarray(q, dtype=float), spheres.jf, spheres.ji, Rw, tw)
+    out = np.empty((len(spheres.so), 3))
+    K.place(spheres.so, Rw, tw, out)
+    return out, spheres.so[:, 3].copy()
+
+
+__all__ = [
+    "HierarchicalChecker",
+    "HierarchySettings",
+    "RobotSpheres",
+    "joint_table",
+    "obstacle_table",
+    "world_sphere_centres",
+]
