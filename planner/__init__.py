@@ -16,6 +16,7 @@ from planner.planning.problem import JointGoal, Problem
 from planner.planning.result import PlanResult, PlanStatus
 from planner.planning.settings import ConstrainedSettings, MotionCheckSettings, PlanSettings
 from planner.planning.verify import recheck_path
+from planner.trajectory import Trajectory, plan_cartesian, time_parameterize
 from planner.world.shapes import Box, Cylinder, Mesh, Sphere
 from planner.world.world import Obstacle, World
 
@@ -47,13 +48,16 @@ __all__ = [
     "SceneSpec",
     "Sphere",
     "TSRGoal",
+    "Trajectory",
     "World",
     "ik_families",
     "load_scene",
     "make_checker",
     "plan",
+    "plan_cartesian",
     "plan_settings",
     "recheck_path",
     "robot_from_dh",
     "solve_ik",
+    "time_parameterize",
 ]

@@ -2,8 +2,63 @@
 
 from __future__ import annotations
 
+import reprlib
 import warnings
 from collections.abc import Iterable, Sequence
+from typing import Any
+
+import numpy as np
+
+QUOTE_LIMIT = 200  # [characters] of a value quoted in a message
+
+
+class _BoundedRepr(reprlib.Repr):
+    """`reprlib.Repr` that prints numpy scalars as Python numbers and never builds a huge text.
+
+    Work and length are bounded by the limits below, whatever the value holds: a nested
+    alias expansion, a 1 MB string or an integer of 10,000 digits.
+    """
+
+    def __init__(self, limit: int):
+        super().__init__()
+        self.maxstring = self.maxother = limit
+        self.maxlong = 40
+        self.maxlevel = 3
+        self.maxlist = self.maxtuple = self.maxset = self.maxfrozenset = 8
+        self.maxdict = 6
+
+    def repr1(self, x: Any, level: int) -> str:
+        if isinstance(x, np.generic):
+            x = x.item()
+        elif isinstance(x, np.ndarray):
+            if x.size > 64:
+                return f"<array of shape {x.shape}>"
+            x = x.tolist()
+        if isinstance(x, int) and not isinstance(x, bool) and x.bit_length() > 128:
+            return f"<integer of about {int(x.bit_length() * 0.30103) + 1} digits>"
+        return super().repr1(x, level)
+
+
+_REPR = _BoundedRepr(QUOTE_LIMIT)
+
+
+def quote(value: Any, limit: int = QUOTE_LIMIT) -> str:
+    """`repr(value)` for a message, cut to about `limit` characters (numpy scalars as numbers).
+
+    Every message that quotes user input goes through here, so a huge or deeply nested
+    value can neither flood the terminal nor take long to print.
+    """
+    return clip(_REPR.repr(value), limit)
+
+
+def clip(text: str, limit: int = QUOTE_LIMIT) -> str:
+    """`text` on one line, cut to `limit` characters with a note of how much was left out."""
+    text = str(text)
+    if "\n" in text or "\r" in text:
+        text = " ".join(text.split())
+    if len(text) <= limit:
+        return text
+    return f"{text[: limit - 20]}... ({len(text)} characters)"
 
 
 class PlannerError(Exception):
@@ -25,7 +80,7 @@ class InputError(PlannerError):
 
 def _names(known: Iterable[str], limit: int = 40) -> str:
     known = sorted(known)
-    shown = ", ".join(known[:limit])
+    shown = ", ".join(clip(k, 60) for k in known[:limit])
     return shown + (f", ... ({len(known)} in all)" if len(known) > limit else "")
 
 
@@ -38,6 +93,28 @@ class SceneFileError(InputError):
         super().__init__(f"{path}: {reason}")
 
 
+class DuplicateKey(SceneFileError):
+    """A YAML mapping gives the same key twice (YAML would keep the last one silently)."""
+
+    def __init__(self, path: str, key: str, line: int, first_line: int):
+        self.key = key
+        self.line = line  # 1-based
+        self.first_line = first_line
+        super().__init__(
+            path, f"key '{clip(key)}' given twice (lines {first_line} and {line}): keep one"
+        )
+
+
+class OutputPathError(InputError):
+    """An output path (`--json`, `--html`, `--out`, ...) cannot be written: said before any work."""
+
+    def __init__(self, option: str, path: str, reason: str):
+        self.option = option
+        self.path = path
+        self.reason = reason
+        super().__init__(f"{option} {clip(path)}: {reason}")
+
+
 class UnknownKey(InputError):
     """A mapping holds a key this library does not know."""
 
@@ -45,7 +122,7 @@ class UnknownKey(InputError):
         self.key = key
         self.where = where
         self.known = sorted(known)
-        super().__init__(f"unknown key '{key}' in {where}; known keys: {_names(self.known)}")
+        super().__init__(f"unknown key '{clip(key)}' in {where}; known keys: {_names(self.known)}")
 
 
 class MissingKey(InputError):
@@ -70,11 +147,13 @@ class UnknownName(InputError):
     """A name (robot, joint, link, frame, group, planner, ...) is not known."""
 
     kind = "name"
+    none_known = "nothing to choose from"
 
     def __init__(self, name: str, known: Iterable[str]):
         self.name = name
         self.known = sorted(known)
-        super().__init__(f"unknown {self.kind} '{name}'; known: {_names(self.known)}")
+        listed = _names(self.known) if self.known else f"(none: {self.none_known})"
+        super().__init__(f"unknown {self.kind} '{clip(name)}'; known: {listed}")
 
 
 class RobotNotFound(UnknownName):
@@ -99,6 +178,7 @@ class GroupNotFound(UnknownName):
     """No planning group of that name in the SRDF."""
 
     kind = "group"
+    none_known = "planning groups come from an SRDF; none was given, or it defines no group"
 
 
 class PlannerNotFound(UnknownName):

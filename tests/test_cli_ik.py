@@ -96,7 +96,9 @@ def test_position_only(panda, tmp_path):
     )
 
 
-def test_exit_code_1_when_out_of_reach(tmp_path, capsys):
+def test_exit_code_1_when_no_solution_in_time(tmp_path, capsys):
+    # Inside the workspace ball, but no solver reaches a tolerance of 1e-300 (a pose out of
+    # reach is refused up front: tests/test_inputs_cli.py).
     out = tmp_path / "ik.json"
     argv = [
         "ik",
@@ -104,8 +106,10 @@ def test_exit_code_1_when_out_of_reach(tmp_path, capsys):
         "panda",
         "--frame",
         "panda_link8",
+        "--tolerance",
+        "1e-300",
         "--xyz",
-        "2",
+        "0.5",
         "0",
         "0.5",
         "--quat",

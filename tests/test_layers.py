@@ -20,6 +20,7 @@ LAYERS = (
     "planner.kinematics",
     "planner.constraints",
     "planner.planning",
+    "planner.trajectory",
     "planner.io",
     "planner.bench",
     "planner.viz",
@@ -74,3 +75,9 @@ def _local_imports(path: pathlib.Path) -> list[str]:
 def test_imports_are_at_the_top_of_modules():
     found = [hit for p in sorted(PACKAGE.rglob("*.py")) for hit in _local_imports(p)]
     assert not found, "function-local imports:\n" + "\n".join(found)
+
+
+def test_bench_and_viz_do_not_import_each_other(graph):
+    for a, b in (("planner.bench", "planner.viz"), ("planner.viz", "planner.bench")):
+        chain = graph.find_shortest_chain(importer=a, imported=b, as_packages=True)
+        assert chain is None, f"{a} reaches {b}: {' -> '.join(chain)}"

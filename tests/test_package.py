@@ -18,6 +18,7 @@ PACKAGES = (
     "planner.constraints",
     "planner.planning",
     "planner.planning.ompl",
+    "planner.trajectory",
     "planner.io",
     "planner.bench",
 )

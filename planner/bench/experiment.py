@@ -11,8 +11,11 @@ from planner.bench.database import ResultsDB
 from planner.bench.executors import RunStarted, make_executor
 from planner.bench.problems import ProblemSet, expand_sources
 from planner.bench.progress import Progress
-from planner.bench.runs import RunKey, RunRecord, RunTask
+from planner.bench.runs import Outcome, RunKey, RunRecord, RunTask
 from planner.bench.spec import ExperimentSpec
+
+# Runs whose problem could not be planned as given: named in the summary, never counted silently.
+INVALID_OUTCOMES = frozenset({Outcome.INVALID_INPUT, Outcome.INVALID_START, Outcome.INVALID_GOAL})
 
 
 @dataclass(frozen=True)
@@ -25,6 +28,8 @@ class ExperimentSummary:
     solved: int  # of those written
     failed: int  # of those written: crashed, killed or errored
     wall_time: float  # [s]
+    invalid: int = 0  # of those written: invalid input, start or goal
+    first_invalid: str = ""  # the message of the first of them
 
 
 def run_tasks(spec: ExperimentSpec, sets: list[ProblemSet]) -> list[RunTask]:
@@ -88,14 +93,18 @@ def run_experiment(
         grid = run_tasks(spec, sets)
         todo = [t for t in grid if t.key not in done]
         bar = Progress(len(grid), len(grid) - len(todo), enabled=progress)
-        written = solved = failed = 0
+        written = solved = failed = invalid = 0
+        first_invalid = ""
 
         def record(rec: RunRecord) -> None:
-            nonlocal written, solved, failed
+            nonlocal written, solved, failed, invalid, first_invalid
             if db.add(rec):
                 written += 1
                 solved += rec.solved
                 failed += rec.outcome.failed
+                if rec.outcome in INVALID_OUTCOMES:
+                    invalid += 1
+                    first_invalid = first_invalid or f"{rec.key.problem_id}: {rec.message}"
             bar.update(rec)
             if on_record is not None:
                 on_record(rec)
@@ -107,5 +116,12 @@ def run_experiment(
         db.close()
         ex.shutdown()
     return ExperimentSummary(
-        len(grid), len(grid) - len(todo), written, solved, failed, time.monotonic() - t0
+        len(grid),
+        len(grid) - len(todo),
+        written,
+        solved,
+        failed,
+        time.monotonic() - t0,
+        invalid,
+        first_invalid,
     )

@@ -14,11 +14,12 @@ from dataclasses import dataclass, fields
 from typing import Any
 
 from planner.collision import backend as collision_backend
-from planner.errors import InvalidValue, MissingKey
+from planner.errors import InvalidValue, MissingKey, quote
 from planner.io.yamlio import check_keys as _check_keys
-from planner.io.yamlio import load_document, positive
+from planner.io.yamlio import load_document, positive, text
 from planner.planning import MotionCheckSettings, PlanSettings
 from planner.planning.planners import PlannerSettings, planner_spec, settings_from_mapping
+from planner.planning.settings import MAX_SEED, checked_time_limit
 
 SPEC_KEYS = {
     "name",
@@ -43,6 +44,7 @@ PLANNER_KEYS = {"planner", "label", "settings", "time_limit"}
 RECHECK_KEYS = {"step", "backend"}
 MOTION_KEYS = {f.name for f in fields(MotionCheckSettings)}
 GOAL_KINDS = ("joint", "pose")
+MAX_REPEATS = 100_000  # seeds per run of the grid
 
 
 @dataclass(frozen=True)
@@ -150,7 +152,7 @@ def spec_from_mapping(d: Mapping[str, Any], path: str) -> ExperimentSpec:
     for k in ("problems", "planners"):
         if k not in d:
             raise MissingKey(k, "spec")
-    time_limit = positive(d.get("time_limit", 10.0), "time_limit")
+    time_limit = checked_time_limit(d.get("time_limit", 10.0), "time_limit")
     simplify = _bool(d.get("simplify", True), "simplify")
     goal = d.get("goal", "joint")
     if goal not in GOAL_KINDS:
@@ -172,7 +174,7 @@ def spec_from_mapping(d: Mapping[str, Any], path: str) -> ExperimentSpec:
         clearance=_bool(d.get("clearance", False), "clearance"),
         grace=positive(d.get("grace", 10.0), "grace"),
         fingerprint=hashlib.sha256(json.dumps(d, sort_keys=True, default=str).encode()).hexdigest(),
-        description=str(d.get("description") or ""),
+        description=text(d.get("description") or "", "description"),
     )
 
 
@@ -182,9 +184,11 @@ def _list(v: Any, where: str) -> list[Any]:
     return v
 
 
-def _count(v: Any, where: str, *, minimum: int) -> int:
+def _count(v: Any, where: str, *, minimum: int, maximum: int | None = None) -> int:
     if isinstance(v, bool) or not isinstance(v, int) or v < minimum:
-        raise InvalidValue(where, f"expected an integer >= {minimum}, got {v!r}")
+        raise InvalidValue(where, f"expected an integer >= {minimum}, got {quote(v)}")
+    if maximum is not None and v > maximum:
+        raise InvalidValue(where, f"expected an integer <= {maximum}, got {quote(v)}")
     return v
 
 
@@ -279,7 +283,11 @@ def _planners(entries: list[Any], time_limit: float) -> tuple[PlannerConfig, ...
             )
         if not isinstance(label, str) or not label.strip():
             raise InvalidValue(f"{where}.label", f"expected a non-empty name, got {label!r}")
-        tl = positive(p["time_limit"], f"{where}.time_limit") if "time_limit" in p else time_limit
+        tl = (
+            checked_time_limit(p["time_limit"], f"{where}.time_limit")
+            if "time_limit" in p
+            else time_limit
+        )
         configs.append(PlannerConfig(label, name, settings, tl))
     labels = [c.label for c in configs]
     for label in labels:
@@ -299,12 +307,14 @@ def _seeds(d: Mapping[str, Any]) -> tuple[int, ...]:
         )
     if "seeds" in d:
         seeds = _list(d["seeds"], "seeds")
-        out = tuple(_count(s, "seeds", minimum=0) for s in seeds)
+        out = tuple(_count(s, "seeds", minimum=0, maximum=MAX_SEED) for s in seeds)
         if len(set(out)) != len(out):
             raise InvalidValue("seeds", f"repeated seed in {list(out)}")
         return out
-    first = _count(d.get("seed", 0), "seed", minimum=0)
-    n = _count(d.get("repeats", 1), "repeats", minimum=1)
+    first = _count(d.get("seed", 0), "seed", minimum=0, maximum=MAX_SEED)
+    n = _count(d.get("repeats", 1), "repeats", minimum=1, maximum=MAX_REPEATS)
+    if first + n - 1 > MAX_SEED:
+        raise InvalidValue("seed", f"seed + repeats - 1 must be at most 2**63 - 1 = {MAX_SEED}")
     return tuple(range(first, first + n))
 
 

@@ -7,10 +7,11 @@ from dataclasses import replace
 
 import numpy as np
 
-from planner.cli.plan import write_json
+from planner.cli._common import check_output_file, write_json
 from planner.errors import InvalidValue, NoIkSolution
 from planner.kinematics.families import FamilySampler, FamilySettings
 from planner.kinematics.ik import METHODS, IkSettings, IkSolver, make_method
+from planner.kinematics.workspace import check_reachable
 from planner.model.robot import Robot
 from planner.model.spatial import pose_from_xyz_quat
 
@@ -46,7 +47,11 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--time-budget", type=float, default=0.05, help="[s] per solve (default 0.05)")
     p.add_argument("--samples", type=int, default=32, help="IK seeds for --families (default 32)")
     p.add_argument("--seed", type=int, default=0, help="random seed (default 0)")
-    p.add_argument("--json", metavar="OUT", help="write joint_names and solutions as JSON here")
+    p.add_argument(
+        "--json",
+        metavar="OUT",
+        help="write joint_names and solutions as JSON here (missing folders are made)",
+    )
     p.set_defaults(run=run)
 
 
@@ -64,11 +69,13 @@ def _robot(args: argparse.Namespace):
 
 def run(args: argparse.Namespace) -> int:
     """Run `planner ik`."""
-    robot = _robot(args)
-    robot.frame_id(args.frame)  # FrameNotFound lists the links
+    check_output_file(args.json, "--json")
     if not (args.tolerance > 0 and args.time_budget > 0 and args.samples > 0):
         raise InvalidValue("arguments", "--tolerance, --time-budget and --samples must be positive")
+    robot = _robot(args)
+    robot.frame_id(args.frame)  # FrameNotFound lists the links
     T = pose_from_xyz_quat(args.xyz, args.quat)
+    check_reachable(robot, args.frame, T[:3, 3], slack=args.tolerance)
     settings = IkSettings(
         method=args.method,
         tolerance=args.tolerance,

@@ -3,23 +3,25 @@
 from __future__ import annotations
 
 import argparse
-import json
 import os
 import sys
-from typing import Any
 
+from planner.cli import trajectory_options
+from planner.cli._common import check_output_file, write_json
 from planner.errors import InvalidValue
 from planner.io.moveit import (
-    locked_from_request,
     problem_from_moveit,
     read_motion_plan_request,
     read_planning_scene,
+    request_settings,
+    robot_for_request,
 )
 from planner.io.scene import load_scene, plan_settings
-from planner.model.robot import Robot
-from planner.model.urdf import read_urdf
-from planner.planning import MotionCheckSettings, PlanSettings, plan
+from planner.planning import plan
 from planner.viz import save_html
+
+# Files `planner plan` may write: each is checked before planning, so a bad path loses no result.
+OUTPUT_OPTIONS = ("--json", "--html", "--moveit-trajectory", "--velocity-plot")
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -32,10 +34,21 @@ def register(sub: argparse._SubParsersAction) -> None:
     )
     p.add_argument("scene", nargs="?", help="native scene YAML (see docs/scene-format.md)")
     p.add_argument("--planner", help="planner name (default: the scene's, else RRTConnect)")
-    p.add_argument("--time-limit", type=float, help="[s] planning time limit (default 10)")
+    p.add_argument(
+        "--time-limit",
+        type=float,
+        help="[s] planning time limit (default: the scene's or the request's, else 10; "
+        "inf: until found)",
+    )
     p.add_argument("--seed", type=int, help="random seed (default 0); same seed, same path")
-    p.add_argument("--json", metavar="OUT", help="write the result as JSON here")
-    p.add_argument("--html", metavar="OUT", help="write a self-contained HTML playback here")
+    p.add_argument(
+        "--json", metavar="OUT", help="write the result as JSON here (missing folders are made)"
+    )
+    p.add_argument(
+        "--html",
+        metavar="OUT",
+        help="write a self-contained HTML playback here (missing folders are made)",
+    )
     p.add_argument("--no-simplify", action="store_true", help="return the raw verified path")
     p.add_argument("--backend", choices=["coal", "python-fcl"], help="collision backend")
     m = p.add_argument_group("MoveIt input (instead of SCENE)")
@@ -46,6 +59,7 @@ def register(sub: argparse._SubParsersAction) -> None:
     m.add_argument("--moveit-scene", help="moveit_msgs/PlanningScene YAML")
     m.add_argument("--moveit-request", help="moveit_msgs/MotionPlanRequest YAML")
     p.set_defaults(run=run)
+    trajectory_options.add_arguments(p)
 
 
 def load_problem(args: argparse.Namespace):
@@ -72,32 +86,20 @@ def load_problem(args: argparse.Namespace):
 
     request = read_motion_plan_request(args.moveit_request)
     scene = read_planning_scene(args.moveit_scene)
-    group = args.group or request.group
-    robot = Robot(
-        args.urdf,
-        args.srdf,
-        group=group,
-        locked=_locked_outside_group(args, request, locked_from_request(request)),
-        package_dirs=args.package_dir,
+    robot = robot_for_request(
+        request, args.urdf, args.srdf, group=args.group, package_dirs=args.package_dir
     )
     problem = problem_from_moveit(robot, scene, request, name=os.path.basename(args.moveit_request))
-    settings = PlanSettings(
-        planner=args.planner or "RRTConnect",
-        time_limit=args.time_limit if args.time_limit is not None else 10.0,
-        seed=args.seed if args.seed is not None else 0,
+    settings = request_settings(
+        request,
+        planner=args.planner,
+        time_limit=args.time_limit,
+        seed=args.seed,
         simplify=not args.no_simplify,
-        motion=MotionCheckSettings(backend=args.backend or "coal"),
+        backend=args.backend,
+        timed=trajectory_options.wanted(args),
     )
     return problem, settings
-
-
-def _locked_outside_group(args, request, values: dict[str, float]) -> dict[str, float]:
-    """The request's start values of movable joints (the robot keeps the ones outside the group)."""
-    info = read_urdf(args.urdf, [])
-    movable = {
-        n for n, j in info.joints.items() if j.type in ("revolute", "continuous", "prismatic")
-    }
-    return {n: v for n, v in values.items() if n in movable}
 
 
 def summary_line(result) -> str:
@@ -112,20 +114,14 @@ def summary_line(result) -> str:
     )
 
 
-def write_json(path: str, data: dict[str, Any]) -> None:
-    """Write `data` as indented JSON (creating folders as needed)."""
-    folder = os.path.dirname(os.path.abspath(path))
-    os.makedirs(folder, exist_ok=True)
-    with open(path, "w", encoding="utf-8") as f:
-        json.dump(data, f, indent=2)
-        f.write("\n")
-
-
 def run(args: argparse.Namespace) -> int:
     """Run `planner plan`."""
+    for option in OUTPUT_OPTIONS:
+        check_output_file(getattr(args, option[2:].replace("-", "_"), None), option)
     problem, settings = load_problem(args)
     result = plan(problem, settings)
     print(summary_line(result))
+    result = trajectory_options.apply(args, problem, result)
     if args.json:
         data = result.to_dict()
         data["problem"] = problem.name

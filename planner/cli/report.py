@@ -5,6 +5,7 @@ from __future__ import annotations
 import argparse
 
 from planner.bench.report import write_report
+from planner.cli._common import check_output_folder
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -16,12 +17,15 @@ def register(sub: argparse._SubParsersAction) -> None:
         "and planner) and PNG plots (time box plots, solve rate vs time limit, path length).",
     )
     p.add_argument("database", help="results database written by `planner bench`")
-    p.add_argument("--out", required=True, help="folder for report.md and the plots")
+    p.add_argument(
+        "--out", required=True, help="folder for report.md and the plots (made if missing)"
+    )
     p.set_defaults(run=run)
 
 
 def run(args: argparse.Namespace) -> int:
     """Run `planner report`."""
+    check_output_folder(args.out, "--out")
     files = write_report(args.database, args.out)
     with open(files.markdown, encoding="utf-8") as f:
         text = f.read()

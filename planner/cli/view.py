@@ -4,12 +4,14 @@ from __future__ import annotations
 
 import argparse
 import os
+import socket
 import sys
 import time
 import warnings
 from typing import Any
 
 from planner.bench.stored import problem_of_run, read_run
+from planner.cli._common import check_output_file
 from planner.errors import InvalidValue, PlannerError, ResultFileError
 from planner.io.scene import load_scene
 from planner.planning.problem import Problem
@@ -57,8 +59,11 @@ def is_database(path: str) -> bool:
     """True if `path` is an SQLite file (or, when it does not exist, is named like one)."""
     if not os.path.isfile(path):
         return path.lower().endswith(_DB_SUFFIXES)
-    with open(path, "rb") as f:
-        return f.read(len(_SQLITE_MAGIC)) == _SQLITE_MAGIC
+    try:
+        with open(path, "rb") as f:
+            return f.read(len(_SQLITE_MAGIC)) == _SQLITE_MAGIC
+    except OSError:  # unreadable: the scene reader says so, naming the file
+        return False
 
 
 def load_inputs(args: argparse.Namespace) -> tuple[Problem, dict[str, Any] | None]:
@@ -100,12 +105,29 @@ def load_inputs(args: argparse.Namespace) -> tuple[Problem, dict[str, Any] | Non
     return problem, result
 
 
+def check_port_free(host: str, port: int) -> None:
+    """Raise `InvalidValue` now if the live viewer could not listen on `host`:`port`."""
+    if not 0 < port < 65536:
+        raise InvalidValue("--port", f"expected a TCP port number (1-65535), got {port}")
+    try:
+        family = socket.AF_INET6 if ":" in host else socket.AF_INET
+        with socket.create_server((host, port), family=family):
+            pass
+    except OSError as e:
+        raise InvalidValue(
+            "--port", f"cannot listen on {host}:{port} ({e.strerror or e}): choose another port"
+        ) from None
+
+
 def run(args: argparse.Namespace) -> int:
     """Run `planner view`."""
     if args.duration is not None and not args.duration > 0:
         raise InvalidValue(
             "--duration", f"must be a positive number of seconds, got {args.duration}"
         )
+    check_output_file(args.html, "--html")
+    if args.port is not None and not args.html:
+        check_port_free(args.host, args.port)
     problem, result = load_inputs(args)
     if args.html:
         with show(

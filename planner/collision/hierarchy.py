@@ -165,9 +165,12 @@ class RobotSpheres:
         )
 
     @property
-    def tables(self) -> tuple[np.ndarray, ...]:
-        """The robot's kernel arguments, in order: jf, ji, so, go, gsph, gg, gb."""
-        return self.jf, self.ji, self.so, self.go, self.gsph, self.gg, self.gb
+    def packed(self) -> tuple[np.ndarray, np.ndarray]:
+        """(sp, ix): every sphere and every index in the kernels' layout (`kernels`)."""
+        sp = np.ascontiguousarray(np.vstack([self.so, self.go, self.gb, self.si]))
+        sizes = [len(self.so), len(self.go), len(self.gb), len(self.si)]
+        ix = np.concatenate([sizes, self.gsph, self.gg, self.gi]).astype(np.int64)
+        return sp, ix
 
     def bound_radius(self, g: int) -> float:
         """Radius of geometry g's bounding sphere [m]."""
@@ -198,10 +201,22 @@ _OBSTACLE: ShapeTable = ShapeTable(
 )
 
 
+def _world_box(kind: int, R: np.ndarray, t: np.ndarray, size: np.ndarray):
+    """(lo, hi) of an axis-aligned world box containing the obstacle."""
+    if kind == K.SPHERE:
+        half = np.full(3, size[0])
+    elif kind == K.BOX:
+        half = np.abs(R) @ size
+    else:  # cylinder along the local z axis
+        r, h = size[0], size[1]
+        half = np.abs(R[:, 2]) * h + r * np.sqrt(np.maximum(1.0 - R[:, 2] ** 2, 0.0))
+    return t - half - 1e-12, t + half + 1e-12
+
+
 def obstacle_table(world: World) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     """(of (K, 15), ot (K,), solid (K,) bool, diameter (K,)) of the world's obstacles."""
     n = len(world.obstacles)
-    of = np.zeros((n, 15))
+    of = np.zeros((n, 21))
     ot = np.zeros(n, dtype=np.int64)
     solid = np.zeros(n, dtype=bool)
     diameter = np.zeros(n)
@@ -216,6 +231,9 @@ def obstacle_table(world: World) -> tuple[np.ndarray, np.ndarray, np.ndarray, np
         of[k, :9] = np.asarray(R).reshape(-1)
         of[k, 9:12] = t
         of[k, 12:15] = size
+        of[k, 15:18], of[k, 18:21] = _world_box(
+            kind, np.asarray(R), np.asarray(t), np.asarray(size)
+        )
         ot[k] = kind
         if kind == K.BOX:
             diameter[k] = 2.0 * float(np.linalg.norm(size))
@@ -259,33 +277,59 @@ class HierarchicalChecker(CollisionChecker):
         # decisions try the robot-obstacle pairs first: most collisions are there
         order = np.argsort(~pr[:, 2].astype(bool), kind="stable")
         self._pr_decide = np.ascontiguousarray(pr[order])
-        self._bounds = np.empty(len(self.pairs))
+        self._sp, self._ix = s.packed
+        nf, nb = K.scratch_sizes(len(s.jf), len(s.so), len(s.go), len(s.gb))
+        self._wf = np.zeros(nf)
+        self._wb = np.zeros(nb, dtype=np.bool_)
         self._zero = np.zeros(len(self.pairs))
-        self._warm_up()
+        self._scratch = np.empty(len(self.pairs))
+        self._undecided = np.zeros(64, dtype=np.int64)
+        self._one = np.zeros((1, robot.dof))
+        self._one_out = np.zeros(1, dtype=np.int64)
         self.decided_free = 0
         self.decided_colliding = 0
         self.exact_checks = 0
+        self._warm_up()
+
+    @property
+    def _args(self) -> tuple:
+        s = self.spheres
+        return s.jf, s.ji, self._sp, self._ix, self.of, self.ot
 
     def _warm_up(self) -> None:
-        """Run every kernel once: the first call of a process loads (or compiles) it,
-        which must not happen inside a timed planning call."""
+        """Run every kernel once, outside any timed call.
+
+        The first call of a process loads (or, on a new machine, compiles) a kernel.
+        """
         q = self.robot.neutral()
-        Q = np.vstack([q, q])
-        self._decide(q)
-        self.decide_states(Q)
+        self.decide_states(np.vstack([q, q]))
+        self.motion_valid(q, np.zeros_like(q), np.array([0.5, 1.0]))
         self.clearance_bounds(q)
         W = np.zeros((len(self.pairs), self.robot.dof))
         self.certify_motion(q, np.zeros_like(q), W, 0.01, 0.0, 0.05)
-        self.checks = 0
+        self.checks = self.decided_free = self.decided_colliding = self.exact_checks = 0
 
-    def _decide(self, q: np.ndarray) -> int:
-        s = self.spheres
-        return K.decide(q, *s.tables, s.si, s.gi, self.of, self.ot, self._pr_decide)
+    def decide_states(self, Q: np.ndarray) -> np.ndarray:
+        """Sphere-level verdicts (N,) of states Q (N, dof): FREE, UNDECIDED, or COLLIDES.
+
+        Stops after the first COLLIDES; the rows after it stay UNDECIDED.
+        """
+        out = np.zeros(len(Q), dtype=np.int64)
+        Q = np.ascontiguousarray(Q, dtype=float)
+        K.decide_many(
+            Q, self._zero, *self._args, self._pr_decide, self._wf, self._wb, self._scratch, out
+        )
+        return out
 
     def is_valid(self, q: np.ndarray) -> bool:
         """True if `q` is collision-free: spheres first, the exact check where they cannot tell."""
         self.checks += 1
-        v = self._decide(np.asarray(q, dtype=float))
+        Q, out = self._one, self._one_out
+        Q[0] = q
+        K.decide_many(
+            Q, self._zero, *self._args, self._pr_decide, self._wf, self._wb, self._scratch, out
+        )
+        v = out[0]
         if v == K.FREE:
             self.decided_free += 1
             return True
@@ -295,17 +339,6 @@ class HierarchicalChecker(CollisionChecker):
         self.exact_checks += 1
         return self.exact.is_valid(q)
 
-    def decide_states(self, Q: np.ndarray) -> np.ndarray:
-        """Sphere-level verdicts (N,) of states Q (N, dof): FREE, UNDECIDED, or COLLIDES.
-
-        Stops after the first COLLIDES; the rows after it stay UNDECIDED.
-        """
-        out = np.zeros(len(Q), dtype=np.int64)
-        s = self.spheres
-        Q = np.ascontiguousarray(Q, dtype=float)
-        K.decide_many(Q, *s.tables, s.si, s.gi, self.of, self.ot, self._pr_decide, out)
-        return out
-
     def all_valid(self, Q: np.ndarray) -> bool:
         """True if every state of Q (N, dof) is collision-free; one kernel call for all.
 
@@ -313,19 +346,52 @@ class HierarchicalChecker(CollisionChecker):
         states they leave open go to the exact check, in Q's order.
         """
         out = np.zeros(len(Q), dtype=np.int64)
-        s = self.spheres
         Q = np.ascontiguousarray(Q, dtype=float)
-        n = K.decide_many(Q, *s.tables, s.si, s.gi, self.of, self.ot, self._pr_decide, out)
+        n = K.decide_many(
+            Q, self._zero, *self._args, self._pr_decide, self._wf, self._wb, self._scratch, out
+        )
         self.checks += n
         verdicts = out[:n]
+        self.decided_free += int((verdicts == K.FREE).sum())
         if verdicts[-1] == K.COLLIDES:
             self.decided_colliding += 1
-            self.decided_free += int((verdicts == K.FREE).sum())
             return False
-        self.decided_free += int((verdicts == K.FREE).sum())
         for k in np.flatnonzero(verdicts == K.UNDECIDED):
             self.exact_checks += 1
             if not self.exact.is_valid(Q[k]):
+                return False
+        return True
+
+    def motion_valid(self, qa: np.ndarray, d: np.ndarray, ts: np.ndarray) -> bool:
+        """True if every state qa + t d, t in ts (in order), is collision-free.
+
+        One kernel call decides the states at the sphere level (stopping at a proven
+        collision); the ones it leaves open go to the exact check, in order.
+        """
+        n = len(ts)
+        if len(self._undecided) < n:
+            self._undecided = np.zeros(2 * n, dtype=np.int64)
+        done, m = K.decide_motion(
+            np.asarray(qa, dtype=float),
+            np.asarray(d, dtype=float),
+            ts,
+            self._zero,
+            *self._args,
+            self._pr_decide,
+            self._wf,
+            self._wb,
+            self._scratch,
+            self._undecided,
+        )
+        self.checks += done
+        if m < 0:
+            self.decided_colliding += 1
+            self.decided_free += done - 1
+            return False
+        self.decided_free += done - m
+        for k in self._undecided[:m]:
+            self.exact_checks += 1
+            if not self.exact.is_valid(qa + ts[k] * d):
                 return False
         return True
 
@@ -337,7 +403,6 @@ class HierarchicalChecker(CollisionChecker):
         Returns (status, ts, hard, C): see the kernel. Each state it bounds counts as a
         check.
         """
-        s = self.spheres
         status, ts, hard, C = K.certify_motion(
             np.asarray(qa, dtype=float),
             np.asarray(d, dtype=float),
@@ -345,12 +410,10 @@ class HierarchicalChecker(CollisionChecker):
             float(tol),
             float(handoff),
             float(cap),
-            *s.tables,
-            s.si,
-            s.gi,
-            self.of,
-            self.ot,
+            *self._args,
             self.pr,
+            self._wf,
+            self._wb,
         )
         self.checks += len(C)
         return int(status), ts, hard, C
@@ -367,18 +430,19 @@ class HierarchicalChecker(CollisionChecker):
         self.exact_checks += 1
         return self.exact.is_valid_with_margins(q, margins, exact=exact)
 
-    def clearance_bounds(self, q: np.ndarray, need: np.ndarray | None = None) -> np.ndarray:
+    def clearance_bounds(
+        self, q: np.ndarray, need: np.ndarray | None = None, cap: float = np.inf
+    ) -> np.ndarray:
         """Lower bounds (npairs,) [m] on every pair's distance at `q` (negative: spheres overlap).
 
-        A pair is refined to its spheres only where its bounding-sphere bound is below
-        `need` (default: everywhere); the result is a fresh array.
+        A pair is refined to its spheres only where its coarser bound is below `need`
+        (default: everywhere) and `cap`; the result is a fresh array.
         """
         self.checks += 1
-        s = self.spheres
         out = np.empty(len(self.pairs))
         need = self._zero + np.inf if need is None else np.asarray(need, dtype=float)
         q = np.asarray(q, dtype=float)
-        K.bounds(q, need, *s.tables, s.si, self.of, self.ot, self.pr, out)
+        K.bounds(q, need, float(cap), *self._args, self.pr, self._wf, self._wb, out)
         return out
 
     def is_valid_with_margins(

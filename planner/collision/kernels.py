@@ -1,24 +1,27 @@
 """Compiled kernels of the sphere hierarchy: forward kinematics, sphere distances, decisions.
 
-numba-compiled (cached on disk, so a process compiles them once per machine). Every
-function takes plain arrays, packed by `planner.collision.hierarchy.SphereTables`:
+numba-compiled and cached on disk (a machine compiles them once; `HierarchicalChecker`
+loads them before any timed call). The arrays, packed by `planner.collision.hierarchy`:
 
 - joints `jf` (J, 15) float: placement rotation (9, row-major), translation (3), axis (3);
   `ji` (J, 3) int: parent joint, type (0 root, 1 revolute, 2 prismatic), index in q;
-- outer spheres `so` (S, 5): centre in the joint frame (3), radius, joint, sorted by
-  group; groups `go` (Gr, 5): centre, radius, joint;
-  `gsph` (Gr + 1,) sphere starts per group, `gg` (G + 1,) group starts per geometry;
-  bounding spheres `gb` (G, 5) per geometry; inner spheres `si` (I, 5) with starts
-  `gi` (G + 1,);
-- obstacles `of` (K, 15): rotation (9), translation (3), size (3): box half extents,
-  sphere (r, 0, 0), cylinder (r, half length, 0); `ot` (K,) kind 0 box, 1 sphere,
-  2 cylinder;
-- pairs `pr` (P, 4) int: geometry a, b (geometry or obstacle), 1 if b is an obstacle,
-  1 if an inner sphere of a overlapping b proves a collision (see `hierarchy`).
+- spheres `sp` (S + Gr + G + I, 5): centre in its joint's frame (3), radius, joint; first
+  the S outer spheres sorted by group, then the Gr groups' enclosing spheres, the G
+  geometries' bounding spheres, the I inner spheres. `ix` int: S, Gr, G, I, then the
+  sphere starts per group (Gr + 1), the group starts per geometry (G + 1), the inner
+  sphere starts per geometry (G + 1);
+- obstacles `of` (K, 21): rotation (9), translation (3), size (3: box half extents,
+  sphere (r, 0, 0), cylinder (r, half length, 0)), world box lo (3), hi (3);
+  `ot` (K,) kind 0 box, 1 sphere, 2 cylinder, 3 bounded (only its world box is known);
+- pairs `pr` (P, 4) int: geometry a, b (a geometry, or an obstacle), 1 if b is an
+  obstacle, 1 if an inner sphere of a overlapping b proves a collision;
+- scratch `wf` float and `wb` bool, sized by `scratch_sizes`: frames and centres placed
+  on demand (a kernel call allocates nothing).
 
-Distances are signed: negative where spheres overlap. A pair's lower bound is the
-smallest distance between its spheres: the true distance of the geometries is at least
-that, because the outer spheres contain them.
+Distances are signed: negative where spheres overlap. A pair's bound is a lower bound on
+the distance of its geometries, because the outer spheres contain them. Helpers take
+scalars, not arrays, in the hot loops: a call with array arguments costs more than the
+arithmetic it would save.
 """
 
 from __future__ import annotations
@@ -26,9 +29,15 @@ from __future__ import annotations
 import numba
 import numpy as np
 
-BOX, SPHERE, CYLINDER = 0, 1, 2
+BOX, SPHERE, CYLINDER, BOUNDED = 0, 1, 2, 3
 ROOT, REVOLUTE, PRISMATIC = 0, 1, 2
 FREE, UNDECIDED, COLLIDES = 1, 0, -1
+PROVEN = 1e-12  # [m] a bound above this proves a pair apart
+
+
+def scratch_sizes(J: int, S: int, Gr: int, G: int) -> tuple[int, int]:
+    """Sizes of the float and bool scratch arrays for J joints and S, Gr, G spheres."""
+    return J * 12 + 3 * (G + Gr + S), G + Gr
 
 
 @numba.njit(cache=True, inline="always")
@@ -60,9 +69,8 @@ def forward_kinematics(q, jf, ji, Rw, tw):  # pragma: no cover - compiled
                 for b in range(3):
                     Rw[j, a, b] = 1.0 if a == b else 0.0
             continue
-        # T_parent * placement
         P = jf[j]
-        for a in range(3):
+        for a in range(3):  # T_parent * placement
             acc = tw[parent, a]
             for b in range(3):
                 acc += Rw[parent, a, b] * P[9 + b]
@@ -98,13 +106,18 @@ def place(spheres, Rw, tw, out):  # pragma: no cover - compiled
 
 @numba.njit(cache=True, inline="always")
 def point_obstacle(px, py, pz, of, ot, k):  # pragma: no cover - compiled
-    """Signed distance from a point to solid obstacle k (negative inside)."""
+    """Signed distance from a point to solid obstacle k (negative inside).
+
+    A BOUNDED obstacle (a point cloud, an octree) is known only by its world box: near
+    it the distance is unknown and reported as -inf, so the exact check decides.
+    """
     dx, dy, dz = px - of[k, 9], py - of[k, 10], pz - of[k, 11]
     kind = ot[k]
+    if kind == BOUNDED:
+        return -np.inf
     if kind == SPHERE:
         return np.sqrt(dx * dx + dy * dy + dz * dz) - of[k, 12]
-    # into the obstacle frame: R^T d
-    lx = of[k, 0] * dx + of[k, 3] * dy + of[k, 6] * dz
+    lx = of[k, 0] * dx + of[k, 3] * dy + of[k, 6] * dz  # into the obstacle frame: R^T d
     ly = of[k, 1] * dx + of[k, 4] * dy + of[k, 7] * dz
     lz = of[k, 2] * dx + of[k, 5] * dy + of[k, 8] * dz
     if kind == BOX:
@@ -112,283 +125,286 @@ def point_obstacle(px, py, pz, of, ot, k):  # pragma: no cover - compiled
         qy = abs(ly) - of[k, 13]
         qz = abs(lz) - of[k, 14]
         ox, oy, oz = max(qx, 0.0), max(qy, 0.0), max(qz, 0.0)
-        outside = np.sqrt(ox * ox + oy * oy + oz * oz)
-        return outside + min(max(qx, max(qy, qz)), 0.0)
-    # cylinder along z
-    qr = np.sqrt(lx * lx + ly * ly) - of[k, 12]
+        return np.sqrt(ox * ox + oy * oy + oz * oz) + min(max(qx, max(qy, qz)), 0.0)
+    qr = np.sqrt(lx * lx + ly * ly) - of[k, 12]  # cylinder along z
     qa = abs(lz) - of[k, 13]
     orr, oa = max(qr, 0.0), max(qa, 0.0)
     return np.sqrt(orr * orr + oa * oa) + min(max(qr, qa), 0.0)
 
 
 @numba.njit(cache=True, inline="always")
-def _dist(a, b):  # pragma: no cover - compiled
-    dx, dy, dz = a[0] - b[0], a[1] - b[1], a[2] - b[2]
-    return np.sqrt(dx * dx + dy * dy + dz * dz)
-
-
-@numba.njit(cache=True, inline="always")
-def _place_one(sph, s, Rw, tw, out):  # pragma: no cover - compiled
-    j = int(sph[s, 4])
-    x, y, z = sph[s, 0], sph[s, 1], sph[s, 2]
-    for a in range(3):
-        out[s, a] = Rw[j, a, 0] * x + Rw[j, a, 1] * y + Rw[j, a, 2] * z + tw[j, a]
+def _box_gap(px, py, pz, of, k):  # pragma: no cover - compiled
+    """Distance from a point to obstacle k's world box (0 inside): a lower bound."""
+    gx = max(of[k, 15] - px, 0.0, px - of[k, 18])
+    gy = max(of[k, 16] - py, 0.0, py - of[k, 19])
+    gz = max(of[k, 17] - pz, 0.0, pz - of[k, 20])
+    return np.sqrt(gx * gx + gy * gy + gz * gz)
 
 
 @numba.njit(cache=True)
-def _groups_of(a, go, gg, Rw, tw, cg, gdone):  # pragma: no cover - compiled
-    if not gdone[a]:
-        for g in range(gg[a], gg[a + 1]):
-            _place_one(go, g, Rw, tw, cg)
-        gdone[a] = True
+def _state(q, need, cap, stop, jf, ji, sp, ix, of, ot, pr, wf, wb, out):  # noqa: C901
+    """Bounds out (P,) at q, and the verdict: FREE, UNDECIDED, or COLLIDES.
 
+    A pair is refined to its spheres below min(need[p], cap) (and always below PROVEN,
+    to tell apart from overlapping); beyond that it keeps its coarser bound. A negative
+    need[p] skips the pair: the caller has proven it apart and set out[p] itself. With `stop`
+    the first overlap ends the refinement of the other pairs (only a proof of collision
+    is still looked for): the verdict is then right, the bounds are not.
 
-@numba.njit(cache=True)
-def _spheres_of(g, so, gsph, Rw, tw, co, sdone):  # pragma: no cover - compiled
-    if not sdone[g]:
-        for s in range(gsph[g], gsph[g + 1]):
-            _place_one(so, s, Rw, tw, co)
-        sdone[g] = True
-
-
-@numba.njit(cache=True)
-def _refine_obstacle(a, k, best, W, so, go, gsph, gg, of, ot, stop):  # pragma: no cover
-    """Smallest sphere distance of geometry a to obstacle k below `best` (groups first).
-
-    With `stop`, returns as soon as a distance <= 0 is found (an overlap settles it).
-    `W` holds the joint frames and the centres placed on demand (see `_work`).
+    Written out in one loop on purpose: in numba a helper called per pair or per sphere
+    costs more than the arithmetic (the refinement is inlined by hand).
     """
-    Rw, tw, co, cg, gdone, sdone = W
-    _groups_of(a, go, gg, Rw, tw, cg, gdone)
-    for g in range(gg[a], gg[a + 1]):
-        if point_obstacle(cg[g, 0], cg[g, 1], cg[g, 2], of, ot, k) - go[g, 3] >= best:
-            continue
-        _spheres_of(g, so, gsph, Rw, tw, co, sdone)
-        for s in range(gsph[g], gsph[g + 1]):
-            d = point_obstacle(co[s, 0], co[s, 1], co[s, 2], of, ot, k) - so[s, 3]
-            if d < best:
-                best = d
-                if stop and best <= 0.0:
-                    return best
-    return best
-
-
-@numba.njit(cache=True)
-def _refine_self(a, b, best, W, so, go, gsph, gg, stop):  # pragma: no cover - compiled
-    """Smallest sphere distance between geometries a and b below `best` (groups first)."""
-    Rw, tw, co, cg, gdone, sdone = W
-    _groups_of(a, go, gg, Rw, tw, cg, gdone)
-    _groups_of(b, go, gg, Rw, tw, cg, gdone)
-    for g in range(gg[a], gg[a + 1]):
-        gx, gy, gz, gr = cg[g, 0], cg[g, 1], cg[g, 2], go[g, 3]
-        for h in range(gg[b], gg[b + 1]):
-            hx, hy, hz, hr = cg[h, 0], cg[h, 1], cg[h, 2], go[h, 3]
-            dx, dy, dz = gx - hx, gy - hy, gz - hz
-            if np.sqrt(dx * dx + dy * dy + dz * dz) - gr - hr >= best:
-                continue
-            _spheres_of(g, so, gsph, Rw, tw, co, sdone)
-            _spheres_of(h, so, gsph, Rw, tw, co, sdone)
-            for s in range(gsph[g], gsph[g + 1]):
-                sx, sy, sz, sr = co[s, 0], co[s, 1], co[s, 2], so[s, 3]
-                dx, dy, dz = sx - hx, sy - hy, sz - hz
-                if np.sqrt(dx * dx + dy * dy + dz * dz) - sr - hr >= best:
-                    continue
-                for u in range(gsph[h], gsph[h + 1]):
-                    dx, dy, dz = sx - co[u, 0], sy - co[u, 1], sz - co[u, 2]
-                    d = np.sqrt(dx * dx + dy * dy + dz * dz) - sr - so[u, 3]
-                    if d < best:
-                        best = d
-                        if stop and best <= 0.0:
-                            return best
-    return best
-
-
-@numba.njit(cache=True)
-def _refine(p, need, W, so, go, gsph, gg, of, ot, pr, stop):  # pragma: no cover - compiled
-    """Pair p refined over its spheres up to `need` (see `bounds`)."""
-    a, b = pr[p, 0], pr[p, 1]
-    if pr[p, 2]:
-        return _refine_obstacle(a, b, need, W, so, go, gsph, gg, of, ot, stop)
-    return _refine_self(a, b, need, W, so, go, gsph, gg, stop)
-
-
-@numba.njit(cache=True)
-def _inner_hit(p, Rw, tw, si, gi, of, ot, pr):  # pragma: no cover - compiled
-    """True if an inner sphere of pair p's robot body overlaps its obstacle (a proof)."""
-    a, b = pr[p, 0], pr[p, 1]
-    c = np.empty((1, 3))
-    for s in range(gi[a], gi[a + 1]):
-        j = int(si[s, 4])
-        for k in range(3):
-            c[0, k] = Rw[j, k, 0] * si[s, 0] + Rw[j, k, 1] * si[s, 1] + Rw[j, k, 2] * si[s, 2]
-            c[0, k] += tw[j, k]
-        if point_obstacle(c[0, 0], c[0, 1], c[0, 2], of, ot, b) < si[s, 3]:
-            return True
-    return False
-
-
-@numba.njit(cache=True)
-def _work(q, jf, ji, so, go, gb):  # pragma: no cover - compiled
-    """Joint frames at q, bounding-sphere centres, and empty lazily-filled centre arrays."""
     J = jf.shape[0]
-    Rw = np.empty((J, 3, 3))
-    tw = np.empty((J, 3))
+    S, Gr, G = ix[0], ix[1], ix[2]
+    go0, gb0, si0 = S, S + Gr, S + Gr + G  # rows of groups, bounds, inner spheres in sp
+    gsph0, gg0, gi0 = 4, 5 + Gr, 6 + Gr + G  # starts of the index runs in ix
+    Rw = wf[0 : 9 * J].reshape((J, 3, 3))
+    tw = wf[9 * J : 12 * J].reshape((J, 3))
+    cw = wf[12 * J : 12 * J + 3 * (G + Gr + S)].reshape((G + Gr + S, 3))  # world centres
+    done = wb  # G geometries' groups placed, then Gr groups' spheres placed
     forward_kinematics(q, jf, ji, Rw, tw)
-    cb = np.empty((gb.shape[0], 3))
-    place(gb, Rw, tw, cb)
-    co = np.empty((so.shape[0], 3))
-    cg = np.empty((go.shape[0], 3))
-    gdone = np.zeros(gb.shape[0], dtype=np.bool_)
-    sdone = np.zeros(go.shape[0], dtype=np.bool_)
-    return (Rw, tw, co, cg, gdone, sdone), cb
-
-
-@numba.njit(cache=True)
-def decide(q, jf, ji, so, go, gsph, gg, gb, si, gi, of, ot, pr):  # pragma: no cover - compiled
-    """FREE, COLLIDES or UNDECIDED: the sphere level's verdict on state q.
-
-    FREE if every pair's outer spheres are apart, COLLIDES if an inner sphere proves a
-    collision, else UNDECIDED (the exact check must answer). Once one pair overlaps,
-    the others are only asked for a proof of collision. (The bounding-sphere test is
-    written out here, not called: a call per pair costs more than the test.)
-    """
-    W, cb = _work(q, jf, ji, so, go, gb)
-    Rw, tw = W[0], W[1]
-    open_ = False
+    for g in range(G):  # bounding spheres: rows 0..G-1 of cw
+        r = gb0 + g
+        j = int(sp[r, 4])
+        x, y, z = sp[r, 0], sp[r, 1], sp[r, 2]
+        for c in range(3):
+            cw[g, c] = Rw[j, c, 0] * x + Rw[j, c, 1] * y + Rw[j, c, 2] * z + tw[j, c]
+    done[:] = False
+    verdict = FREE
     for p in range(pr.shape[0]):
+        if need[p] < 0.0:
+            continue  # the caller already knows this pair apart (out[p] is set)
         a, b = pr[p, 0], pr[p, 1]
+        threshold = max(min(need[p], cap), PROVEN)
+        if stop and verdict == UNDECIDED:
+            threshold = PROVEN
+        ax_, ay_, az_, ar = cw[a, 0], cw[a, 1], cw[a, 2], sp[gb0 + a, 3]
         if pr[p, 2]:
-            d0 = point_obstacle(cb[a, 0], cb[a, 1], cb[a, 2], of, ot, b) - gb[a, 3]
+            gx = max(of[b, 15] - ax_, 0.0, ax_ - of[b, 18])
+            gy = max(of[b, 16] - ay_, 0.0, ay_ - of[b, 19])
+            gz = max(of[b, 17] - az_, 0.0, az_ - of[b, 20])
+            d = np.sqrt(gx * gx + gy * gy + gz * gz) - ar
+            if d < threshold:
+                d = point_obstacle(ax_, ay_, az_, of, ot, b) - ar
         else:
-            dx, dy, dz = cb[a, 0] - cb[b, 0], cb[a, 1] - cb[b, 1], cb[a, 2] - cb[b, 2]
-            d0 = np.sqrt(dx * dx + dy * dy + dz * dz) - gb[a, 3] - gb[b, 3]
-        if d0 > 0.0:
+            dx, dy, dz = ax_ - cw[b, 0], ay_ - cw[b, 1], az_ - cw[b, 2]
+            d = np.sqrt(dx * dx + dy * dy + dz * dz) - ar - sp[gb0 + b, 3]
+        if d >= threshold:
+            out[p] = d
             continue
-        if not open_ and _refine(p, 1e-12, W, so, go, gsph, gg, of, ot, pr, True) > 0.0:
+        if stop and verdict == UNDECIDED and not pr[p, 3]:
+            out[p] = d  # open already, and no proof possible here
             continue
-        if pr[p, 3] and _inner_hit(p, Rw, tw, si, gi, of, ot, pr):
-            return COLLIDES
-        open_ = True
-    return UNDECIDED if open_ else FREE
+        if not (stop and verdict == UNDECIDED):
+            # refine over the spheres, groups first; centres placed on demand
+            best = threshold
+            for x_ in range(2):
+                geo = a if x_ == 0 else b
+                if x_ == 1 and pr[p, 2]:
+                    break
+                if not done[geo]:
+                    for grp in range(ix[gg0 + geo], ix[gg0 + geo + 1]):
+                        r = go0 + grp
+                        j = int(sp[r, 4])
+                        x, y, z = sp[r, 0], sp[r, 1], sp[r, 2]
+                        for c in range(3):
+                            cw[G + grp, c] = (
+                                Rw[j, c, 0] * x + Rw[j, c, 1] * y + Rw[j, c, 2] * z + tw[j, c]
+                            )
+                    done[geo] = True
+            for g in range(ix[gg0 + a], ix[gg0 + a + 1]):
+                gx_, gy_, gz_, gr = cw[G + g, 0], cw[G + g, 1], cw[G + g, 2], sp[go0 + g, 3]
+                if pr[p, 2]:
+                    ex = max(of[b, 15] - gx_, 0.0, gx_ - of[b, 18])
+                    ey = max(of[b, 16] - gy_, 0.0, gy_ - of[b, 19])
+                    ez = max(of[b, 17] - gz_, 0.0, gz_ - of[b, 20])
+                    dg = np.sqrt(ex * ex + ey * ey + ez * ez) - gr
+                    if dg < best:
+                        dg = point_obstacle(gx_, gy_, gz_, of, ot, b) - gr
+                    if dg >= best:
+                        continue
+                    if not done[G + g]:
+                        for s in range(ix[gsph0 + g], ix[gsph0 + g + 1]):
+                            j = int(sp[s, 4])
+                            x, y, z = sp[s, 0], sp[s, 1], sp[s, 2]
+                            for c in range(3):
+                                cw[G + Gr + s, c] = (
+                                    Rw[j, c, 0] * x + Rw[j, c, 1] * y + Rw[j, c, 2] * z + tw[j, c]
+                                )
+                        done[G + g] = True
+                    for s in range(ix[gsph0 + g], ix[gsph0 + g + 1]):
+                        sx, sy, sz, sr = (
+                            cw[G + Gr + s, 0],
+                            cw[G + Gr + s, 1],
+                            cw[G + Gr + s, 2],
+                            sp[s, 3],
+                        )
+                        ex = max(of[b, 15] - sx, 0.0, sx - of[b, 18])
+                        ey = max(of[b, 16] - sy, 0.0, sy - of[b, 19])
+                        ez = max(of[b, 17] - sz, 0.0, sz - of[b, 20])
+                        ds = np.sqrt(ex * ex + ey * ey + ez * ez) - sr
+                        if ds < best:
+                            ds = point_obstacle(sx, sy, sz, of, ot, b) - sr
+                            if ds < best:
+                                best = ds
+                                if stop and best <= 0.0:
+                                    break
+                else:
+                    for h in range(ix[gg0 + b], ix[gg0 + b + 1]):
+                        hx, hy, hz, hr = cw[G + h, 0], cw[G + h, 1], cw[G + h, 2], sp[go0 + h, 3]
+                        dx, dy, dz = gx_ - hx, gy_ - hy, gz_ - hz
+                        if np.sqrt(dx * dx + dy * dy + dz * dz) - gr - hr >= best:
+                            continue
+                        for grp in (g, h):
+                            if not done[G + grp]:
+                                for s in range(ix[gsph0 + grp], ix[gsph0 + grp + 1]):
+                                    j = int(sp[s, 4])
+                                    x, y, z = sp[s, 0], sp[s, 1], sp[s, 2]
+                                    for c in range(3):
+                                        cw[G + Gr + s, c] = (
+                                            Rw[j, c, 0] * x
+                                            + Rw[j, c, 1] * y
+                                            + Rw[j, c, 2] * z
+                                            + tw[j, c]
+                                        )
+                                done[G + grp] = True
+                        for s in range(ix[gsph0 + g], ix[gsph0 + g + 1]):
+                            sx, sy, sz = cw[G + Gr + s, 0], cw[G + Gr + s, 1], cw[G + Gr + s, 2]
+                            sr = sp[s, 3]
+                            dx, dy, dz = sx - hx, sy - hy, sz - hz
+                            if np.sqrt(dx * dx + dy * dy + dz * dz) - sr - hr >= best:
+                                continue
+                            for u in range(ix[gsph0 + h], ix[gsph0 + h + 1]):
+                                ux = cw[G + Gr + u, 0]
+                                uy = cw[G + Gr + u, 1]
+                                uz = cw[G + Gr + u, 2]
+                                dx, dy, dz = sx - ux, sy - uy, sz - uz
+                                du = np.sqrt(dx * dx + dy * dy + dz * dz) - sr - sp[u, 3]
+                                if du < best:
+                                    best = du
+                if stop and best <= 0.0:
+                    break
+            d = max(best, d)
+            if d > 0.0:
+                out[p] = d
+                continue
+        # the outer spheres overlap (or the verdict is open): is there a proof of contact?
+        out[p] = d
+        if pr[p, 3]:
+            for s in range(ix[gi0 + a], ix[gi0 + a + 1]):
+                r = si0 + s
+                j = int(sp[r, 4])
+                x, y, z = sp[r, 0], sp[r, 1], sp[r, 2]
+                px = Rw[j, 0, 0] * x + Rw[j, 0, 1] * y + Rw[j, 0, 2] * z + tw[j, 0]
+                py = Rw[j, 1, 0] * x + Rw[j, 1, 1] * y + Rw[j, 1, 2] * z + tw[j, 1]
+                pz = Rw[j, 2, 0] * x + Rw[j, 2, 1] * y + Rw[j, 2, 2] * z + tw[j, 2]
+                if point_obstacle(px, py, pz, of, ot, b) < sp[r, 3]:
+                    return COLLIDES
+        verdict = UNDECIDED
+    return verdict
 
 
 @numba.njit(cache=True)
-def decide_many(Q, jf, ji, so, go, gsph, gg, gb, si, gi, of, ot, pr, out):  # pragma: no cover
-    """`decide` for each row of Q (N, dof) into out (N,); stops after the first COLLIDES.
+def decide_many(Q, need, jf, ji, sp, ix, of, ot, pr, wf, wb, bound, out):  # pragma: no cover
+    """Verdicts out (N,) of the states Q (N, dof); stops after the first COLLIDES.
 
-    Returns the number of rows decided (all of them, or up to the colliding one).
+    Returns the number of states decided. `need` (P,) is all zeros and `bound` (P,)
+    scratch: only the verdicts are wanted.
     """
     for n in range(Q.shape[0]):
-        out[n] = decide(Q[n], jf, ji, so, go, gsph, gg, gb, si, gi, of, ot, pr)
+        out[n] = _state(Q[n], need, 0.0, True, jf, ji, sp, ix, of, ot, pr, wf, wb, bound)
         if out[n] == COLLIDES:
             return n + 1
     return Q.shape[0]
 
 
 @numba.njit(cache=True)
-def bounds(q, need, jf, ji, so, go, gsph, gg, gb, si, of, ot, pr, out):  # pragma: no cover
-    """Lower bounds out (P,) of every pair's distance at q.
+def decide_motion(qa, d, ts, need, jf, ji, sp, ix, of, ot, pr, wf, wb, bound, undecided):
+    """Verdicts on the states qa + t d for t in ts (in that order); stops at a collision.
 
-    The bounding spheres give d0; where d0 < need[p] the pair's sphere groups, then
-    spheres, are searched for the smallest distance, skipping what cannot come below
-    the best so far (which starts at need[p]: anything beyond it does not matter to
-    the caller). Each result is at least d0 and at most the true sphere distance: a
-    valid lower bound of the geometries' distance.
-    """
-    W, cb = _work(q, jf, ji, so, go, gb)
-    for p in range(pr.shape[0]):
-        a, b = pr[p, 0], pr[p, 1]
-        if pr[p, 2]:
-            d0 = point_obstacle(cb[a, 0], cb[a, 1], cb[a, 2], of, ot, b) - gb[a, 3]
-        else:
-            dx, dy, dz = cb[a, 0] - cb[b, 0], cb[a, 1] - cb[b, 1], cb[a, 2] - cb[b, 2]
-            d0 = np.sqrt(dx * dx + dy * dy + dz * dz) - gb[a, 3] - gb[b, 3]
-        if d0 >= need[p]:
-            out[p] = d0
-        else:
-            out[p] = max(_refine(p, need[p], W, so, go, gsph, gg, of, ot, pr, False), d0)
-
-
-@numba.njit(cache=True)
-def _bounds_into(q, need, cap, jf, ji, so, go, gsph, gg, gb, si, gi, of, ot, pr, out):  # noqa
-    """`bounds` with refinement capped at `cap`, then the inner-sphere proof.
-
-    Returns COLLIDES if an inner sphere proves a collision where the outer spheres
-    overlap, else FREE if every bound is positive, else UNDECIDED.
-    """
-    W, cb = _work(q, jf, ji, so, go, gb)
-    verdict = FREE
-    for p in range(pr.shape[0]):
-        a, b = pr[p, 0], pr[p, 1]
-        if pr[p, 2]:
-            d0 = point_obstacle(cb[a, 0], cb[a, 1], cb[a, 2], of, ot, b) - gb[a, 3]
-        else:
-            dx, dy, dz = cb[a, 0] - cb[b, 0], cb[a, 1] - cb[b, 1], cb[a, 2] - cb[b, 2]
-            d0 = np.sqrt(dx * dx + dy * dy + dz * dz) - gb[a, 3] - gb[b, 3]
-        threshold = max(min(need[p], cap), 1e-12)
-        if d0 >= threshold:
-            out[p] = d0
-            continue
-        d = max(_refine(p, threshold, W, so, go, gsph, gg, of, ot, pr, False), d0)
-        out[p] = d
-        if d <= 0.0:
-            if pr[p, 3] and _inner_hit(p, W[0], W[1], si, gi, of, ot, pr):
-                return COLLIDES
-            verdict = UNDECIDED
-    return verdict
+    Returns (n, m): n the number of states decided (the last one COLLIDES if n is short
+    of len(ts), or if it is and that state was proven colliding: see the sign of m),
+    m the number of undecided states, whose indices into ts are undecided[:m]; m is -1
+    when a state was proven colliding.
+    """  # pragma: no cover - compiled
+    q = np.empty(qa.shape[0])
+    m = 0
+    for n in range(ts.shape[0]):
+        for i in range(qa.shape[0]):
+            q[i] = qa[i] + ts[n] * d[i]
+        v = _state(q, need, 0.0, True, jf, ji, sp, ix, of, ot, pr, wf, wb, bound)
+        if v == COLLIDES:
+            return n + 1, -1
+        if v == UNDECIDED:
+            undecided[m] = n
+            m += 1
+    return ts.shape[0], m
 
 
 @numba.njit(cache=True)
-def certify_motion(
-    qa, d, Wm, tol, handoff, cap, jf, ji, so, go, gsph, gg, gb, si, gi, of, ot, pr
-):  # pragma: no cover - compiled
+def bounds(q, need, cap, jf, ji, sp, ix, of, ot, pr, wf, wb, out):  # pragma: no cover
+    """Lower bounds out (P,) of every pair's distance at q, refined below min(need, cap)."""
+    return _state(q, need, cap, False, jf, ji, sp, ix, of, ot, pr, wf, wb, out)
+
+
+@numba.njit(cache=True)
+def _grow_rows(a, n):  # pragma: no cover - compiled
+    out = np.empty((n, a.shape[1]))
+    out[: a.shape[0]] = a
+    return out
+
+
+@numba.njit(cache=True)
+def _grow(a, n):  # pragma: no cover - compiled
+    out = np.empty(n, dtype=a.dtype)
+    out[: a.shape[0]] = a
+    return out
+
+
+@numba.njit(cache=True)
+def certify_motion(qa, d, Wm, tol, handoff, cap, jf, ji, sp, ix, of, ot, pr, wf, wb):
     """The motion qa -> qa + d by conservative advancement on sphere distance bounds.
 
     Intervals are split in bisection (breadth-first) order. An interval whose endpoints'
     bounds c_a + c_b exceed how far its pairs can approach (Wm @ |dq|) is certified free;
     one whose motion bound is at most `tol` is accepted (its ends are checked states);
     one the spheres cannot certify before its bound falls to `handoff` is handed back.
-    A midpoint the spheres cannot decide is recorded for the exact check.
+    A state the spheres cannot decide is recorded for the exact check.
 
     Returns (status, ts, hard, C): status COLLIDES if an inner sphere proved a collision
     (at the end state or a midpoint), else FREE; ts (n,) the fractions of the states to
     check exactly (in order; t = 1 is the end state); hard (m, 4) the handed-back
-    intervals (ta, tb, row of c_a in C, row of c_b in C); C (rows, P) clearances.
-    """
+    intervals (ta, tb, row of c_a in C, row of c_b in C); C (rows, P) clearances >= 0.
+    """  # pragma: no cover - compiled
     P = pr.shape[0]
-    bfull = Wm.dot(np.abs(d))
-    rows = 64
-    C = np.empty((rows, P))
-    ts = np.empty(64)
+    n = qa.shape[0]
+    bfull = np.zeros(P)
+    for k in range(P):
+        for i in range(n):
+            bfull[k] += Wm[k, i] * abs(d[i])
+    C = np.empty((32, P))
+    ts = np.empty(16)
+    hard = np.empty((8, 4))
     nts = 0
-    hard = np.empty((16, 4))
     nhard = 0
-    qb = qa + d
-    if (
-        _bounds_into(qa, bfull, cap, jf, ji, so, go, gsph, gg, gb, si, gi, of, ot, pr, C[0])
-        == COLLIDES
-    ):
-        pass  # the start is assumed valid: its bounds are what matters
-    v = _bounds_into(qb, bfull, cap, jf, ji, so, go, gsph, gg, gb, si, gi, of, ot, pr, C[1])
+    _state(qa, bfull, cap, False, jf, ji, sp, ix, of, ot, pr, wf, wb, C[0])  # qa: valid
+    v = _state(qa + d, bfull, cap, False, jf, ji, sp, ix, of, ot, pr, wf, wb, C[1])
     if v == COLLIDES:
         return COLLIDES, ts[:0], hard[:0], C[:2]
     if v == UNDECIDED:
         ts[0] = 1.0
         nts = 1
-    for k in range(P):
-        C[0, k] = max(C[0, k], 0.0)
-        C[1, k] = max(C[1, k], 0.0)
+    np.maximum(C[0], 0.0, C[0])
+    np.maximum(C[1], 0.0, C[1])
     nrows = 2
-    qa_t = np.empty(16)
-    qb_t = np.empty(16)
-    ia = np.empty(16, dtype=np.int64)
-    ib = np.empty(16, dtype=np.int64)
-    qa_t[0], qb_t[0], ia[0], ib[0] = 0.0, 1.0, 0, 1
+    it = np.empty((16, 2))  # queue of intervals: (ta, tb)
+    ir = np.empty((16, 2), dtype=np.int64)  # and the rows of their ends' clearances
+    it[0, 0], it[0, 1], ir[0, 0], ir[0, 1] = 0.0, 1.0, 0, 1
     head, tail = 0, 1
     need = np.empty(P)
-    qm = np.empty(qa.shape[0])
+    qm = np.empty(n)
     while head < tail:
-        ta, tb, ra, rb = qa_t[head], qb_t[head], ia[head], ib[head]
+        ta, tb, ra, rb = it[head, 0], it[head, 1], ir[head, 0], ir[head, 1]
         head += 1
         span = tb - ta
         bmax = 0.0
@@ -402,77 +418,65 @@ def certify_motion(
             continue
         if bmax <= handoff:
             if nhard == hard.shape[0]:
-                grown = np.empty((2 * nhard, 4))
-                grown[:nhard] = hard
-                hard = grown
-            hard[nhard, 0], hard[nhard, 1] = ta, tb
-            hard[nhard, 2], hard[nhard, 3] = ra, rb
+                hard = _grow_rows(hard, 2 * nhard)
+            hard[nhard, 0], hard[nhard, 1], hard[nhard, 2], hard[nhard, 3] = ta, tb, ra, rb
             nhard += 1
             continue
         tm = 0.5 * (ta + tb)
-        for i in range(qa.shape[0]):
+        for i in range(n):
             qm[i] = qa[i] + tm * d[i]
-        for k in range(P):
-            need[k] = max(0.5 * bfull[k] * span - min(C[ra, k], C[rb, k]), 0.0)
         if nrows == C.shape[0]:
-            grown2 = np.empty((2 * nrows, P))
-            grown2[:nrows] = C
-            C = grown2
+            C = _grow_rows(C, 2 * nrows)
         rm = nrows
         nrows += 1
-        v = _bounds_into(qm, need, cap, jf, ji, so, go, gsph, gg, gb, si, gi, of, ot, pr, C[rm])
+        for k in range(P):
+            half = 0.5 * bfull[k] * span
+            lo, hi = min(C[ra, k], C[rb, k]), max(C[ra, k], C[rb, k])
+            if lo + hi >= 2.0 * half and hi - half > PROVEN:
+                # certified on this interval already: the midpoint inherits hi - half, which
+                # certifies both halves for this pair (hi - half >= half - lo), uncomputed
+                C[rm, k] = hi - half
+                need[k] = -1.0
+            else:
+                need[k] = max(half - lo, 0.0)
+        v = _state(qm, need, cap, False, jf, ji, sp, ix, of, ot, pr, wf, wb, C[rm])
         if v == COLLIDES:
             return COLLIDES, ts[:0], hard[:0], C[:nrows]
         if v == UNDECIDED:
             if nts == ts.shape[0]:
-                grown3 = np.empty(2 * nts)
-                grown3[:nts] = ts
-                ts = grown3
+                ts = _grow(ts, 2 * nts)
             ts[nts] = tm
             nts += 1
-        for k in range(P):
-            C[rm, k] = max(C[rm, k], 0.0)
-        if tail + 2 > qa_t.shape[0]:
-            n2 = 2 * qa_t.shape[0]
-            qa_t = _grow(qa_t, n2)
-            qb_t = _grow(qb_t, n2)
-            ia = _grow_int(ia, n2)
-            ib = _grow_int(ib, n2)
-        qa_t[tail], qb_t[tail], ia[tail], ib[tail] = ta, tm, ra, rm
-        qa_t[tail + 1], qb_t[tail + 1], ia[tail + 1], ib[tail + 1] = tm, tb, rm, rb
+        np.maximum(C[rm], 0.0, C[rm])
+        if tail + 2 > it.shape[0]:
+            it = _grow_rows(it, 2 * it.shape[0])
+            ir2 = np.empty((2 * ir.shape[0], 2), dtype=np.int64)
+            ir2[: ir.shape[0]] = ir
+            ir = ir2
+        it[tail, 0], it[tail, 1], ir[tail, 0], ir[tail, 1] = ta, tm, ra, rm
+        it[tail + 1, 0], it[tail + 1, 1], ir[tail + 1, 0], ir[tail + 1, 1] = tm, tb, rm, rb
         tail += 2
     return FREE, ts[:nts], hard[:nhard], C[:nrows]
 
 
-@numba.njit(cache=True)
-def _grow(a, n):  # pragma: no cover - compiled
-    out = np.empty(n)
-    out[: a.shape[0]] = a
-    return out
-
-
-@numba.njit(cache=True)
-def _grow_int(a, n):  # pragma: no cover - compiled
-    out = np.empty(n, dtype=np.int64)
-    out[: a.shape[0]] = a
-    return out
-
-
 __all__ = [
+    "BOUNDED",
     "BOX",
-    "certify_motion",
     "COLLIDES",
     "CYLINDER",
     "FREE",
     "PRISMATIC",
+    "PROVEN",
     "REVOLUTE",
     "ROOT",
     "SPHERE",
     "UNDECIDED",
     "bounds",
-    "decide",
+    "certify_motion",
     "decide_many",
+    "decide_motion",
     "forward_kinematics",
     "place",
     "point_obstacle",
+    "scratch_sizes",
 ]

@@ -29,62 +29,13 @@ from __future__ import annotations
 
 import hashlib
 import os
-from dataclasses import dataclass
 
 import coal
 import numpy as np
 
-ALGORITHM = "spheres-v1"  # part of the cache key: change it when the algorithm changes
+from planner.collision.sphere_set import SphereSet, SphereSettings, mesh_triangles
 
-
-@dataclass(frozen=True)
-class SphereSettings:
-    """Knobs of the cover (lengths [m])."""
-
-    protrusion: float = 0.01  # eps: no outer sphere reaches farther outside the geometry
-    max_spheres: int = 48  # outer spheres per geometry; eps grows until they suffice
-    max_inner: int = 8  # inner spheres per geometry
-    min_inner_radius: float = 0.01  # inner spheres smaller than this decide little
-    max_candidates: int = 6000  # interior grid points tried as centres
-
-
-@dataclass(frozen=True)
-class SphereSet:
-    """Spheres of one geometry, in the geometry's own frame."""
-
-    outer_centres: np.ndarray  # (n, 3)
-    outer_radii: np.ndarray  # (n,)
-    inner_centres: np.ndarray  # (m, 3)
-    inner_radii: np.ndarray  # (m,)
-    protrusion: float  # [m] bound on how far the outer cover reaches outside
-
-    @property
-    def bound(self) -> tuple[np.ndarray, float]:
-        """(centre (3,), radius): one sphere that contains every outer sphere."""
-        c = 0.5 * (self.outer_centres.min(axis=0) + self.outer_centres.max(axis=0))
-        r = float(np.max(np.linalg.norm(self.outer_centres - c, axis=1) + self.outer_radii))
-        return c, r
-
-    def transformed(self, T: np.ndarray) -> SphereSet:
-        """The same spheres with centres mapped by the rigid transform T (4, 4)."""
-        R, t = T[:3, :3], T[:3, 3]
-        return SphereSet(
-            self.outer_centres @ R.T + t,
-            self.outer_radii,
-            self.inner_centres @ R.T + t if len(self.inner_centres) else self.inner_centres,
-            self.inner_radii,
-            self.protrusion,
-        )
-
-
-def mesh_triangles(geom: coal.BVHModelBase) -> tuple[np.ndarray, np.ndarray]:
-    """Vertices (V, 3) and triangle indices (T, 3) of a coal mesh."""
-    V = np.asarray(geom.vertices(), dtype=float)
-    F = np.array([[geom.tri_indices(i)[k] for k in range(3)] for i in range(geom.num_tris)])
-    return V, F.reshape(-1, 3).astype(np.int64)
-
-
-# -- the cache -------------------------------------------------------------------------------
+ALGORITHM = "spheres-v4"  # part of the cache key: change it when the algorithm changes
 
 
 def cache_dir() -> str:
@@ -112,45 +63,68 @@ def geometry_key(geom: coal.CollisionGeometry, settings: SphereSettings) -> str:
     return h.hexdigest()[:32]
 
 
+BUNDLED = os.path.join(
+    os.path.dirname(os.path.dirname(os.path.abspath(__file__))), "data", "spheres"
+)
+
+
+def _read(path: str) -> SphereSet | None:
+    try:
+        with np.load(path) as z:
+            return SphereSet(
+                z["outer_centres"],
+                z["outer_radii"],
+                z["inner_centres"],
+                z["inner_radii"],
+                float(z["protrusion"]),
+            )
+    except (OSError, KeyError, ValueError):
+        return None  # absent or broken: recomputed
+
+
+def write_spheres(s: SphereSet, path: str) -> None:
+    """Write a cover as `.npz` (atomically: a reader never sees half a file)."""
+    os.makedirs(os.path.dirname(path), exist_ok=True)
+    tmp = f"{path}.{os.getpid()}.tmp.npz"
+    np.savez(
+        tmp,
+        outer_centres=s.outer_centres,
+        outer_radii=s.outer_radii,
+        inner_centres=s.inner_centres,
+        inner_radii=s.inner_radii,
+        protrusion=s.protrusion,
+    )
+    os.replace(tmp, path)
+
+
 def cached_spheres(
     geom: coal.CollisionGeometry, settings: SphereSettings | None = None
 ) -> SphereSet:
-    """`spheres_of_geometry`, read from or written to the on-disk cache."""
+    """`spheres_of_geometry`: shipped, cached, or computed (and then cached).
+
+    First the covers shipped with the package (example-robot-data's robots, made by
+    `scripts/build_sphere_cache.py`), then the on-disk cache, else computed and written
+    to the cache.
+    """
     settings = settings or SphereSettings()
-    path = os.path.join(cache_dir(), geometry_key(geom, settings) + ".npz")
-    if os.path.isfile(path):
-        try:
-            with np.load(path) as z:
-                return SphereSet(
-                    z["outer_centres"],
-                    z["outer_radii"],
-                    z["inner_centres"],
-                    z["inner_radii"],
-                    float(z["protrusion"]),
-                )
-        except (OSError, KeyError, ValueError):
-            pass  # a broken cache file is recomputed
+    name = geometry_key(geom, settings) + ".npz"
+    for folder in (BUNDLED, cache_dir()):
+        found = _read(os.path.join(folder, name))
+        if found is not None:
+            return found
     from planner.collision.sphere_cover import spheres_of_geometry  # a cache miss: compute
 
     s = spheres_of_geometry(geom, settings)
     try:
-        os.makedirs(os.path.dirname(path), exist_ok=True)
-        tmp = f"{path}.{os.getpid()}.tmp.npz"
-        np.savez(
-            tmp,
-            outer_centres=s.outer_centres,
-            outer_radii=s.outer_radii,
-            inner_centres=s.inner_centres,
-            inner_radii=s.inner_radii,
-            protrusion=s.protrusion,
-        )
-        os.replace(tmp, path)
+        write_spheres(s, os.path.join(cache_dir(), name))
     except OSError:
         pass  # a read-only home: the cover is recomputed next time
     return s
 
 
 __all__ = [
+    "BUNDLED",
+    "write_spheres",
     "mesh_triangles",
     "SphereSet",
     "SphereSettings",

@@ -19,6 +19,7 @@ from planner.constraints.tsr import TsrConstraint
 from planner.errors import InvalidValue, MissingKey, UnknownKey
 from planner.io.poses import read_pose
 from planner.io.yamlio import check_keys, number, numbers
+from planner.io.yamlio import name as read_name
 from planner.model.robot import Robot
 from planner.planning.settings import ConstrainedSettings
 
@@ -70,7 +71,7 @@ def _orientation(robot: Robot, d, where):
     tol = _angles(d, "axis_tolerances", 3, where)
     return OrientationConstraint(
         robot,
-        str(d["frame"]),
+        read_name(d["frame"], f"{where}.frame"),
         read_pose(d["target"], f"{where}.target"),
         axis_tolerances=(0.0, 0.0, 0.0) if tol is None else tol,
         parameterization=str(d.get("parameterization", "rotation_vector")),
@@ -87,7 +88,7 @@ def _axis(robot: Robot, d, where):
     )
     return AxisConstraint(
         robot,
-        str(d["frame"]),
+        read_name(d["frame"], f"{where}.frame"),
         numbers(d["axis"], 3, f"{where}.axis"),
         numbers(d["direction"], 3, f"{where}.direction"),
         angle=_angle(d, "angle", where),
@@ -105,7 +106,7 @@ def _plane(robot: Robot, d, where):
     bounds = numbers(d.get("bounds", [0, 0]), 2, f"{where}.bounds")
     return PlaneConstraint(
         robot,
-        str(d["frame"]),
+        read_name(d["frame"], f"{where}.frame"),
         numbers(d["point"], 3, f"{where}.point"),
         numbers(d["normal"], 3, f"{where}.normal"),
         offset=numbers(d.get("offset", [0, 0, 0]), 3, f"{where}.offset"),
@@ -123,7 +124,7 @@ def _line(robot: Robot, d, where):
     )
     return LineConstraint(
         robot,
-        str(d["frame"]),
+        read_name(d["frame"], f"{where}.frame"),
         numbers(d["point"], 3, f"{where}.point"),
         numbers(d["direction"], 3, f"{where}.direction"),
         offset=numbers(d.get("offset", [0, 0, 0]), 3, f"{where}.offset"),
@@ -141,7 +142,7 @@ def _point(robot: Robot, d, where):
     )
     return PointConstraint(
         robot,
-        str(d["frame"]),
+        read_name(d["frame"], f"{where}.frame"),
         numbers(d["target"], 3, f"{where}.target"),
         offset=numbers(d.get("offset", [0, 0, 0]), 3, f"{where}.offset"),
         lower=numbers(d["lower"], 3, f"{where}.lower") if "lower" in d else None,
@@ -161,7 +162,7 @@ def _tsr(robot: Robot, d, where):
     Bw = np.array([numbers(b, 2, f"{where}.bounds[{i}]") for i, b in enumerate(B)])
     return TsrConstraint(
         robot,
-        str(d["frame"]),
+        read_name(d["frame"], f"{where}.frame"),
         read_pose(d["T0_w"], f"{where}.T0_w"),
         read_pose(d.get("Tw_e"), f"{where}.Tw_e"),
         Bw,
@@ -179,8 +180,8 @@ def _relative(robot: Robot, d, where):
     tol = numbers(d["tolerances"], 6, f"{where}.tolerances") if "tolerances" in d else np.zeros(6)
     return RelativePoseConstraint(
         robot,
-        str(d["frame_a"]),
-        str(d["frame_b"]),
+        read_name(d["frame_a"], f"{where}.frame_a"),
+        read_name(d["frame_b"], f"{where}.frame_b"),
         read_pose(d["pose"], f"{where}.pose"),
         tolerances=tol,
         **_common(d, where),

@@ -7,9 +7,9 @@ from typing import Any
 
 import numpy as np
 
-from planner.errors import InvalidValue, MissingKey
+from planner.errors import InvalidValue, MissingKey, quote
 from planner.io.poses import read_pose
-from planner.io.yamlio import check_keys, numbers
+from planner.io.yamlio import check_keys, name, number, numbers
 from planner.model.robot import Robot
 from planner.planning.goals import TSR_AXES, GoalSet, PoseGoal, TaskGoal, TSRGoal
 
@@ -24,7 +24,7 @@ def _numbers(v: Any, n: int, where: str) -> list[float]:
 def _frame(robot: Robot, d: Mapping[str, Any], where: str) -> str:
     if "frame" not in d:
         raise MissingKey("frame", where)
-    frame = str(d["frame"])
+    frame = name(d["frame"], f"{where}.frame")
     robot.frame_id(frame)  # raises FrameNotFound listing the links
     return frame
 
@@ -38,8 +38,10 @@ def _pose_goal(robot: Robot, d: Mapping[str, Any], where: str) -> PoseGoal:
         raise InvalidValue(where, "give either rpy or quat, not both")
     position_only = "rpy" not in d and "quat" not in d
     T = read_pose({k: d[k] for k in ("xyz", "rpy", "quat") if k in d}, where)
-    ptol = float(d.get("position_tolerance", 1e-3))
-    otol = float(d.get("orientation_tolerance", np.inf if position_only else 1e-2))
+    ptol = number(d.get("position_tolerance", 1e-3), f"{where}.position_tolerance")
+    otol = d.get("orientation_tolerance", np.inf if position_only else 1e-2)
+    if otol != np.inf:  # inf: position only, as the default of a goal without rpy/quat
+        otol = number(otol, f"{where}.orientation_tolerance")
     return PoseGoal(frame, T, ptol, otol)
 
 
@@ -62,7 +64,7 @@ def _tsr_goal(robot: Robot, d: Mapping[str, Any], where: str) -> TSRGoal:
 
 def _one_goal(robot: Robot, d: Any, where: str) -> PoseGoal | TSRGoal:
     if not isinstance(d, Mapping):
-        raise InvalidValue(where, f"expected a mapping, got {d!r}")
+        raise InvalidValue(where, f"expected a mapping, got {quote(d)}")
     if "tsr" in d:
         check_keys(d, {"tsr"}, where)
         return _tsr_goal(robot, d["tsr"], f"{where}.tsr")

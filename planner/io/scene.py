@@ -13,18 +13,30 @@ from typing import Any
 
 import numpy as np
 
-from planner.errors import InvalidValue, MeshNotFound, MissingKey, UnknownName
+from planner.errors import InvalidValue, MeshNotFound, MissingKey, UnknownName, quote
 from planner.io.constraint_spec import constraints_from_spec
 from planner.io.dh_spec import robot_from_dh_spec
 from planner.io.goal_spec import pose_goal_from_spec
-from planner.io.moveit.messages import read_planning_scene
+from planner.io.joint_limits import scene_limits
+from planner.io.moveit.messages import MAX_OBSTACLES, read_planning_scene
 from planner.io.poses import read_pose
-from planner.io.yamlio import check_keys, load_document, numbers, positive
+from planner.io.yamlio import (
+    check_keys,
+    load_document,
+    mapping,
+    number,
+    numbers,
+    positive,
+    sequence,
+    text,
+)
+from planner.io.yamlio import name as read_name
 from planner.model.erd import erd_robot
 from planner.model.robot import Robot
 from planner.planning.planners import settings_from_mapping
 from planner.planning.problem import JointGoal, Problem
 from planner.planning.settings import ConstrainedSettings, MotionCheckSettings, PlanSettings
+from planner.trajectory.limits import JointLimitsSpec, robot_limits
 from planner.world.shapes import Box, Cylinder, Mesh, Sphere
 from planner.world.world import Obstacle, World
 
@@ -41,6 +53,7 @@ SCENE_KEYS = {
     "constraints",
     "moveit_scene",
     "view",
+    "limits",
 }
 ROBOT_KEYS = {"name", "urdf", "srdf", "package_dirs", "group", "joints", "locked", "dh"}
 OBSTACLE_KEYS = {"name", "box", "sphere", "cylinder", "mesh", "pose", "color"}
@@ -67,6 +80,7 @@ class SceneSpec:
     planner: dict[str, Any] = field(default_factory=dict)  # the `planner:` mapping, checked
     collision: dict[str, Any] = field(default_factory=dict)  # the `collision:` mapping, checked
     constrained: ConstrainedSettings | None = None  # from a `constraints:` mapping
+    limits: JointLimitsSpec | None = None  # from a `limits:` mapping (time parameterisation)
 
     @property
     def robot(self) -> Robot:
@@ -90,7 +104,7 @@ def read_obstacle(d: Any, index: int, base: str) -> Obstacle:
     check_keys(d, OBSTACLE_KEYS, where)
     if "name" not in d:
         raise MissingKey("name", where)
-    name = str(d["name"])
+    name = read_name(d["name"], f"{where}.name")
     where = f"obstacle '{name}'"
     kinds = [k for k in ("box", "sphere", "cylinder", "mesh") if k in d]
     if len(kinds) != 1:
@@ -124,10 +138,11 @@ def read_obstacle(d: Any, index: int, base: str) -> Obstacle:
         scale = v.get("scale", [1, 1, 1])
         if isinstance(scale, int | float):
             scale = [scale] * 3
-        path = _resolve(str(v["path"]), base)
+        path = _resolve(_path(v["path"], f"{where}.mesh.path"), base)
         if not os.path.isfile(path):
-            raise MeshNotFound(str(v["path"]), where, [path])
-        shape = Mesh(path, tuple(float(s) for s in numbers(scale, 3, f"{where}.mesh.scale")))
+            raise MeshNotFound(v["path"], where, [path])
+        size = numbers(scale, 3, f"{where}.mesh.scale")
+        shape = Mesh(path, tuple(positive(s, f"{where}.mesh.scale") for s in size))
     color = None
     if "color" in d:
         c = numbers(d["color"], None, f"{where}.color")
@@ -137,38 +152,64 @@ def read_obstacle(d: Any, index: int, base: str) -> Obstacle:
     return Obstacle(name, shape, read_pose(d.get("pose"), f"{where}.pose"), color)
 
 
+def _path(v: Any, where: str) -> str:
+    """A file or folder path: a non-empty string."""
+    if not isinstance(v, str) or not v:
+        raise InvalidValue(where, f"expected a path, got {quote(v)}")
+    return v
+
+
+def _locked(d: Mapping[str, Any]) -> dict[str, float]:
+    """`robot.locked`: joint name -> finite value."""
+    out: dict[str, float] = {}
+    for k, v in mapping(d.get("locked") or {}, "robot.locked").items():
+        joint = read_name(k, "robot.locked")
+        out[joint] = number(v, f"robot.locked.{joint}")
+    return out
+
+
 def read_robot(d: Any, base: str, *, locked_extra: Mapping[str, float] | None = None) -> Robot:
     """The `robot:` mapping: an example-robot-data name, or a URDF (+SRDF), or a DH table."""
     check_keys(d, ROBOT_KEYS, "robot")
-    locked = dict(d.get("locked") or {})
-    for k, v in locked.items():
-        if isinstance(v, bool) or not isinstance(v, int | float):
-            raise InvalidValue(f"robot.locked.{k}", f"expected a number, got {v!r}")
+    sources = [k for k in ("urdf", "dh") if k in d]
+    if len(sources) > 1:
+        raise InvalidValue("robot", "give one of `name`, `urdf` or `dh`, not both `urdf` and `dh`")
+    if "urdf" in d and "name" in d:
+        raise InvalidValue(
+            "robot",
+            "`name` picks an example-robot-data robot and `urdf` your own: give one "
+            "(a URDF robot is named by its URDF)",
+        )
+    locked = _locked(d)
     locked.update(locked_extra or {})
-    group = d.get("group")
+    group = read_name(d["group"], "robot.group") if d.get("group") is not None else None
     joints = d.get("joints")
     if joints is not None and (
         not isinstance(joints, list) or not all(isinstance(j, str) for j in joints)
     ):
         raise InvalidValue("robot.joints", "expected a list of joint names")
     if "dh" in d:
-        return robot_from_dh_spec(d["dh"], name=d.get("name"))
+        name = read_name(d["name"], "robot.name") if "name" in d else None
+        return robot_from_dh_spec(d["dh"], name=name)
     if "urdf" in d:
-        pkgs = [_resolve(p, base) for p in d.get("package_dirs") or []]
-        srdf = _resolve(d["srdf"], base) if d.get("srdf") else None
+        pkgs = d.get("package_dirs") or []
+        if not isinstance(pkgs, list):
+            raise InvalidValue(
+                "robot.package_dirs", f"expected a list of folders, got {quote(pkgs)}"
+            )
+        srdf = d.get("srdf")
         return Robot(
-            _resolve(d["urdf"], base),
-            srdf,
+            _resolve(_path(d["urdf"], "robot.urdf"), base),
+            _resolve(_path(srdf, "robot.srdf"), base) if srdf is not None else None,
             group=group,
             joints=joints,
             locked=locked,
-            package_dirs=pkgs,
-            name=d.get("name"),
+            package_dirs=[_resolve(_path(p, "robot.package_dirs"), base) for p in pkgs],
         )
     if "name" in d:
-        src = erd_robot(str(d["name"]))
+        name = read_name(d["name"], "robot.name")
         return Robot.from_source(
-            src, group=group, joints=joints, locked=locked, name=str(d["name"])
+            erd_robot(name), group=group, joints=joints, locked=locked, name=name
         )
     raise InvalidValue("robot", "needs `name` (example-robot-data robot), `urdf` or `dh`")
 
@@ -178,11 +219,13 @@ def read_configuration(robot: Robot, v: Any, what: str) -> np.ndarray:
     if isinstance(v, str):
         return robot.named_state(v)
     if isinstance(v, Mapping):
-        return robot.configuration_from_names(list(v), list(v.values()), what)
+        names = [read_name(k, what) for k in v]
+        values = [number(x, f"{what}.{n}") for n, x in zip(names, v.values(), strict=True)]
+        return robot.configuration_from_names(names, values, what)
     if isinstance(v, list):
         return robot.as_configuration(numbers(v, None, what), what)
     raise InvalidValue(
-        what, f"expected a list, a mapping of joint values or a state name, got {v!r}"
+        what, f"expected a list, a mapping of joint values or a state name, got {quote(v)}"
     )
 
 
@@ -198,44 +241,75 @@ def load_scene(path: str | os.PathLike) -> SceneSpec:
     return load_document(path, _scene)
 
 
+def _obstacles(d: Mapping[str, Any], base: str) -> tuple[list[Obstacle], set[frozenset[str]]]:
+    """The scene's obstacles (its MoveIt scene's first) and the ACM pairs they bring."""
+    entries = sequence(d.get("obstacles"), "obstacles")
+    if len(entries) > MAX_OBSTACLES:
+        raise InvalidValue("obstacles", f"{len(entries)} obstacles, more than {MAX_OBSTACLES}")
+    obstacles = [read_obstacle(o, i, base) for i, o in enumerate(entries)]
+    allowed: set[frozenset[str]] = set()
+    if d.get("moveit_scene") is not None:
+        path = _resolve(_path(d["moveit_scene"], "moveit_scene"), base)
+        extra_world = read_planning_scene(path).world
+        obstacles = list(extra_world.obstacles) + obstacles
+        allowed |= set(extra_world.allowed)
+        if len(obstacles) > MAX_OBSTACLES:
+            raise InvalidValue(
+                "obstacles", f"{len(obstacles)} with the MoveIt scene's, more than {MAX_OBSTACLES}"
+            )
+    return obstacles, allowed
+
+
+def _allowed(v: Any, robot: Robot, obstacles: list[Obstacle]) -> set[frozenset[str]]:
+    """`allowed_collisions`: pairs of link or obstacle names."""
+    known = set(robot.link_names) | {o.name for o in obstacles}
+    allowed: set[frozenset[str]] = set()
+    for i, pair in enumerate(sequence(v, "allowed_collisions")):
+        if not (
+            isinstance(pair, list) and len(pair) == 2 and all(isinstance(x, str) for x in pair)
+        ):
+            raise InvalidValue(
+                f"allowed_collisions[{i}]", f"expected [name, name], got {quote(pair)}"
+            )
+        for n in pair:
+            if n not in known:
+                raise UnknownName(n, known)
+        allowed.add(frozenset(pair))
+    return allowed
+
+
 def _scene(d: Mapping[str, Any], path: str) -> SceneSpec:
     check_keys(d, SCENE_KEYS, "scene")
     base = os.path.dirname(os.path.abspath(path))
     for k in ("robot", "start", "goal"):
         if k not in d:
             raise MissingKey(k, "scene")
+    if d.get("description") is not None:
+        text(d["description"], "description")
     robot = read_robot(d["robot"], base)
-    obstacles = [read_obstacle(o, i, base) for i, o in enumerate(d.get("obstacles") or [])]
-    allowed: set[frozenset[str]] = set()
-    extra_world = None
-    if d.get("moveit_scene"):
-        extra_world = read_planning_scene(_resolve(str(d["moveit_scene"]), base)).world
-        obstacles = list(extra_world.obstacles) + obstacles
-        allowed |= set(extra_world.allowed)
-    for i, pair in enumerate(d.get("allowed_collisions") or []):
-        if not (
-            isinstance(pair, list) and len(pair) == 2 and all(isinstance(x, str) for x in pair)
-        ):
-            raise InvalidValue(f"allowed_collisions[{i}]", f"expected [name, name], got {pair!r}")
-        known = set(robot.link_names) | {o.name for o in obstacles}
-        for n in pair:
-            if n not in known:
-                raise UnknownName(n, known)
-        allowed.add(frozenset(pair))
+    obstacles, allowed = _obstacles(d, base)
+    allowed |= _allowed(d.get("allowed_collisions"), robot, obstacles)
     world = World(tuple(obstacles), frozenset(allowed))
     start = read_configuration(robot, d["start"], "start")
     goal = read_goal(robot, d["goal"])
-    planner = dict(d.get("planner") or {})
+    planner = dict(mapping(d.get("planner") or {}, "planner"))
     check_keys(planner, PLANNER_KEYS, "planner")
-    collision = dict(d.get("collision") or {})
+    collision = dict(mapping(d.get("collision") or {}, "collision"))
     check_keys(collision, COLLISION_KEYS, "collision")
     constraints, constrained = (), None
     if d.get("constraints"):
         cs = constraints_from_spec(robot, d["constraints"])
         constraints, constrained = cs.constraints, cs.settings
-    name = str(d.get("name") or os.path.splitext(os.path.basename(path))[0])
+    limits = scene_limits(d["limits"], base) if d.get("limits") else None
+    if limits is not None:
+        robot_limits(robot, limits)  # joint names and values checked now, naming the file
+    name = os.path.splitext(os.path.basename(path))[0]
+    if d.get("name") is not None:
+        name = read_name(d["name"], "name")
     problem = Problem(robot, world, start, goal, name=name, constraints=constraints)
-    return SceneSpec(path, name, problem, planner, collision, constrained)
+    spec = SceneSpec(path, name, problem, planner, collision, constrained, limits)
+    plan_settings(spec)  # the planner: and collision: values checked now, naming the file
+    return spec
 
 
 def plan_settings(spec: SceneSpec, **overrides: Any) -> PlanSettings:

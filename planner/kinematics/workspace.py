@@ -11,6 +11,7 @@ from __future__ import annotations
 import numpy as np
 import pinocchio as pin
 
+from planner.errors import GoalUnreachable
 from planner.model.robot import Robot
 
 
@@ -43,4 +44,16 @@ def workspace_reach(robot: Robot, frame_id: int) -> tuple[np.ndarray, float]:
     return origin, reach + travel.get(first, 0.0)
 
 
-__all__ = ["workspace_reach"]
+def check_reachable(robot: Robot, frame: str, position: np.ndarray, slack: float = 0.0) -> None:
+    """Raise `GoalUnreachable` if `frame` can never be within `slack` [m] of `position` (3,).
+
+    Cheap and certain (the ball of `workspace_reach`): a solver asked for such a pose
+    would search until its time budget is spent.
+    """
+    origin, reach = workspace_reach(robot, robot.frame_id(frame))
+    gap = float(np.linalg.norm(np.asarray(position, dtype=float) - origin)) - reach - slack
+    if gap > 0:
+        raise GoalUnreachable(frame, gap, reach)
+
+
+__all__ = ["check_reachable", "workspace_reach"]

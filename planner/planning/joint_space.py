@@ -76,7 +76,7 @@ class _Checks:
             self.checker.is_valid,
             step,
             speed_bounds=self.speed_bounds,
-            all_valid=getattr(self.checker, "all_valid", None),
+            motion_valid=getattr(self.checker, "motion_valid", None),
         )
 
     def failing(self, path: np.ndarray) -> list[int]:

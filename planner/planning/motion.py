@@ -143,6 +143,14 @@ def bisection_order(n: int) -> np.ndarray:
     return out
 
 
+@lru_cache(maxsize=4096)
+def _end_then_bisection(n: int) -> np.ndarray:
+    """1 (the end state), then the interior fractions in bisection order."""
+    out = np.concatenate([[1.0], bisection_order(n)])
+    out.flags.writeable = False
+    return out
+
+
 class SegmentValidator:
     """Checks straight segments qa -> qb with at most `step` [m] of point motion per check."""
 
@@ -153,13 +161,14 @@ class SegmentValidator:
         step: float,
         *,
         speed_bounds: np.ndarray | None = None,
-        all_valid: Callable[[np.ndarray], bool] | None = None,
+        motion_valid: Callable[[np.ndarray, np.ndarray, np.ndarray], bool] | None = None,
     ):
         if not step > 0:
             raise ValueError(f"step must be positive, got {step}")
         self.robot = robot
         self.is_valid = is_valid
-        self.all_valid = all_valid  # batch: True if every row of (N, dof) is valid, in order
+        # batch: motion_valid(qa, d, ts) is True if every qa + t d, t in ts, is valid
+        self.motion_valid = motion_valid
         self.step = float(step)
         self.r = point_speed_bounds(robot) if speed_bounds is None else speed_bounds
         self._diff = robot.difference
@@ -181,15 +190,16 @@ class SegmentValidator:
         """True if the end state and every interior state are valid (start assumed valid).
 
         Past `deadline` (a `time.perf_counter()` value) the check gives up and says False.
-        With a batch check (`all_valid`) the states go in one call, end state first.
+        With a batch check (`motion_valid`) the states go in one call, end state first.
         """
-        if self.all_valid is not None:
+        if self.motion_valid is not None:
             if deadline is not None and time.perf_counter() > deadline:
                 return False
-            states = self.states(qa, qb)
-            if check_end:
-                states = np.vstack([qb, states])
-            return len(states) == 0 or self.all_valid(states)
+            d = self._diff(qa, qb)
+            n = max(1, int(np.ceil(float(self.r @ np.abs(d)) / self.step)))
+            return self.motion_valid(
+                qa, d, _end_then_bisection(n) if check_end else bisection_order(n)
+            )
         if check_end and not self.is_valid(qb):
             return False
         valid = self.is_valid

@@ -13,7 +13,7 @@ from typing import TypeVar
 import numpy as np
 
 from planner.collision import Backend, backend
-from planner.errors import InvalidValue
+from planner.errors import InvalidValue, quote, warn
 from planner.planning.goal_sampling import GoalSamplingSettings
 from planner.planning.manifold import NullSpaceStepSettings
 from planner.planning.planners import PlannerSettings, planner_spec
@@ -21,6 +21,14 @@ from planner.planning.problem import Problem
 from planner.world.world import min_feature_size
 
 E = TypeVar("E", bound=enum.Enum)
+
+MAX_SEED = 2**63 - 1  # seeds are stored as SQLite INTEGER (int64)
+MAX_TIME_LIMIT = 1e9  # [s] about 31.7 years: OMPL's clock overflows past about 7e9 s
+# Smallest motion-check steps and certificate tolerance [m]: below them one motion check
+# takes millions of collision checks and the planner stops answering.
+MIN_PLANNING_STEP = 1e-3
+MIN_VERIFY_STEP = 1e-4
+MIN_CERTIFY_TOLERANCE = 1e-6
 
 
 def choice(kind: type[E], value: object, what: str) -> E:
@@ -32,14 +40,43 @@ def choice(kind: type[E], value: object, what: str) -> E:
         raise InvalidValue(what, f"'{value}' is not one of {known}") from None
 
 
-def _positive(v: object, what: str, unit: str = "") -> None:
+def _positive(v: object, what: str, unit: str = "", *, minimum: float = 0.0) -> None:
     if isinstance(v, bool) or not isinstance(v, int | float) or not (np.isfinite(v) and v > 0):
-        raise InvalidValue(what, f"expected a positive number{unit}, got {v!r}")
+        raise InvalidValue(what, f"expected a positive number{unit}, got {quote(v)}")
+    if v < minimum:
+        raise InvalidValue(what, f"expected at least {minimum:g}{unit}, got {quote(v)}")
 
 
 def _flag(v: object, what: str) -> None:
     if not isinstance(v, bool):
-        raise InvalidValue(what, f"expected true or false, got {v!r}")
+        raise InvalidValue(what, f"expected true or false, got {quote(v)}")
+
+
+def checked_time_limit(v: object, what: str = "time_limit") -> float:
+    """A planning time limit [s]: positive; `inf` or anything above `MAX_TIME_LIMIT` is that.
+
+    OMPL's timed termination overflows beyond about 7e9 s and then stops at once, so
+    a huge limit is capped at `MAX_TIME_LIMIT` (31.7 years: "until found" in practice);
+    `inf` means "until found" and is capped without a warning, finite values with one.
+    """
+    if isinstance(v, bool) or not isinstance(v, int | float) or not v > 0:
+        raise InvalidValue(
+            what, f"expected a positive number of seconds (inf: until found), got {quote(v)}"
+        )
+    if v <= MAX_TIME_LIMIT:
+        return float(v)
+    if v != np.inf:
+        warn(f"{what} {float(v):g} s is capped at {MAX_TIME_LIMIT:g} s (about 31.7 years)")
+    return MAX_TIME_LIMIT
+
+
+def checked_seed(v: object, what: str = "seed") -> int:
+    """A random seed: an integer in [0, `MAX_SEED`] (it must fit a database's int64)."""
+    if not isinstance(v, int) or isinstance(v, bool) or v < 0:
+        raise InvalidValue(what, f"must be a non-negative integer, got {quote(v)}")
+    if v > MAX_SEED:
+        raise InvalidValue(what, f"must be at most 2**63 - 1 = {MAX_SEED}, got {quote(v)}")
+    return v
 
 
 @dataclass(frozen=True)
@@ -65,15 +102,26 @@ class MotionCheckSettings:
     convex_hulls: bool = False  # check link meshes as their convex hulls (conservative)
 
     def __post_init__(self):
-        for name in ("verify_step", "certify_tolerance"):
-            _positive(getattr(self, name), f"motion setting '{name}'", " [m]")
+        _positive(self.verify_step, "motion setting 'verify_step'", " m", minimum=MIN_VERIFY_STEP)
+        _positive(
+            self.certify_tolerance,
+            "motion setting 'certify_tolerance'",
+            " m",
+            minimum=MIN_CERTIFY_TOLERANCE,
+        )
         m = self.exact_margin
         if isinstance(m, bool) or not isinstance(m, int | float) or not m >= 0:
             raise InvalidValue(
-                "motion setting 'exact_margin'", f"expected a number >= 0 [m] (inf: all), got {m!r}"
+                "motion setting 'exact_margin'",
+                f"expected a number >= 0 [m] (inf: all), got {quote(m)}",
             )
         if self.planning_step is not None:
-            _positive(self.planning_step, "motion setting 'planning_step'", " [m]")
+            _positive(
+                self.planning_step,
+                "motion setting 'planning_step'",
+                " m",
+                minimum=MIN_PLANNING_STEP,
+            )
         for name in ("hierarchy", "certify", "convex_hulls"):
             _flag(getattr(self, name), f"motion setting '{name}'")
         if self.planning_margins is not None:
@@ -155,9 +203,10 @@ class ConstrainedSettings:
             v = getattr(self, name)
             if v is not None:
                 _positive(v, f"constrained setting '{name}'")
-        if not self.lambda_ > 1:
+        lam = self.lambda_
+        if isinstance(lam, bool) or not isinstance(lam, int | float) or not 1 < lam < np.inf:
             raise InvalidValue(
-                "constrained setting 'lambda_'", f"must be > 1, got {self.lambda_!r}"
+                "constrained setting 'lambda_'", f"must be > 1, got {quote(self.lambda_)}"
             )
 
 
@@ -171,8 +220,9 @@ class PlanSettings:
     """
 
     planner: str = "RRTConnect"
-    time_limit: float = 10.0  # [s] for planning (simplification has its own budget)
-    seed: int = 0
+    time_limit: float = 10.0  # [s] for planning (simplification has its own budget); inf:
+    # until found (capped at MAX_TIME_LIMIT, as is any larger value)
+    seed: int = 0  # in [0, MAX_SEED]
     simplify: bool = True
     simplify_time: float = 1.0  # [s] budget for simplification; inf: its attempt counts only
     check_budget: int | None = None  # stop solving after this many collision checks
@@ -182,17 +232,11 @@ class PlanSettings:
     constrained: ConstrainedSettings = field(default_factory=ConstrainedSettings)
 
     def __post_init__(self):
+        if not isinstance(self.planner, str):
+            raise InvalidValue("planner", f"expected a planner name, got {quote(self.planner)}")
         planner_spec(self.planner)  # raise early on an unknown name
-        if isinstance(self.time_limit, bool) or not (
-            isinstance(self.time_limit, int | float)
-            and np.isfinite(self.time_limit)
-            and self.time_limit > 0
-        ):
-            raise InvalidValue(
-                "time_limit", f"must be a positive number of seconds, got {self.time_limit!r}"
-            )
-        if not isinstance(self.seed, int) or isinstance(self.seed, bool) or self.seed < 0:
-            raise InvalidValue("seed", f"must be a non-negative integer, got {self.seed!r}")
+        object.__setattr__(self, "time_limit", checked_time_limit(self.time_limit))
+        checked_seed(self.seed)
         _flag(self.simplify, "simplify")
         if self.simplify_time != np.inf:
             _positive(self.simplify_time, "simplify_time", " of seconds")
@@ -202,15 +246,19 @@ class PlanSettings:
             or self.check_budget < 1
         ):
             raise InvalidValue(
-                "check_budget", f"must be a positive integer, got {self.check_budget!r}"
+                "check_budget", f"must be a positive integer, got {quote(self.check_budget)}"
             )
 
 
 __all__ = [
+    "MAX_SEED",
+    "MAX_TIME_LIMIT",
     "ConstrainedSettings",
     "MotionCheckSettings",
     "PlanSettings",
     "Projection",
     "Space",
+    "checked_seed",
+    "checked_time_limit",
     "choice",
 ]

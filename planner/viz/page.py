@@ -140,6 +140,40 @@ def static_page(page: str, *, target: Sequence[float], name: str = "") -> str:
     return page.replace("<title>MeshCat</title>", f"<title>{escape_html(title)}</title>", 1)
 
 
+_VELOCITY_PANEL = """
+<div id="planner-velocities" style="position: fixed; left: 8px; bottom: 8px; z-index: 10;
+     background: rgba(255, 255, 255, 0.85); border: 1px solid #ccc; padding: 2px">%SVG%</div>
+<script>
+(function (duration) {
+  // the cursor follows meshcat's animation time (seconds: the scrub bar's)
+  const cursor = document.getElementById("planner-cursor");
+  const rect = cursor.ownerSVGElement.querySelector("rect");
+  const x0 = parseFloat(rect.getAttribute("x")), w = parseFloat(rect.getAttribute("width"));
+  function tick() {
+    const a = window.viewer && window.viewer.animator;
+    const t = a ? Math.min(Math.max(a.time || 0, 0), duration) : 0;
+    const x = x0 + (duration > 0 ? w * t / duration : 0);
+    cursor.setAttribute("x1", x); cursor.setAttribute("x2", x);
+    window.requestAnimationFrame(tick);
+  }
+  tick();
+})(%DURATION%);
+</script>
+"""
+
+
+def add_velocity_panel(page: str, svg: str, duration: float) -> str:
+    """`page` with `svg` (a velocity plot with a `#planner-cursor` line) under the player.
+
+    The cursor follows the animation time, which meshcat's scrub bar shows in seconds.
+    """
+    if "</body>" not in page:
+        raise PlannerError("the meshcat page has an unexpected layout (no </body>)")
+    panel = _VELOCITY_PANEL.replace("%SVG%", svg).replace("%DURATION%", json.dumps(float(duration)))
+    head, tail = page.rsplit("</body>", 1)
+    return head + panel + "</body>" + tail
+
+
 def write_page(path: str | os.PathLike, page: str) -> None:
     """Write `page` to `path`, creating its folders."""
     path = os.fspath(path)
@@ -165,6 +199,7 @@ def escape_html(s: str) -> str:
 __all__ = [
     "GROUPS",
     "ROOT",
+    "add_velocity_panel",
     "embed_html",
     "escape_html",
     "inject_page_script",

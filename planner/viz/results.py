@@ -9,12 +9,14 @@ from __future__ import annotations
 import json
 import os
 from collections.abc import Mapping
+from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
 
 from planner.errors import InvalidValue, ResultFileError
 from planner.model.robot import Robot
+from planner.trajectory.trajectory import Trajectory
 
 
 def load_result_file(path: str | os.PathLike) -> dict[str, Any]:
@@ -130,7 +132,94 @@ def sample_path(robot: Robot, path: np.ndarray, count: int) -> np.ndarray:
     return robot.wrap(path[i] + np.clip(frac, 0.0, 1.0)[:, None] * seg[i])
 
 
+@dataclass(frozen=True)
+class TimedSamples:
+    """A trajectory as samples: times (K,) [s], positions and velocities (K, dof)."""
+
+    joint_names: tuple[str, ...]
+    time: np.ndarray
+    positions: np.ndarray
+    velocities: np.ndarray
+    max_velocity: np.ndarray | None = None  # (dof,) the limits, when the trajectory names them
+
+    @property
+    def duration(self) -> float:
+        """[s] of the last sample."""
+        return float(self.time[-1])
+
+    def positions_at(self, t: np.ndarray) -> np.ndarray:
+        """Positions (len(t), dof) at times `t`, linear between samples."""
+        t = np.clip(np.asarray(t, dtype=float), 0.0, self.duration)
+        return np.column_stack(
+            [np.interp(t, self.time, self.positions[:, j]) for j in range(self.positions.shape[1])]
+        )
+
+    def in_order(self, robot: Robot) -> TimedSamples:
+        """The same samples with columns in the robot's joint order."""
+        names = list(self.joint_names)
+        if names == robot.joint_names:
+            return self
+        cols = (
+            [names.index(n) for n in robot.joint_names]
+            if set(robot.joint_names) <= set(names)
+            else None
+        )
+        if cols is None:
+            raise InvalidValue(
+                "result trajectory", f"names joints {names}, not {robot.joint_names}"
+            )
+        mv = None if self.max_velocity is None else self.max_velocity[cols]
+        return TimedSamples(
+            tuple(robot.joint_names),
+            self.time,
+            self.positions[:, cols],
+            self.velocities[:, cols],
+            mv,
+        )
+
+
+def timed_samples(result: Any, *, dt: float = 0.01) -> TimedSamples | None:
+    """The trajectory of a result as samples, or None if it has none.
+
+    Reads a `Trajectory` (sampled every `dt` [s]), an object with a `trajectory` attribute
+    (`TimedPlanResult`), or a mapping with a `trajectory` key (`planner plan --json`).
+    """
+    traj = result.get("trajectory") if isinstance(result, Mapping) else result
+    if not isinstance(traj, Trajectory | Mapping):
+        traj = getattr(traj, "trajectory", None)
+    if isinstance(traj, Trajectory):
+        s = traj.sample(traj.times(dt))
+        return TimedSamples(
+            traj.joint_names, s.time, s.positions, s.velocities, traj.limits.velocity.copy()
+        )
+    if not isinstance(traj, Mapping):
+        return None
+    try:
+        points = traj["points"]
+        t = np.array([p["time_from_start"] for p in points], dtype=float)
+        q = np.array([p["positions"] for p in points], dtype=float)
+        v = np.array([p["velocities"] for p in points], dtype=float)
+        names = tuple(str(n) for n in traj["joint_names"])
+        limits = traj.get("limits") or {}
+        mv = np.array(limits["max_velocity"], dtype=float) if "max_velocity" in limits else None
+    except (KeyError, TypeError, ValueError):
+        raise InvalidValue(
+            "result trajectory",
+            "expected joint_names and points with time_from_start, positions and velocities",
+        ) from None
+    if (
+        len(t) == 0
+        or q.shape != v.shape
+        or q.shape != (len(t), len(names))
+        or np.any(np.diff(t) < 0)
+    ):
+        raise InvalidValue("result trajectory", f"malformed points (positions {q.shape})")
+    return TimedSamples(names, t, q, v, mv)
+
+
 __all__ = [
+    "TimedSamples",
+    "timed_samples",
     "load_result_file",
     "path_from_result",
     "path_length",

@@ -101,8 +101,9 @@ class MeshcatServer:
             except queue.Empty:
                 line = ""
             if not line:
+                tail = self._log_tail()  # before close(), which closes the log
                 self.close()
-                raise PlannerError(f"the meshcat server did not start: {self._log_tail()}")
+                raise PlannerError(f"the meshcat server did not start: {tail}")
             key, _, value = line.partition("=")
             info[key] = value
         return info

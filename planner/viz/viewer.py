@@ -32,6 +32,7 @@ from planner.io.scene import SceneSpec
 from planner.kinematics.kinematics import Kinematics
 from planner.model.robot import Robot
 from planner.planning.problem import Problem
+from planner.trajectory.trajectory import Trajectory
 from planner.viz._meshcat import Animation
 from planner.viz.markers import (
     ConstraintMarker,
@@ -45,17 +46,21 @@ from planner.viz.markers import (
     trace_points,
 )
 from planner.viz.meshes import geometry_object, obstacle_corners, obstacle_object
-from planner.viz.page import ROOT, embed_html, static_page, write_page
+from planner.viz.page import ROOT, add_velocity_panel, embed_html, static_page, write_page
+from planner.viz.plots import velocity_svg
 from planner.viz.results import (
+    TimedSamples,
     path_from_result,
     path_length,
     result_goal_configurations,
     sample_path,
+    timed_samples,
 )
 from planner.viz.server import DEFAULT_HOST, MeshcatServer, is_loopback
 from planner.world import World
 
 FPS = 30  # animation key frames per second
+TRAJECTORY_FPS = 100  # key frames per second of a timed trajectory (its time, to 10 ms)
 
 START_RGBA = (0.2, 0.8, 0.3, 0.25)
 GOAL_RGBA = (1.0, 0.55, 0.1, 0.25)
@@ -124,7 +129,9 @@ class Viewer:
         self.name = ""
         self.path: np.ndarray | None = None  # (N, dof) the path being played
         self.duration = 0.0  # [s] of the animation (0: no animation)
-        self.frames = np.zeros((0, 0))  # (n, dof) key-frame configurations, 1/FPS s apart
+        self.frames = np.zeros((0, 0))  # (n, dof) key-frame configurations, 1/fps s apart
+        self.fps = FPS  # key frames per second of the animation
+        self.trajectory: TimedSamples | None = None  # played in real time when given
         self.camera = np.array([2.0, -1.5, 1.5])  # [m] world position of the camera
         self.target = np.zeros(3)  # [m] world point the camera looks at
 
@@ -151,15 +158,20 @@ class Viewer:
         camera: Sequence[float] | None = None,
         target: Sequence[float] | None = None,
         name: str = "",
+        trajectory: TimedSamples | None = None,
     ) -> None:
         """Draw everything, replacing what was drawn before; see `show` for the arguments.
 
         `goal_configurations` adds (label, q) ghosts to the goal's own (`show` passes the
-        result's, see `result_goal_configurations`).
+        result's, see `result_goal_configurations`). A `trajectory` is played in real time
+        (its own duration; `duration` is then ignored) and traced along its samples.
         """
         if ghosts not in ("collision", "visual"):
             raise InvalidValue("ghosts", f"expected 'collision' or 'visual', got {ghosts!r}")
+        if trajectory is not None and path is None:
+            path = trajectory.positions[[0, -1]]
         self._clear(robot, path, name)
+        self.trajectory = None if trajectory is None else trajectory.in_order(robot)
         markers = goal_markers(goal)
         if self.path is not None:
             start = self.path[0] if start is None else start
@@ -260,7 +272,8 @@ class Viewer:
     def _draw_trace(self, robot: Robot, tip_frame: str) -> np.ndarray:
         """Draw the tip frame's path (about every 0.01 rad of joint motion); return it (M, 3)."""
         assert self.path is not None
-        trace = trace_points(robot, self.path, tip_frame)
+        played = self.path if self.trajectory is None else self.trajectory.positions
+        trace = trace_points(robot, played, tip_frame)
         tube = trace_object(trace)
         if tube is not None:
             self.root["trace"].set_object(tube)
@@ -271,14 +284,9 @@ class Viewer:
     ) -> None:
         """Key frames of the robot and constraint frames along the path, at constant joint speed."""
         assert self.robot is not None and self.path is not None
-        robot = self.robot
-        if duration is None:  # about 1 rad/s of joint motion
-            duration = float(np.clip(path_length(robot, self.path) / 1.0, 2.0, 20.0))
-        if not (np.isfinite(duration) and duration > 0):
-            raise InvalidValue("duration", f"must be a positive number of seconds, got {duration}")
-        qs = sample_path(robot, self.path, max(2, int(round(duration * FPS)) + 1))
+        qs, fps = self._key_frames(duration)
         kin = visual.kin
-        anim = Animation(default_framerate=FPS)
+        anim = Animation(default_framerate=fps)
         for k, q in enumerate(qs):
             with anim.at_frame(self.vis, k) as frame:
                 for name, T in zip(visual.names, visual.poses(q), strict=True):
@@ -286,8 +294,25 @@ class Viewer:
                 for name, m in frames:
                     frame[f"{ROOT}/constraints/{name}"].set_transform(kin.frame_pose(q, m.frame))
         self.vis.set_animation(anim, play=True, repetitions=1)
-        self.duration = (len(qs) - 1) / FPS
-        self.frames = qs
+        self.duration = (len(qs) - 1) / fps
+        self.frames, self.fps = qs, fps
+
+    def _key_frames(self, duration: float | None) -> tuple[np.ndarray, int]:
+        """Key-frame configurations (n, dof) and their rate.
+
+        A trajectory plays in real time; a path at constant joint speed over `duration`
+        (default about 1 rad/s).
+        """
+        assert self.robot is not None and self.path is not None
+        if self.trajectory is not None:
+            n = max(1, int(np.ceil(self.trajectory.duration * TRAJECTORY_FPS - 1e-9)))
+            t = np.minimum(np.arange(n + 1) / TRAJECTORY_FPS, self.trajectory.duration)
+            return self.trajectory.positions_at(t), TRAJECTORY_FPS
+        if duration is None:  # about 1 rad/s of joint motion
+            duration = float(np.clip(path_length(self.robot, self.path) / 1.0, 2.0, 20.0))
+        if not (np.isfinite(duration) and duration > 0):
+            raise InvalidValue("duration", f"must be a positive number of seconds, got {duration}")
+        return sample_path(self.robot, self.path, max(2, int(round(duration * FPS)) + 1)), FPS
 
     def _frame_view(
         self, points: np.ndarray, camera: Sequence[float] | None, target: Sequence[float] | None
@@ -303,7 +328,7 @@ class Viewer:
         """The robot's configuration (dof,) at animation time `t` [s], clamped to the animation."""
         if len(self.frames) == 0:
             raise InvalidValue("viewer", "has no animation")
-        return self.frames[int(np.clip(round(t * FPS), 0, len(self.frames) - 1))].copy()
+        return self.frames[int(np.clip(round(t * self.fps), 0, len(self.frames) - 1))].copy()
 
     def display(self, q: np.ndarray) -> None:
         """Place the robot at `q` (dof,); a playing animation takes over again."""
@@ -325,8 +350,15 @@ class Viewer:
     # -- output --
 
     def static_html(self) -> str:
-        """The scene as one self-contained HTML page (the viewer's JavaScript inlined)."""
-        return static_page(self.vis.static_html(), target=self.target, name=self.name)
+        """The scene as one self-contained HTML page (the viewer's JavaScript inlined).
+
+        With a trajectory, its joint velocities are plotted under the player, with a
+        cursor that follows the animation's time.
+        """
+        page = static_page(self.vis.static_html(), target=self.target, name=self.name)
+        if self.trajectory is not None:
+            page = add_velocity_panel(page, velocity_svg(self.trajectory), self.trajectory.duration)
+        return page
 
     def save_html(self, path: str | os.PathLike) -> None:
         """Write `static_html()` to `path` (creating folders)."""
@@ -400,12 +432,14 @@ def show(
         robot: the robot.
         world_or_scene: a `World`, or a `Problem` or `SceneSpec` (which also give the
             start, goal and constraints), or None for no obstacles.
-        result: a `PlanResult`, a `planner plan --json` mapping, a path (N, dof), or None;
-            goal configurations it reports are drawn as ghosts too.
+        result: a `PlanResult`, a `planner plan --json` mapping, a path (N, dof), a
+            `Trajectory`, or None; goal configurations it reports are drawn as ghosts too.
+            A result with a trajectory (`planner plan --trajectory`) plays it in real time.
         start: start configuration (dof,) (default: the problem's, else the path's first).
         goal: a goal (see `planner.viz.markers`), default the problem's, else the path's last.
         constraints: constraints to draw (default: the problem's).
-        duration: [s] playback time (default: about 1 rad/s of joint motion, 2-20 s).
+        duration: [s] playback time of a path without a trajectory (default: about
+            1 rad/s of joint motion, 2-20 s).
         tip_frame: the frame whose trace is drawn (default: the robot's tip frame).
         ghosts: geometry of the ghosts: "collision" (light) or "visual" (as the robot).
         camera: [m] world camera position (default: framing the scene).
@@ -424,7 +458,8 @@ def show(
             "machine there can watch the scene",
             stacklevel=2,
         )
-    path = path_from_result(result, robot)
+    path = None if isinstance(result, Trajectory) else path_from_result(result, robot)
+    trajectory = timed_samples(result)
     server = MeshcatServer(host, port)
     try:
         viewer = Viewer(server)
@@ -442,6 +477,7 @@ def show(
             camera=camera,
             target=target,
             name=name,
+            trajectory=trajectory,
         )
     except BaseException:
         server.close()

@@ -28,10 +28,10 @@ from planner.constraints.orientation import OrientationConstraint
 from planner.constraints.plane import PlaneConstraint
 from planner.constraints.point import PointConstraint
 from planner.constraints.regions import BoxRegion
-from planner.errors import InvalidValue, JointNotFound
+from planner.errors import InvalidValue, JointNotFound, quote
 from planner.io.moveit.messages import CONSTRAINTS_KEYS, read_primitive
 from planner.io.poses import read_ros_pose
-from planner.io.yamlio import check_keys, mapping
+from planner.io.yamlio import check_keys, mapping, name, number, sequence
 from planner.kinematics.kinematics import Kinematics
 from planner.model.robot import Robot
 from planner.world.shapes import Box, Cylinder, Sphere
@@ -51,14 +51,15 @@ _JOINT_KEYS = {"joint_name", "position", "tolerance_above", "tolerance_below", "
 _PARAMETERIZATIONS = {0: "xyz_euler", 1: "rotation_vector"}
 
 
-def _vector3(v: Any, where: str) -> np.ndarray:
+def vector3(v: Any, where: str) -> np.ndarray:
     """A `geometry_msgs/Vector3` (x/y/z mapping or list) as (3,)."""
     return read_ros_pose({"position": v if v is not None else [0, 0, 0]}, where)[:3, 3]
 
 
-def _frame_pose(robot: Robot, header: Any, where: str) -> np.ndarray:
+def fixed_frame_pose(robot: Robot, header: Any, where: str) -> np.ndarray:
     """T_world_frame of a header's frame_id; it must not move with the joints."""
-    frame = str(mapping(header or {}, f"{where}.header").get("frame_id") or "")
+    frame = mapping(header or {}, f"{where}.header").get("frame_id") or ""
+    frame = name(frame, f"{where}.header.frame_id") if frame else ""
     if frame in ("", "world", "/world", robot.model.frames[0].name):
         return np.eye(4)
     fid = robot.frame_id(frame.lstrip("/"))
@@ -73,20 +74,22 @@ def _orientation(robot: Robot, d: Any, where: str) -> Constraint:
     d = check_keys(d, _ORIENTATION_KEYS, where)
     if "link_name" not in d:
         raise InvalidValue(where, "needs link_name")
-    T = _frame_pose(robot, d.get("header"), where)
+    T = fixed_frame_pose(robot, d.get("header"), where)
     q = read_ros_pose({"orientation": d.get("orientation", [0, 0, 0, 1])}, f"{where}.orientation")
-    tol = np.array([float(d.get(f"absolute_{a}_axis_tolerance", 0.0)) for a in "xyz"])
+    tol = np.array(
+        [number(d.get(f"absolute_{a}_axis_tolerance", 0.0), f"{where} tolerance") for a in "xyz"]
+    )
     if np.any(tol < 0) or not np.all(np.isfinite(tol)):
         raise InvalidValue(where, f"axis tolerances must be >= 0, got {tol.tolist()}")
     param = d.get("parameterization", 0)
-    if param not in _PARAMETERIZATIONS:
+    if isinstance(param, bool) or not isinstance(param, int) or param not in _PARAMETERIZATIONS:
         raise InvalidValue(
             f"{where}.parameterization",
-            f"expected 0 (XYZ Euler angles) or 1 (rotation vector), got {param!r}",
+            f"expected 0 (XYZ Euler angles) or 1 (rotation vector), got {quote(param)}",
         )
     return OrientationConstraint(
         robot,
-        str(d["link_name"]),
+        name(d["link_name"], f"{where}.link_name"),
         T[:3, :3] @ q[:3, :3],
         axis_tolerances=tol,
         parameterization=_PARAMETERIZATIONS[param],
@@ -98,8 +101,8 @@ def _position(robot: Robot, d: Any, where: str) -> list[Constraint]:
     d = check_keys(d, _POSITION_KEYS, where)
     if "link_name" not in d:
         raise InvalidValue(where, "needs link_name")
-    link = str(d["link_name"])
-    offset = _vector3(d.get("target_point_offset"), f"{where}.target_point_offset")
+    link = name(d["link_name"], f"{where}.link_name")
+    offset = vector3(d.get("target_point_offset"), f"{where}.target_point_offset")
     rw = f"{where}.constraint_region"
     region = check_keys(
         d.get("constraint_region") or {},
@@ -108,16 +111,17 @@ def _position(robot: Robot, d: Any, where: str) -> list[Constraint]:
     )
     if region.get("meshes"):
         raise InvalidValue(rw, "mesh regions are not supported; use a box, sphere or cylinder")
-    prims, poses = region.get("primitives") or [], region.get("primitive_poses") or []
+    prims = sequence(region.get("primitives"), f"{rw}.primitives")
+    poses = sequence(region.get("primitive_poses"), f"{rw}.primitive_poses")
     if len(prims) != 1 or len(poses) != 1:
         raise InvalidValue(
             rw, f"needs exactly one primitive and its pose, got {len(prims)} and {len(poses)}"
         )
     shape = read_primitive(prims[0], f"{rw}.primitives[0]")
-    T = _frame_pose(robot, d.get("header"), where) @ read_ros_pose(
+    T = fixed_frame_pose(robot, d.get("header"), where) @ read_ros_pose(
         poses[0], f"{rw}.primitive_poses[0]"
     )
-    name = f"{link} position"
+    label = f"{link} position"
     if isinstance(shape, Box):
         half = 0.5 * np.array(shape.size)
         return [
@@ -129,12 +133,12 @@ def _position(robot: Robot, d: Any, where: str) -> list[Constraint]:
                 lower=-half,
                 upper=half,
                 R_world_region=T[:3, :3],
-                name=name,
+                name=label,
             )
         ]
     if isinstance(shape, Sphere):
         return [
-            PointConstraint(robot, link, T[:3, 3], offset=offset, radius=shape.radius, name=name)
+            PointConstraint(robot, link, T[:3, 3], offset=offset, radius=shape.radius, name=label)
         ]
     if isinstance(shape, Cylinder):  # axis along the primitive's z
         axis, h = T[:3, 2], shape.length
@@ -146,7 +150,7 @@ def _position(robot: Robot, d: Any, where: str) -> list[Constraint]:
                 axis,
                 offset=offset,
                 radius=shape.radius,
-                name=f"{name} (radius)",
+                name=f"{label} (radius)",
             ),
             PlaneConstraint(
                 robot,
@@ -155,20 +159,24 @@ def _position(robot: Robot, d: Any, where: str) -> list[Constraint]:
                 axis,
                 offset=offset,
                 bounds=(-h / 2, h / 2),
-                name=f"{name} (height)",
+                name=f"{label} (height)",
             ),
         ]
-    raise InvalidValue(rw, f"unsupported primitive {shape!r} (box, sphere or cylinder)")
+    raise InvalidValue(rw, f"unsupported primitive {quote(shape)} (box, sphere or cylinder)")
 
 
 def _joint(robot: Robot, d: Any, where: str) -> Constraint:
     d = check_keys(d, _JOINT_KEYS, where)
-    name = str(d.get("joint_name", ""))
-    if name not in robot.joint_names:
-        raise JointNotFound(name, robot.joint_names)
-    i = robot.joint_names.index(name)
-    pos = float(d.get("position", 0.0))
-    lo, hi = pos - float(d.get("tolerance_below", 0.0)), pos + float(d.get("tolerance_above", 0.0))
+    joint = name(d.get("joint_name", ""), f"{where}.joint_name")
+    if joint not in robot.joint_names:
+        raise JointNotFound(joint, robot.joint_names)
+    i = robot.joint_names.index(joint)
+    pos = number(d.get("position", 0.0), f"{where}.position")
+    below = number(d.get("tolerance_below", 0.0), f"{where}.tolerance_below")
+    above = number(d.get("tolerance_above", 0.0), f"{where}.tolerance_above")
+    if below < 0 or above < 0:
+        raise InvalidValue(where, f"tolerances must be >= 0, got {below!r} and {above!r}")
+    lo, hi = pos - below, pos + above
     row = np.zeros((1, robot.dof))
     row[0, i] = 1.0
     return FunctionConstraint(
@@ -177,7 +185,7 @@ def _joint(robot: Robot, d: Any, where: str) -> Constraint:
         lambda q: row,
         1,
         region=BoxRegion([lo], [hi]),
-        name=f"joint {name}",
+        name=f"joint {joint}",
     )
 
 
@@ -190,10 +198,10 @@ def constraints_from_moveit(robot: Robot, path_constraints: Mapping[str, Any]) -
             f"{where}.visibility_constraints", "visibility constraints are not supported"
         )
     out: list[Constraint] = []
-    for i, oc in enumerate(d.get("orientation_constraints") or []):
+    for i, oc in enumerate(sequence(d.get("orientation_constraints"), where)):
         out.append(_orientation(robot, oc, f"{where}.orientation_constraints[{i}]"))
-    for i, pc in enumerate(d.get("position_constraints") or []):
+    for i, pc in enumerate(sequence(d.get("position_constraints"), where)):
         out += _position(robot, pc, f"{where}.position_constraints[{i}]")
-    for i, jc in enumerate(d.get("joint_constraints") or []):
+    for i, jc in enumerate(sequence(d.get("joint_constraints"), where)):
         out.append(_joint(robot, jc, f"{where}.joint_constraints[{i}]"))
     return out

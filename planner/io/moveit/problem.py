@@ -1,20 +1,36 @@
-"""A planning problem from MoveIt messages: start state, joint or pose goal, path constraints."""
+"""A planning problem from MoveIt messages, and the planner settings a request asks for.
+
+The problem: robot, start state, joint or pose goal, path constraints. What a
+`MotionPlanRequest` says beyond the problem is honoured where this library can:
+`allowed_planning_time` is the time limit, `planner_id` picks a planner it knows
+(`RRTConnectkConfigDefault` or MotionBenchMaker's `BKPIECEGood` name the planner they
+are configured from: RRTConnect, BKPIECE1). Fields it cannot honour
+(`num_planning_attempts` above 1, velocity and acceleration scaling when no trajectory
+is made, trajectory constraints) are named in one warning.
+"""
 
 from __future__ import annotations
 
-from collections.abc import Mapping
+import os
+from collections.abc import Mapping, Sequence
 from typing import Any
 
 import numpy as np
 
-from planner.errors import InvalidValue
-from planner.io.moveit.constraints import constraints_from_moveit
-from planner.io.moveit.messages import MoveItRequest, MoveItScene
+from planner.errors import GroupNotFound, InvalidValue, SceneFileError, warn
+from planner.io.moveit.constraints import constraints_from_moveit, fixed_frame_pose, vector3
+from planner.io.moveit.messages import MoveItRequest, MoveItScene, read_primitive
 from planner.io.poses import read_ros_pose
+from planner.io.yamlio import mapping, name, number, sequence
 from planner.model.robot import Robot
-from planner.model.spatial import pose_from_xyz_quat
+from planner.model.urdf import read_urdf
 from planner.planning.goals import GoalSet, PoseGoal, TaskGoal
+from planner.planning.planners import PLANNERS
 from planner.planning.problem import JointGoal, Problem
+from planner.planning.settings import MotionCheckSettings, PlanSettings
+from planner.world.shapes import Box, Sphere
+
+_MOVABLE = ("revolute", "continuous", "prismatic")
 
 
 def locked_from_request(request: MoveItRequest) -> dict[str, float]:
@@ -69,63 +85,168 @@ def pose_goal_from_moveit(robot: Robot, pose_goals: list[dict[str, Any]]) -> Tas
     extent (sphere radius, or half the box's smallest side); the orientation tolerance is
     the largest absolute axis tolerance.
     """
-    alts: list[PoseGoal] = []
-    for i, c in enumerate(pose_goals):
-        where = f"goal_constraints[{i}]"
-        pcs, ocs = c.get("position_constraints") or [], c.get("orientation_constraints") or []
-        links = {p.get("link_name") for p in pcs} | {o.get("link_name") for o in ocs}
-        if len(links) != 1 or None in links:
-            raise InvalidValue(
-                where, f"position/orientation constraints must name one link, got {links}"
-            )
-        frame = str(links.pop())
-        robot.frame_id(frame)
-        T = np.eye(4)
-        ptol, otol = np.inf, np.inf
-        if pcs:
-            pc = pcs[0]
-            region = pc.get("constraint_region") or {}
-            prims = region.get("primitives") or []
-            poses = region.get("primitive_poses") or []
-            if not prims or len(prims) != len(poses):
-                raise InvalidValue(
-                    f"{where}.position_constraints[0]", "needs one region primitive with a pose"
-                )
-            centre = read_ros_pose(poses[0], f"{where} region pose")
-            dims = prims[0].get("dimensions") or []
-            kind = {1: "box", 2: "sphere"}.get(prims[0].get("type"), prims[0].get("type"))
-            if kind == "sphere" and len(dims) == 1:
-                ptol = float(dims[0])
-            elif kind == "box" and len(dims) == 3:
-                ptol = 0.5 * float(min(dims))
-            else:
-                raise InvalidValue(
-                    f"{where} region", f"unsupported primitive {prims[0]!r} (box or sphere)"
-                )
-            offset = np.asarray(_offset(pc.get("target_point_offset")), dtype=float)
-            T[:3, 3] = centre[:3, 3]
-        if ocs:
-            oc = ocs[0]
-            q = oc.get("orientation") or [0, 0, 0, 1]
-            if isinstance(q, Mapping):
-                q = [q.get("x", 0), q.get("y", 0), q.get("z", 0), q.get("w", 1)]
-            T[:3, :3] = pose_from_xyz_quat([0, 0, 0], q)[:3, :3]
-            otol = max(float(oc.get(f"absolute_{a}_axis_tolerance", 0.01)) for a in "xyz")
-        if pcs and np.any(offset):
-            if not ocs:
-                raise InvalidValue(where, "target_point_offset needs an orientation constraint")
-            T[:3, 3] -= (
-                T[:3, :3] @ offset
-            )  # the offset point, not the frame origin, is at the centre
-        if np.isinf(ptol):
-            raise InvalidValue(where, "a pose goal needs a position constraint")
-        alts.append(PoseGoal(frame, T, ptol, otol))
+    alts = [_pose_goal(robot, c, f"goal_constraints[{i}]") for i, c in enumerate(pose_goals)]
     return alts[0] if len(alts) == 1 else GoalSet(tuple(alts))
 
 
-def _offset(v: Any) -> list[float]:
-    if v is None:
-        return [0.0, 0.0, 0.0]
-    if isinstance(v, Mapping):
-        return [float(v.get("x", 0)), float(v.get("y", 0)), float(v.get("z", 0))]
-    return [float(x) for x in v]
+def _pose_goal(robot: Robot, c: Mapping[str, Any], where: str) -> PoseGoal:
+    """One alternative of a pose goal (see `pose_goal_from_moveit`)."""
+    pcs = [
+        mapping(p, f"{where}.position_constraints[{k}]")
+        for k, p in enumerate(c["position_constraints"])
+    ]
+    ocs = [
+        mapping(o, f"{where}.orientation_constraints[{k}]")
+        for k, o in enumerate(c["orientation_constraints"])
+    ]
+    links = {name(x.get("link_name"), f"{where} link_name") for x in pcs + ocs}
+    if len(links) != 1:
+        raise InvalidValue(
+            where, f"position/orientation constraints must name one link, got {sorted(links)}"
+        )
+    frame = links.pop()
+    robot.frame_id(frame)
+    if not pcs:
+        raise InvalidValue(where, "a pose goal needs a position constraint")
+    pw = f"{where}.position_constraints[0]"
+    T = np.eye(4)
+    T[:3, 3], ptol = _goal_region(robot, pcs[0], pw)
+    offset = vector3(pcs[0].get("target_point_offset"), f"{pw}.target_point_offset")
+    otol = np.inf
+    if ocs:
+        ow = f"{where}.orientation_constraints[0]"
+        oc = ocs[0]
+        R = read_ros_pose({"orientation": oc.get("orientation", [0, 0, 0, 1])}, f"{ow}.orientation")
+        T[:3, :3] = fixed_frame_pose(robot, oc.get("header"), ow)[:3, :3] @ R[:3, :3]
+        otol = max(
+            number(oc.get(f"absolute_{a}_axis_tolerance", 0.01), f"{ow} tolerance") for a in "xyz"
+        )
+    if np.any(offset):
+        if not ocs:
+            raise InvalidValue(where, "target_point_offset needs an orientation constraint")
+        T[:3, 3] -= T[:3, :3] @ offset  # the offset point, not the frame origin, is at the centre
+    return PoseGoal(frame, T, ptol, otol)
+
+
+def _goal_region(robot: Robot, pc: Mapping[str, Any], where: str) -> tuple[np.ndarray, float]:
+    """(centre (3,) in the world, tolerance [m]) of a position constraint's region."""
+    rw = f"{where}.constraint_region"
+    region = mapping(pc.get("constraint_region") or {}, rw)
+    prims = sequence(region.get("primitives"), f"{rw}.primitives")
+    poses = sequence(region.get("primitive_poses"), f"{rw}.primitive_poses")
+    if not prims or len(prims) != len(poses):
+        raise InvalidValue(where, "needs one region primitive with a pose")
+    shape = read_primitive(prims[0], f"{rw}.primitives[0]")
+    T = fixed_frame_pose(robot, pc.get("header"), where) @ read_ros_pose(
+        poses[0], f"{rw}.primitive_poses[0]"
+    )
+    if isinstance(shape, Sphere):
+        return T[:3, 3], shape.radius
+    if isinstance(shape, Box):
+        return T[:3, 3], 0.5 * min(shape.size)
+    raise InvalidValue(rw, f"unsupported primitive {type(shape).__name__} (box or sphere)")
+
+
+def robot_for_request(
+    request: MoveItRequest,
+    urdf: str,
+    srdf: str | None = None,
+    *,
+    group: str | None = None,
+    package_dirs: Sequence[str] = (),
+) -> Robot:
+    """The robot for a request: its group (or `group`), joints outside it locked at the start.
+
+    A group comes from an SRDF: without one, or with a file that defines no group (a URDF
+    given as the SRDF), the error says so instead of listing no groups.
+    """
+    group = group or request.group
+    if group is not None and srdf is None:
+        raise InvalidValue(
+            "planning group", f"'{group}' needs an SRDF (groups come from one): give --srdf"
+        )
+    info = read_urdf(urdf, list(package_dirs))
+    movable = {n for n, j in info.joints.items() if j.type in _MOVABLE}
+    locked = {n: v for n, v in locked_from_request(request).items() if n in movable}
+    try:
+        return Robot(urdf, srdf, group=group, locked=locked, package_dirs=package_dirs)
+    except GroupNotFound as e:
+        if e.known or srdf is None:
+            raise
+        raise SceneFileError(
+            os.fspath(srdf),
+            f"defines no planning group (is it an SRDF?); group '{group}' was asked for",
+        ) from None
+
+
+def planner_from_id(planner_id: str) -> str | None:
+    """The planner a MoveIt `planner_id` names, or None if it names none this library has.
+
+    Accepts a planner's name (`RRTConnect`), MoveIt's forms (`geometric::RRTConnect`,
+    `panda_arm[RRTConnectkConfigDefault]`), and configuration names that start with a
+    planner's name (`BKPIECEGood`: BKPIECE1); a name that is not exact gives a warning.
+    """
+    text = planner_id.strip()
+    if "[" in text and text.endswith("]"):
+        text = text[text.index("[") + 1 : -1]
+    text = text.removeprefix("geometric::")
+    if text in PLANNERS:
+        return text
+    best: tuple[str, str] | None = None  # (planner, the prefix it matched)
+    for known in PLANNERS:
+        for base in (known, known.removesuffix("1")):
+            if not text.startswith(base):
+                continue
+            rest = text[len(base) :]
+            if rest[:1].islower() and not rest.startswith("kConfig"):
+                continue  # RRTsharp is not RRT
+            if best is None or len(base) > len(best[1]):
+                best = (known, base)
+    if best is None:
+        return None
+    warn(f"planner_id '{planner_id}': planning with {best[0]}, the planner it is configured from")
+    return best[0]
+
+
+def request_settings(
+    request: MoveItRequest,
+    *,
+    planner: str | None = None,
+    time_limit: float | None = None,
+    seed: int | None = None,
+    simplify: bool = True,
+    backend: str | None = None,
+    timed: bool = False,
+) -> PlanSettings:
+    """`PlanSettings` for a request; arguments that are not None win over the request.
+
+    The time limit is `allowed_planning_time` when `time_limit` is None (PlanSettings'
+    default when the request gives none); the planner is the one `planner_id` names
+    (see `planner_from_id`), else RRTConnect. `timed`: a trajectory will be made, so the
+    velocity and acceleration scaling factors are used.
+    """
+    if planner is None and request.planner_id:
+        planner = planner_from_id(request.planner_id)
+        if planner is None:
+            warn(f"planner_id '{request.planner_id}' is not a planner here: using RRTConnect")
+    if time_limit is None:
+        time_limit = request.allowed_planning_time
+    ignored = [f for f in request.unsupported]
+    if request.num_planning_attempts > 1:
+        ignored.append(
+            f"num_planning_attempts {request.num_planning_attempts} (one attempt is made)"
+        )
+    for field in ("max_velocity_scaling_factor", "max_acceleration_scaling_factor"):
+        value = getattr(request, field)
+        if not timed and value not in (None, 0, 1):
+            ignored.append(f"{field} {value:g} (no trajectory is made)")
+    if ignored:
+        warn(f"motion plan request: ignoring {'; '.join(ignored)}")
+    kwargs: dict[str, Any] = {
+        "simplify": simplify,
+        "motion": MotionCheckSettings(backend=backend or "coal"),
+    }
+    for key, value in (("planner", planner), ("time_limit", time_limit), ("seed", seed)):
+        if value is not None:
+            kwargs[key] = value
+    return PlanSettings(**kwargs)

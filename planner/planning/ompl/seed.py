@@ -8,6 +8,7 @@ from contextlib import contextmanager
 import ompl.util as ou
 
 _BASE_SEED = 20261212
+OMPL_SEED_STREAMS = 2**16  # OMPL's stream of seed s is stream s % OMPL_SEED_STREAMS
 
 
 @contextmanager
@@ -30,14 +31,16 @@ def seed_ompl(seed: int) -> None:
 
     OMPL seeds each RNG it creates from one generator that can be seeded only before
     its first use; re-seeding later resets it to that first seed. So: reset to a fixed
-    base, then advance by `seed` draws. Costs about 4 us per unit of seed.
+    base, then advance by `seed % OMPL_SEED_STREAMS` draws (about 2 us each, so at most
+    about 0.15 s). Seeds that differ by a multiple of `OMPL_SEED_STREAMS` share OMPL's
+    stream; numpy generators (IK, goal sampling, shortcuts) take the full seed.
     """
     if seed < 0:
         raise ValueError(f"seed must be >= 0, got {seed}")
     with ompl_log_level(ou.LOG_NONE):  # the reset logs a (harmless) error message
         ou.RNG.setSeed(_BASE_SEED)
-        for _ in range(int(seed)):
+        for _ in range(int(seed) % OMPL_SEED_STREAMS):
             ou.RNG()
 
 
-__all__ = ["ompl_log_level", "seed_ompl"]
+__all__ = ["OMPL_SEED_STREAMS", "ompl_log_level", "seed_ompl"]

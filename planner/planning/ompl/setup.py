@@ -92,8 +92,13 @@ class OmplSetup:
         self.callbacks.raise_pending()
 
     def graph_size(self) -> GraphSize:
-        """States and motions of the planner's graph."""
-        if self.planner is None:
+        """States and motions of the planner's graph (empty for BIT*).
+
+        BIT*'s `getPlannerData` keeps a reference inside OMPL that nothing releases (a
+        leak nanobind reports at exit; reproduced with BIT* alone on a 2-D space), so its
+        graph is not read.
+        """
+        if self.planner is None or self.planner_name == "BITstar":
             return GraphSize()
         graph = ob.PlannerData(self.si)
         self.planner.getPlannerData(graph)

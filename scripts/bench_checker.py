@@ -1,0 +1,201 @@
+"""Collision checking cost: the exact coal check against the sphere hierarchy in front of it.
+
+Per robot (MBM Panda, MBM Fetch, the 14-joint Baxter of `scenes/baxter_shelf.yaml`) and
+scene, the states and motions come from a real planning run (RRT-Connect, recorded as
+the planner asks for them), so they have the distribution planning sees. For each:
+
+- microseconds per state check: the exact check (`CoalChecker.is_valid`: hulls, then
+  meshes) and the hierarchy (`HierarchicalChecker`, one call per state), and the share of
+  states each level decides (outer spheres: free; inner spheres: colliding; the rest go
+  to the exact check);
+- microseconds per motion check at the planning step: discrete checks in bisection order
+  with the exact check, against the hierarchy's certified kernel (sphere distance
+  bounds certify clear stretches; undecided states go to the exact check).
+
+Every verdict of the hierarchy is compared with the exact check's (a mismatch is an
+error). Prints a table; `--json OUT` writes it.
+
+    python scripts/bench_checker.py --json checker.json
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import time
+import warnings
+from dataclasses import asdict, dataclass
+
+import numpy as np
+
+from planner.collision import CoalChecker, HierarchicalChecker, kernels
+from planner.io.mbm import MbmSuite
+from planner.io.scene import load_scene
+from planner.planning import MotionCheckSettings, PlanSettings, Problem, plan
+from planner.planning.motion import (
+    CertifiedSegmentValidator,
+    SegmentValidator,
+    pair_motion_weights,
+    point_speed_bounds,
+)
+
+HERE = os.path.dirname(os.path.abspath(__file__))
+ROOT = os.path.dirname(HERE)
+
+
+@dataclass
+class Row:
+    robot: str
+    scene: str
+    dof: int
+    pairs: int
+    states: int
+    exact_us_per_state: float
+    hierarchy_us_per_state: float
+    free_by_spheres: float  # share of states
+    colliding_by_spheres: float
+    to_exact: float
+    motions: int
+    exact_us_per_motion: float
+    hierarchy_us_per_motion: float
+    mismatches: int
+
+
+class _Recorder(HierarchicalChecker):
+    """Records the states and motions the planner asks about."""
+
+    def __init__(self, *args, **kwargs):
+        super().__init__(*args, **kwargs)
+        self.states: list[np.ndarray] = []
+        self.motions: list[tuple[np.ndarray, np.ndarray]] = []
+
+    def all_valid(self, Q):
+        self.states.extend(np.array(Q))
+        return super().all_valid(Q)
+
+    def certify_motion(self, qa, d, W, tol, handoff, cap):
+        if tol > 1e-3:  # the planning step: OMPL's motions
+            self.motions.append((np.array(qa), np.array(qa) + np.array(d)))
+        return super().certify_motion(qa, d, W, tol, handoff, cap)
+
+
+def _time(fn, items, reps: int = 3) -> float:
+    """Best-of-reps mean time per item [us]."""
+    best = np.inf
+    for _ in range(reps):
+        t0 = time.perf_counter()
+        for it in items:
+            fn(it)
+        best = min(best, (time.perf_counter() - t0) / max(len(items), 1))
+    return best * 1e6
+
+
+def measure(robot_name: str, scene: str, problem: Problem, limit: int) -> Row:
+    rec = _Recorder(problem.robot, problem.world)
+    plan(problem, PlanSettings(seed=0, simplify=False, time_limit=10), checker=rec)
+    rng = np.random.default_rng(0)
+    states = [rec.states[i] for i in rng.permutation(len(rec.states))[:limit]]
+    motions = [rec.motions[i] for i in rng.permutation(len(rec.motions))[:limit]]
+    exact = CoalChecker(problem.robot, problem.world)
+    hier = HierarchicalChecker(problem.robot, problem.world)
+    verdicts = np.array([hier.decide_states(q[None])[0] for q in states])
+    truth = np.array([exact.is_valid(q) for q in states])
+    mismatches = int(((verdicts == kernels.FREE) & ~truth).sum())
+    mismatches += int(((verdicts == kernels.COLLIDES) & truth).sum())
+    step = MotionCheckSettings().resolved_planning_step(problem)
+    discrete = SegmentValidator(
+        problem.robot, exact.is_valid, step, speed_bounds=point_speed_bounds(problem.robot)
+    )
+    W = pair_motion_weights(problem.robot, hier.pairs)
+    certified = CertifiedSegmentValidator(problem.robot, hier, W, step)
+    for qa, qb in motions[:50]:
+        if discrete.check(qa, qb) != certified.check(qa, qb):
+            mismatches += 1
+    n = max(len(states), 1)
+    return Row(
+        robot=robot_name,
+        scene=scene,
+        dof=problem.robot.dof,
+        pairs=len(hier.pairs),
+        states=len(states),
+        exact_us_per_state=_time(exact.is_valid, states),
+        hierarchy_us_per_state=_time(hier.is_valid, states),
+        free_by_spheres=float((verdicts == kernels.FREE).sum() / n),
+        colliding_by_spheres=float((verdicts == kernels.COLLIDES).sum() / n),
+        to_exact=float((verdicts == kernels.UNDECIDED).sum() / n),
+        motions=len(motions),
+        exact_us_per_motion=_time(lambda m: discrete.check(*m), motions, reps=1),
+        hierarchy_us_per_motion=_time(lambda m: certified.check(*m), motions, reps=1),
+        mismatches=mismatches,
+    )
+
+
+def main() -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--panda", default=os.path.join(ROOT, "..", "shared", "mbm", "panda"))
+    ap.add_argument("--fetch", default=os.path.join(ROOT, "..", "shared", "mbm", "fetch"))
+    ap.add_argument("--baxter", default=os.path.join(ROOT, "scenes", "baxter_shelf.yaml"))
+    ap.add_argument("--per-scene", type=int, default=1, help="MBM problems per scene family")
+    ap.add_argument("--states", type=int, default=2000, help="states and motions timed per scene")
+    ap.add_argument("--json", default=None, metavar="OUT")
+    args = ap.parse_args()
+    warnings.simplefilter("ignore")  # MBM Fetch's unknown joints and clamped limits
+    rows: list[Row] = []
+    for name, folder in (("panda", args.panda), ("fetch", args.fetch)):
+        if not os.path.isdir(folder):
+            print(f"skipping {name}: {folder} not found")
+            continue
+        suite = MbmSuite(folder)
+        for family in suite.scene_names():
+            for index in suite.indices(family)[: args.per_scene]:
+                p = suite.problem(family, index)
+                rows.append(measure(name, f"{family}/{index:04d}", p, args.states))
+                _print_row(rows[-1], header=len(rows) == 1)
+    spec = load_scene(args.baxter)
+    rows.append(measure("baxter (14 dof)", spec.name, spec.problem, args.states))
+    _print_row(rows[-1], header=len(rows) == 1)
+    _print_summary(rows)
+    if args.json:
+        with open(args.json, "w", encoding="utf-8") as f:
+            json.dump([asdict(r) for r in rows], f, indent=1)
+            f.write("\n")
+    return 1 if any(r.mismatches for r in rows) else 0
+
+
+def _print_row(r: Row, *, header: bool) -> None:
+    if header:
+        print(
+            f"{'robot':16s}{'scene':32s}{'pairs':>6s}{'exact us':>10s}{'hier us':>9s}"
+            f"{'free%':>7s}{'coll%':>7s}{'exact%':>7s}{'exact us/mot':>13s}{'hier us/mot':>12s}"
+            f"{'bad':>5s}"
+        )
+    print(
+        f"{r.robot:16s}{r.scene:32s}{r.pairs:>6d}{r.exact_us_per_state:>10.1f}"
+        f"{r.hierarchy_us_per_state:>9.1f}{100 * r.free_by_spheres:>7.0f}"
+        f"{100 * r.colliding_by_spheres:>7.0f}{100 * r.to_exact:>7.0f}"
+        f"{r.exact_us_per_motion:>13.0f}{r.hierarchy_us_per_motion:>12.0f}{r.mismatches:>5d}",
+        flush=True,
+    )
+
+
+def _print_summary(rows: list[Row]) -> None:
+    print()
+    print(
+        f"{'robot':16s}{'exact us/state':>15s}{'hier us/state':>14s}"
+        f"{'exact us/motion':>16s}{'hier us/motion':>15s}"
+    )
+    for robot in dict.fromkeys(r.robot for r in rows):
+        rs = [r for r in rows if r.robot == robot]
+
+        def med(k: str, rs: list[Row] = rs) -> float:
+            return float(np.median([getattr(r, k) for r in rs]))
+
+        print(
+            f"{robot:16s}{med('exact_us_per_state'):>15.1f}{med('hierarchy_us_per_state'):>14.1f}"
+            f"{med('exact_us_per_motion'):>16.0f}{med('hierarchy_us_per_motion'):>15.0f}"
+        )
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

@@ -1,0 +1,215 @@
+"""The sphere hierarchy proves only true answers: covers contain, inner spheres lie inside.
+
+Independent truth: sampled points of every triangle (not only vertices), trimesh's signed
+distance, Pinocchio's forward kinematics, coal's exact verdicts and pair distances, and
+python-fcl's re-check of paths.
+"""
+
+from __future__ import annotations
+
+import os
+
+import coal
+import numpy as np
+import pinocchio as pin
+import pytest
+import trimesh
+
+from planner.collision import CoalChecker, HierarchicalChecker, kernels, make_checker
+from planner.collision.hierarchy import RobotSpheres, obstacle_table, world_sphere_centres
+from planner.collision.sphere_cover import split_triangles
+from planner.collision.spheres import SphereSettings, cached_spheres, geometry_key, mesh_triangles
+from planner.io.scene import load_scene
+from planner.model.robot import Robot
+from planner.model.spatial import pose_from_xyz_rpy
+from planner.planning import PlanSettings, plan, recheck_path
+from planner.planning.motion import CertifiedSegmentValidator, pair_motion_weights
+from planner.world import Box, Cylinder, Obstacle, Sphere, World
+from tests.conftest import SCENES
+
+
+@pytest.fixture(scope="module")
+def shelf():
+    return load_scene(os.path.join(SCENES, "panda_shelf.yaml"))
+
+
+@pytest.fixture(scope="module")
+def baxter():
+    return load_scene(os.path.join(SCENES, "baxter_shelf.yaml"))
+
+
+def _points_on(triangles: np.ndarray, per: int, rng) -> np.ndarray:
+    """`per` random points on each triangle (T, 3, 3), corners and edge midpoints included."""
+    w = rng.dirichlet([1.0, 1.0, 1.0], size=(len(triangles), per))
+    fixed = np.array([[1, 0, 0], [0, 1, 0], [0, 0, 1], [0.5, 0.5, 0], [0, 0.5, 0.5], [0.5, 0, 0.5]])
+    w = np.concatenate([w, np.broadcast_to(fixed, (len(triangles), 6, 3))], axis=1)
+    return np.einsum("tkv,tvc->tkc", w, triangles).reshape(-1, 3)
+
+
+def _inside_any(points: np.ndarray, centres: np.ndarray, radii: np.ndarray) -> np.ndarray:
+    d = np.linalg.norm(points[:, None, :] - centres[None], axis=2) - radii[None]
+    return (d <= 1e-9).any(axis=1)
+
+
+@pytest.mark.parametrize("name", ["panda", "baxter"])
+def test_outer_spheres_contain_every_point_of_every_triangle(name, rng):
+    robot = Robot.from_name(name)
+    for g in robot.collision_model.geometryObjects:
+        s = cached_spheres(g.geometry)
+        geom = g.geometry
+        if isinstance(geom, coal.BVHModelBase):
+            V, F = mesh_triangles(geom)
+            tris = V[F]
+        elif isinstance(geom, coal.Box):
+            m = trimesh.creation.box(extents=2 * np.asarray(geom.halfSide))
+            # a solid: points inside it too, not only on its faces
+            inner = rng.uniform(-1, 1, (400, 3)) * np.asarray(geom.halfSide)
+            assert _inside_any(inner, s.outer_centres, s.outer_radii).all(), g.name
+            tris = m.vertices[m.faces]
+        elif isinstance(geom, coal.Cylinder):
+            r, h = float(geom.radius), float(geom.halfLength)
+            u = rng.uniform(0, 1, 2000)
+            a = rng.uniform(0, 2 * np.pi, 2000)
+            pts = np.column_stack(
+                [r * np.sqrt(u) * np.cos(a), r * np.sqrt(u) * np.sin(a), rng.uniform(-h, h, 2000)]
+            )
+            rim = np.column_stack([r * np.cos(a), r * np.sin(a), np.where(a > np.pi, h, -h)])
+            assert _inside_any(np.vstack([pts, rim]), s.outer_centres, s.outer_radii).all(), g.name
+            continue
+        elif isinstance(geom, coal.Sphere):
+            assert s.outer_radii[0] >= geom.radius
+            continue
+        else:
+            continue
+        pts = _points_on(split_triangles(tris, 0.02), 4, rng)
+        assert _inside_any(pts, s.outer_centres, s.outer_radii).all(), g.name
+
+
+def test_inner_spheres_lie_inside_the_mesh():
+    robot = Robot.from_name("panda")
+    checked = 0
+    for g in robot.collision_model.geometryObjects:
+        s = cached_spheres(g.geometry)
+        if not len(s.inner_radii) or not isinstance(g.geometry, coal.BVHModelBase):
+            continue
+        V, F = mesh_triangles(g.geometry)
+        mesh = trimesh.Trimesh(V, F, process=True)
+        assert mesh.is_watertight, g.name  # inner spheres are only made for closed meshes
+        depth = trimesh.proximity.signed_distance(mesh, s.inner_centres)  # > 0 inside
+        assert np.all(depth > s.inner_radii), g.name
+        checked += 1
+    assert checked >= 5
+
+
+def test_covers_are_cached_by_content_and_read_back_equal(tmp_path, monkeypatch):
+    monkeypatch.setenv("PLANNER_CACHE", str(tmp_path))
+    robot = Robot.from_name("panda")
+    geom = robot.collision_model.geometryObjects[8].geometry  # the hand
+    settings = SphereSettings(max_spheres=16)
+    first = cached_spheres(geom, settings)
+    files = list((tmp_path / "spheres").glob("*.npz"))
+    assert len(files) == 1 and files[0].stem == geometry_key(geom, settings)
+    again = cached_spheres(geom, settings)
+    np.testing.assert_array_equal(first.outer_centres, again.outer_centres)
+    assert geometry_key(geom, settings) != geometry_key(geom, SphereSettings(max_spheres=17))
+
+
+@pytest.mark.parametrize("name", ["panda", "tiago", "pr2"])
+def test_kernel_forward_kinematics_matches_pinocchio(name, rng):
+    robot = Robot.from_name(name)  # tiago: a prismatic torso; pr2: continuous joints
+    spheres = RobotSpheres.of(robot)
+    data = robot.model.createData()
+    for _ in range(5):
+        q = robot.random_configuration(rng)
+        centres, _ = world_sphere_centres(spheres, q)
+        pin.forwardKinematics(robot.model, data, robot.q_pin(q))
+        for k in rng.choice(len(spheres.so), 20):
+            j = int(spheres.so[k, 4])
+            expected = data.oMi[j].act(spheres.so[k, :3])
+            np.testing.assert_allclose(centres[k], expected, atol=1e-12)
+
+
+def _random_world(rng) -> World:
+    obstacles = []
+    for i in range(12):
+        pose = pose_from_xyz_rpy(
+            rng.uniform([-0.2, -0.7, 0.0], [0.9, 0.7, 1.0]), rng.uniform(-3, 3, 3)
+        )
+        shape = [
+            Box(tuple(rng.uniform(0.03, 0.5, 3))),
+            Sphere(float(rng.uniform(0.02, 0.15))),
+            Cylinder(float(rng.uniform(0.02, 0.1)), float(rng.uniform(0.05, 0.6))),
+        ][i % 3]
+        obstacles.append(Obstacle(f"o{i}", shape, pose))
+    return World(tuple(obstacles))
+
+
+def test_every_sphere_verdict_agrees_with_the_exact_check(panda, rng):
+    world = _random_world(rng)
+    h = HierarchicalChecker(panda, world)
+    exact = CoalChecker(panda, world)
+    counts = {kernels.FREE: 0, kernels.COLLIDES: 0, kernels.UNDECIDED: 0}
+    for _ in range(1500):
+        q = panda.random_configuration(rng)
+        v = int(h.decide_states(q[None])[0])
+        counts[v] += 1
+        if v == kernels.FREE:
+            assert exact.is_valid(q)
+        elif v == kernels.COLLIDES:
+            assert not exact.is_valid(q)
+        assert h.is_valid(q) == exact.is_valid(q)
+    assert counts[kernels.FREE] > 100 and counts[kernels.COLLIDES] > 20  # both levels decide
+
+
+def test_bounds_are_lower_bounds_of_the_exact_pair_distances(panda, rng):
+    world = _random_world(rng)
+    h = HierarchicalChecker(panda, world)
+    gm, gd = h.exact.geometry_model, h.exact.geometry_data
+    for _ in range(60):
+        q = panda.random_configuration(rng)
+        if not h.exact.is_valid(q):
+            continue
+        bounds = h.clearance_bounds(q)
+        pin.computeDistances(panda.model, panda.model.createData(), gm, gd, panda.q_pin(q))
+        exact = np.array([r.min_distance for r in gd.distanceResults])
+        assert np.all(bounds <= exact + 1e-9)
+
+
+def test_certified_motions_pass_a_dense_recheck(shelf):
+    robot, world = shelf.robot, shelf.world
+    h = HierarchicalChecker(robot, world)
+    v = CertifiedSegmentValidator(robot, h, pair_motion_weights(robot, h.pairs), 1e-4)
+    rng = np.random.default_rng(3)
+    free = 0
+    fcl = make_checker(robot, world, "python-fcl")
+    for _ in range(40):
+        qa = shelf.problem.start + rng.normal(0, 0.3, robot.dof)
+        qb = qa + rng.normal(0, 0.4, robot.dof)
+        qa, qb = np.clip(qa, robot.lower, robot.upper), np.clip(qb, robot.lower, robot.upper)
+        if not h.is_valid(qa) or not v.check(qa, qb):
+            continue
+        free += 1
+        assert recheck_path(robot, world, np.array([qa, qb]), step=0.002, checker=fcl).valid
+    assert free >= 5
+
+
+def test_obstacle_table_boxes_contain_their_obstacles(rng):
+    world = _random_world(rng)
+    of, ot, solid, diameter = obstacle_table(world)
+    for k, o in enumerate(world.obstacles):
+        pts = rng.uniform(-1, 1, (500, 3))
+        if isinstance(o.shape, Box):
+            local = pts * 0.5 * np.asarray(o.shape.size)
+        elif isinstance(o.shape, Sphere):
+            local = pts / np.linalg.norm(pts, axis=1)[:, None] * o.shape.radius
+        else:
+            local = pts * [o.shape.radius / 2, o.shape.radius / 2, o.shape.length / 2]
+        world_pts = local @ o.pose[:3, :3].T + o.pose[:3, 3]
+        assert np.all(world_pts >= of[k, 15:18] - 1e-9) and np.all(world_pts <= of[k, 18:21] + 1e-9)
+
+
+def test_the_bundled_two_arm_scene_plans_a_verified_path(baxter):
+    r = plan(baxter.problem, PlanSettings(seed=0, check_budget=200_000))
+    assert r.solved, r.message
+    assert baxter.robot.dof == 14
+    assert recheck_path(baxter.robot, baxter.world, r.path, step=0.005).valid
