@@ -60,6 +60,9 @@ def main() -> int:
     ap.add_argument("--no-simplify", action="store_true")
     ap.add_argument("--planning-margins", action="store_true", help="margin queries while planning")
     ap.add_argument(
+        "--no-hierarchy", action="store_true", help="the exact coal check alone (no sphere level)"
+    )
+    ap.add_argument(
         "--discrete-verify", action="store_true", help="verify at --verify-step, no certificate"
     )
     ap.add_argument("--json", default=None, help="write the summary here")
@@ -73,6 +76,7 @@ def main() -> int:
         seed=args.seed,
         simplify=not args.no_simplify,
         motion=MotionCheckSettings(
+            hierarchy=not args.no_hierarchy,
             planning_step=args.planning_step,
             verify_step=args.verify_step,
             planning_margins=args.planning_margins,

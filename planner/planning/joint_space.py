@@ -23,6 +23,7 @@ from planner.planning.goal_sampling import GoalSampler, make_goal_sampler
 from planner.planning.motion import (
     CertifiedSegmentValidator,
     SegmentValidator,
+    expected_point_motion,
     pair_motion_weights,
     point_speed_bounds,
 )
@@ -34,7 +35,12 @@ from planner.planning.ompl import (
     seed_ompl,
 )
 from planner.planning.pipeline import Run, check_state, splice
-from planner.planning.planners import planner_spec
+from planner.planning.planners import (
+    POINT_MOTION_RANGE,
+    PlannerSettings,
+    RRTConnectSettings,
+    planner_spec,
+)
 from planner.planning.problem import JointGoal, Problem
 from planner.planning.result import PlanResult, PlanStatus
 from planner.planning.settings import PlanSettings
@@ -53,7 +59,7 @@ class _Checks:
         self.speed_bounds = point_speed_bounds(robot)
         margins = hasattr(checker, "is_valid_with_margins")
         W = pair_motion_weights(robot, checker.pairs) if margins else None
-        if margins and m.margins_while_planning:
+        if margins and m.planning_margins:
             self.coarse = CertifiedSegmentValidator(
                 robot, checker, W, self.planning_step, exact_margin=m.exact_margin
             )
@@ -151,7 +157,7 @@ def _solve(setup: JointSpaceSetup, run: Run, sampler: GoalSampler | None) -> np.
         )
         setup.set_goal(region)
         setup.callbacks.tick = region.tick
-    setup.set_planner(settings.planner, settings.planner_settings)
+    setup.set_planner(settings.planner, settings.planner_settings or _default_settings(run))
     setup.setup()  # before anything can fail: some planners crash if destroyed un-setup
     setup.callbacks.exhausted = run.budget_spent()
     with run.solving():
@@ -169,6 +175,13 @@ def _solve(setup: JointSpaceSetup, run: Run, sampler: GoalSampler | None) -> np.
             raw[-1] = reached.q  # bit-exact goal configuration
         run.goal = sampler.report(raw[-1])
     return raw
+
+
+def _default_settings(run: Run) -> PlannerSettings | None:
+    """RRT-Connect's range scaled to the robot's reach (`RRTConnectSettings`); else None."""
+    if run.settings.planner != "RRTConnect":
+        return None
+    return RRTConnectSettings(range=POINT_MOTION_RANGE / expected_point_motion(run.problem.robot))
 
 
 def _unsolved(run: Run, sampler: GoalSampler | None) -> PlanResult:

@@ -14,6 +14,7 @@ the sequential order that finds the first collision).
 
 from __future__ import annotations
 
+import math
 import time
 from collections.abc import Callable
 from functools import lru_cache
@@ -68,6 +69,20 @@ def point_speed_bounds(robot: Robot) -> np.ndarray:
                 best = max(best, dist + reach[k])
         r[i] = best
     return r
+
+
+def expected_point_motion(robot: Robot) -> float:
+    """Mean of `R @ |u|` over unit joint directions u [m/rad].
+
+    How far a robot point may move per radian of joint-space motion, on average over
+    directions (`point_speed_bounds` R).
+
+    `E|u_i|` is the same for every joint, `sqrt(2 / pi) / sqrt(n)` asymptotically; the
+    exact value for n joints is Gamma(n/2) / (sqrt(pi) Gamma((n+1)/2)).
+    """
+    n = robot.dof
+    e = math.exp(math.lgamma(n / 2) - math.lgamma((n + 1) / 2)) / math.sqrt(math.pi)
+    return float(point_speed_bounds(robot).sum() * e)
 
 
 def geometry_joint_radii(robot: Robot) -> np.ndarray:

@@ -50,12 +50,17 @@ class TreeSettings(PlannerSettings):
 class RRTConnectSettings(PlannerSettings):
     """RRT-Connect.
 
-    The default range, 1.5 rad, was the fastest of 1.0 / 1.5 / 2.0 / OMPL's default
-    (0.2 x the space extent, 2.7 rad for the Panda) on the MBM Panda problems
-    (`scripts/bench_mbm.py`, see docs/benchmarks.md).
+    `plan()` without planner settings scales the range to the robot: the range whose
+    expected point motion (`motion.expected_point_motion`) is `POINT_MOTION_RANGE`,
+    1.5 rad for the Panda. 1.5 rad was the fastest of 1.0 / 1.5 / 2.0 / OMPL's default
+    (0.2 x the space extent) on the MBM Panda problems; the MBM Fetch (larger reach)
+    planned about 2x faster at 1.0-1.25 rad than at 1.5 (docs/benchmarks.md).
     """
 
     range: float | None = 1.5  # longest motion added to a tree [rad]; None: OMPL's default
+
+
+POINT_MOTION_RANGE = 2.2  # [m] expected robot point motion of one RRT-Connect extension
 
 
 @dataclass(frozen=True)

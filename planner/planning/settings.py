@@ -92,8 +92,10 @@ class MotionCheckSettings:
 
     planning_step: float | None = None  # [m] during planning
     hierarchy: bool = True  # sphere covers in front of the exact check (coal backend)
-    planning_margins: bool | None = None  # certify clear stretches while planning; None: with
-    # the hierarchy (its distance bounds are nearly free), not without it
+    # certify clear stretches while planning, instead of discrete checks at the planning
+    # step: slightly slower with the hierarchy on the MBM Panda and Fetch problems (its
+    # discrete checks are batched and cheap), much slower without it
+    planning_margins: bool = False
     certify: bool = True  # certify returned paths (coal backend); else discrete at verify_step
     certify_tolerance: float = 1e-4  # [m] motion below which a certified interval stops splitting
     exact_margin: float = 0.02  # [m] largest certificate margin asked of the exact meshes (0: none)
@@ -122,18 +124,9 @@ class MotionCheckSettings:
                 " m",
                 minimum=MIN_PLANNING_STEP,
             )
-        for name in ("hierarchy", "certify", "convex_hulls"):
+        for name in ("hierarchy", "planning_margins", "certify", "convex_hulls"):
             _flag(getattr(self, name), f"motion setting '{name}'")
-        if self.planning_margins is not None:
-            _flag(self.planning_margins, "motion setting 'planning_margins'")
         object.__setattr__(self, "backend", backend(self.backend))
-
-    @property
-    def margins_while_planning(self) -> bool:
-        """Whether planning motions are certified (skipping clear stretches) or discrete."""
-        if self.planning_margins is None:
-            return self.hierarchy and self.backend is Backend.COAL
-        return self.planning_margins
 
     def resolved_planning_step(self, problem: Problem) -> float:
         """The planning step for this problem's world [m]."""
