@@ -246,7 +246,7 @@ class StateInCollision(InputError):
 
     def __init__(self, what: str, pairs: Sequence[tuple[str, str]]):
         self.what = what
-        self.pairs = list(pairs)
+        self.pairs = list(dict.fromkeys(tuple(p) for p in pairs))  # a body may have two geometries
         names = "; ".join(f"{a} <-> {b}" for a, b in self.pairs[:6])
         more = f" (+{len(self.pairs) - 6} more)" if len(self.pairs) > 6 else ""
         super().__init__(f"{what} is in collision: {names}{more}")

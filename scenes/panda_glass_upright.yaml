@@ -1,14 +1,25 @@
 # Panda carrying a glass upright: from the table, past a bottle and a jar, into a shelf compartment.
 # The tool axis (panda_hand_tcp z, the approach axis) stays within 2 degrees of straight down
-# for the whole motion: a cone constraint, so the arm may tilt anywhere inside it.
+# for the whole motion: a cone constraint, so the arm may tilt anywhere inside it. The glass
+# is attached to the hand between the fingers: it is checked against the shelf, the bottle,
+# the jar and the arm like any link.
 name: panda_glass_upright
 description: >
-  Franka Panda (example-robot-data) moving a held glass from the table into the lower
-  compartment of a shelf, past a bottle and a jar, with the tool axis kept within
-  2 degrees of vertical (see docs/constraints.md).
+  Franka Panda (example-robot-data) moving a held glass (a cylinder attached to the hand
+  between the fingers) from the table into the lower compartment of a shelf, past a
+  bottle and a jar, with the tool axis kept within 2 degrees of vertical (see
+  docs/constraints.md).
 robot:
   name: panda
   locked: {panda_finger_joint1: 0.035, panda_finger_joint2: 0.035}
+attached:
+  # 6 cm wide, 10 cm tall; from 3 cm above the fingertips to 7 cm below them (hand z points down)
+  - name: glass
+    link: panda_hand
+    cylinder: {radius: 0.03, length: 0.10}
+    pose: {xyz: [0, 0, 0.1234]}        # T_panda_hand_glass: the TCP is at z = 0.1034
+    touch_links: [panda_leftfinger, panda_rightfinger]
+    color: [0.7, 0.85, 0.95, 0.6]
 obstacles:
   - {name: table, box: [1.4, 1.4, 0.04], pose: {xyz: [0.35, 0.0, -0.021]}, color: [0.55, 0.4, 0.25, 1]}
   - {name: shelf_bottom, box: [0.36, 0.8, 0.02], pose: {xyz: [0.73, 0.15, 0.20]}, color: [0.8, 0.8, 0.75, 1]}

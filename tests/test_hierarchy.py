@@ -195,7 +195,7 @@ def test_certified_motions_pass_a_dense_recheck(shelf):
 
 def test_obstacle_table_boxes_contain_their_obstacles(rng):
     world = _random_world(rng)
-    of, ot, solid, diameter = obstacle_table(world)
+    of, ot, _, solid, diameter = obstacle_table(world)
     for k, o in enumerate(world.obstacles):
         pts = rng.uniform(-1, 1, (500, 3))
         if isinstance(o.shape, Box):
@@ -213,3 +213,28 @@ def test_the_bundled_two_arm_scene_plans_a_verified_path(baxter):
     assert r.solved, r.message
     assert baxter.robot.dof == 14
     assert recheck_path(baxter.robot, baxter.world, r.path, step=0.005).valid
+
+
+def test_distance_grid_bounds_the_distance_to_every_voxel(rng):
+    """The grid level's bound never exceeds the true distance to the nearest voxel cube."""
+    from planner.collision import kernels as K
+    from planner.world import Octree
+    from planner.world.octomap import voxel_centres
+
+    res = 0.03
+    centres = voxel_centres(rng.uniform(-0.2, 0.2, size=(60, 3)), res)
+    pose = pose_from_xyz_rpy([0.4, -0.1, 0.3], rng.uniform(-3, 3, 3))
+    world = World((Obstacle("cloud", Octree(centres, res), pose),))
+    of, ot, og, _, _ = obstacle_table(world)
+    assert ot[0] == K.GRID
+    slack = []
+    for p in rng.uniform([0.0, -0.5, -0.1], [0.8, 0.3, 0.7], size=(3000, 3)):
+        local = (p - pose[:3, 3]) @ pose[:3, :3]
+        gap = np.maximum(np.abs(local - centres) - res / 2, 0.0)
+        truth = np.linalg.norm(gap, axis=1).min()  # to the nearest voxel cube
+        bound = K.point_obstacle(p[0], p[1], p[2], of, ot, og, 0)
+        assert bound <= truth + 1e-12, (p, bound, truth)
+        slack.append(truth - bound)
+        if truth > 3 * res:  # a useful bound: the slack is at most 3 half diagonals
+            assert bound > 0.0, (p, bound, truth)
+    assert np.median(slack) < 2.5 * res

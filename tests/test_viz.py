@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import ast
 import base64
+import dataclasses
 import json
 import os
 import re
@@ -395,3 +396,29 @@ def test_view_plays_a_run_written_by_planner_bench(cli, tmp_path):
     name = robot.visual_model.geometryObjects[7].name
     last = keys(clips[f"/meshcat/planner/robot/{name}"], ".position")[-1]["value"]
     np.testing.assert_allclose(last, geometry_positions(robot, record.path[-1])[7], atol=1e-6)
+
+
+def test_attached_bodies_ride_with_the_hand_and_octrees_are_voxels(tmp_path):
+    """The carried box is drawn under robot/ and animated; a point-cloud obstacle as points."""
+    from planner.io.scene import load_scene, plan_settings
+    from planner.planning import plan
+    from planner.world import Obstacle, octree_from_points, surface_points
+
+    spec = load_scene(os.path.join(SCENES, "panda_box_carry.yaml"))
+    sensed = spec.world.obstacle("box_on_table")
+    cloud = octree_from_points(surface_points(sensed, 0.02), 0.02)
+    others = tuple(o for o in spec.world.obstacles if o is not sensed)
+    world = World((*others, Obstacle("cloud", cloud, np.eye(4))))
+    spec.problem = dataclasses.replace(spec.problem, world=world)
+    result = plan(spec.problem, plan_settings(spec))
+    assert result.solved, result.message
+    with viz.show(spec.robot, spec, result) as viewer:
+        commands = page_commands(viewer.static_html())
+    drawn = objects(commands)
+    box = drawn["/meshcat/planner/robot/carried_box"]
+    assert box["geometries"][0]["type"] == "BoxGeometry"
+    assert "/meshcat/planner/robot/carried_box" in animation_clips(commands)
+    points = drawn["/meshcat/planner/obstacles/cloud"]
+    assert points["object"]["type"] == "Points"
+    position = points["geometries"][0]["data"]["attributes"]["position"]["array"]
+    assert len(position.data) == 4 * 3 * len(cloud.centres)  # float32 x, y, z per voxel

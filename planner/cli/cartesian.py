@@ -12,6 +12,7 @@ from dataclasses import replace
 import numpy as np
 
 from planner.cli import trajectory_options
+from planner.collision.padding import geometry_report
 from planner.errors import InvalidValue, ResultFileError
 from planner.io.scene import load_scene
 from planner.model.spatial import pose_from_xyz_quat
@@ -113,6 +114,7 @@ def run(args: argparse.Namespace) -> int:
     print(summary_line(result))
     data = result.to_dict()
     data["problem"] = problem.name
+    data["collision"] = geometry_report(problem.robot)
     shown: dict = {"path": data["path"], "joint_names": data["joint_names"]}
     if trajectory_options.wanted(args) and len(result.path) > 1:
         traj = trajectory_options.parameterize(args, problem, result.path)

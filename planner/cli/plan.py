@@ -8,6 +8,7 @@ import sys
 
 from planner.cli import trajectory_options
 from planner.cli._common import check_output_file, write_json
+from planner.collision.padding import geometry_report
 from planner.errors import InvalidValue
 from planner.io.moveit import (
     problem_from_moveit,
@@ -125,6 +126,7 @@ def run(args: argparse.Namespace) -> int:
     if args.json:
         data = result.to_dict()
         data["problem"] = problem.name
+        data["collision"] = geometry_report(problem.robot)
         write_json(args.json, data)
     if args.html:
         save_html(problem, result, args.html)

@@ -37,6 +37,11 @@ def body_pairs(robot: Robot, world: World) -> list[BodyPair]:
     A robot without an SRDF also skips bodies joined by one joint (MoveIt's "Adjacent"
     pairs, which its setup assistant disables): without it, most URDFs collide with
     themselves at every configuration. Robot-obstacle pairs skip the allowed pairs.
+
+    An attached body (`robot.attached_geometry`) is checked against every robot geometry
+    but those its derived robot disables (its own link and its touch links), whatever
+    joint carries them: a grasped box can hit the wrist that holds it. Two attached
+    bodies on one rigid body are not checked against each other.
     """
     gm = robot.collision_model
     geoms = gm.geometryObjects
@@ -44,13 +49,15 @@ def body_pairs(robot: Robot, world: World) -> list[BodyPair]:
     disabled = robot.srdf.disabled_collisions
     parents = list(robot.model.parents)
     skip_adjacent = robot.srdf_path is None
+    attached = robot.attached_geometry
     pairs: list[BodyPair] = []
     for i in range(len(geoms)):
         for j in range(i + 1, len(geoms)):
             ji, jj = geoms[i].parentJoint, geoms[j].parentJoint
-            if ji == jj or links[i] == links[j]:
+            n_attached = (i in attached) + (j in attached)
+            if links[i] == links[j] or (ji == jj and n_attached != 1):
                 continue
-            if skip_adjacent and (parents[ji] == jj or parents[jj] == ji):
+            if not n_attached and skip_adjacent and (parents[ji] == jj or parents[jj] == ji):
                 continue
             key = frozenset((links[i], links[j]))
             if key in disabled or key in world.allowed:

@@ -19,7 +19,9 @@ class CoalChecker(CollisionChecker):
     """coal broad-phase collision checking (the default backend).
 
     `convex_hulls=True` replaces each link mesh by its convex hull: a superset of the
-    mesh, so a configuration it calls free is free for the mesh too.
+    mesh, so a configuration it calls free is free for the mesh too. Padding the geometry
+    does not hold (`Robot.geometry_margins`, per pair in `padding` [m]) is a security
+    margin of every query.
     """
 
     backend = "coal"
@@ -33,6 +35,18 @@ class CoalChecker(CollisionChecker):
         self.geometry_data = pin.GeometryData(gm)
         self._model = robot.model
         self._data = robot.model.createData()
+        ng = gm.ngeoms
+        ia = np.array([p.a for p in self.pairs], dtype=np.int64)
+        ib = np.array([p.b + self._n_robot if p.b_is_obstacle else p.b for p in self.pairs])
+        self._margin_flat = ia * ng + ib  # upper triangle: ia < ib for every pair
+        self._margins = np.zeros((ng, ng))
+        # padding the geometry does not hold (meshes, `Robot.geometry_margins`): a security
+        # margin on every pair of that geometry, in every query below
+        m = robot.geometry_margins
+        self.padding = np.array(
+            [m[p.a] + (0.0 if p.b_is_obstacle else m[p.b]) for p in self.pairs], dtype=float
+        )
+        self._set_padding(gm, self.geometry_data)
         # The dynamic AABB tree: its array variant and SaP miss collisions here (measured:
         # 80 % and 99.97 % agreement with the all-pairs check on 3000 random Panda states).
         self._manager = pin.BroadPhaseManager_DynamicAABBTreeCollisionManager(
@@ -48,6 +62,7 @@ class CoalChecker(CollisionChecker):
             gm if convex_hulls else geometry_model(robot, world, self.pairs, convex_hulls=True)
         )
         self._hull_data = pin.GeometryData(self._hull_model)
+        self._set_padding(self._hull_model, self._hull_data)
         self._hull_manager = pin.BroadPhaseManager_DynamicAABBTreeCollisionManager(
             self._model, self._hull_model, self._hull_data
         )
@@ -61,11 +76,12 @@ class CoalChecker(CollisionChecker):
         self._exact_margin_manager = pin.BroadPhaseManager_DynamicAABBTreeCollisionManager(
             self._model, gm, self._exact_margin_data
         )
-        ng = gm.ngeoms
-        ia = np.array([p.a for p in self.pairs], dtype=np.int64)
-        ib = np.array([p.b + self._n_robot if p.b_is_obstacle else p.b for p in self.pairs])
-        self._margin_flat = ia * ng + ib  # upper triangle: ia < ib for every pair
-        self._margins = np.zeros((ng, ng))
+
+    def _set_padding(self, model: pin.GeometryModel, data: pin.GeometryData) -> None:
+        """Security margins of the padding on `data` (nothing to do without padding)."""
+        if self.padding.any():
+            self._margins.flat[self._margin_flat] = self.padding
+            data.setSecurityMargins(model, self._margins, True, False)
 
     def is_valid(self, q: np.ndarray) -> bool:
         """True if `q` is collision-free (hulls first, the exact geometry where they touch)."""
@@ -88,7 +104,7 @@ class CoalChecker(CollisionChecker):
         (cheap, conservative), or on the exact geometry with `exact=True`.
         """
         self.checks += 1
-        self._margins.flat[self._margin_flat] = margins
+        self._margins.flat[self._margin_flat] = margins + self.padding
         if exact:
             data, model = self._exact_margin_data, self.geometry_model
             manager = self._exact_margin_manager
@@ -109,10 +125,12 @@ class CoalChecker(CollisionChecker):
         ]
 
     def clearance(self, q: np.ndarray) -> float:
-        """The smallest distance [m] over all checked pairs at `q` (< 0 when in collision)."""
+        """The smallest distance [m] over all checked pairs at `q` (< 0 when in collision).
+
+        Distances of padded geometry are to the padded geometry.
+        """
         pin.computeDistances(
             self._model, self._data, self.geometry_model, self.geometry_data, self._q_pin(q)
         )
-        return float(
-            min((r.min_distance for r in self.geometry_data.distanceResults), default=np.inf)
-        )
+        d = [r.min_distance for r in self.geometry_data.distanceResults]
+        return float(np.min(np.asarray(d) - self.padding)) if d else np.inf

@@ -23,7 +23,7 @@ from planner.world.world import World
 class Clearance:
     """The closest robot-obstacle pair at one configuration."""
 
-    distance: float  # [m] between the convex hulls; < 0 when they overlap
+    distance: float  # [m] between the convex hulls (padded); < 0 when they overlap
     point_robot: np.ndarray  # (3,) witness point on the robot hull, world frame
     point_obstacle: np.ndarray  # (3,) witness point on the obstacle, world frame
     link: str  # the robot link carrying `point_robot`
@@ -36,7 +36,8 @@ class ClearanceQuery:
     """Robot-obstacle distances on convex hulls of the robot's collision geometry.
 
     Pairs are the checker's robot-obstacle pairs (`body_pairs`): the world's allowed
-    pairs are skipped. Self-distances are not part of this query.
+    pairs are skipped. Self-distances are not part of this query. Attached bodies are
+    robot geometry here too; a mesh's padding (`Robot.geometry_margins`) is subtracted.
     """
 
     def __init__(self, robot: Robot, world: World):
@@ -67,7 +68,7 @@ class ClearanceQuery:
         else:  # touching or overlapping: coal's normal points from the robot body to the obstacle
             normal = -np.array(r.normal)
         return Clearance(
-            distance=float(r.min_distance),
+            distance=float(r.min_distance) - float(self.robot.geometry_margins[p.a]),
             point_robot=p_robot,
             point_obstacle=p_obstacle,
             link=p.names[0],

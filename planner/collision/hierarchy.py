@@ -29,6 +29,7 @@ from dataclasses import dataclass, field
 
 import coal
 import numpy as np
+from scipy import ndimage
 
 from planner.collision import kernels as K
 from planner.collision.base import CollisionChecker
@@ -36,7 +37,7 @@ from planner.collision.coal_backend import CoalChecker
 from planner.collision.shapes import coal_shape
 from planner.collision.spheres import SphereSet, SphereSettings, cached_spheres
 from planner.model.robot import Robot, joint_axis
-from planner.world.shapes import Box, Cylinder, Mesh, ShapeTable, Sphere
+from planner.world.shapes import Box, Cylinder, Mesh, Octree, ShapeTable, Sphere
 from planner.world.world import Obstacle, World
 
 _SOLID = (coal.Box, coal.Sphere, coal.Cylinder, coal.Capsule, coal.ConvexBase)
@@ -102,7 +103,7 @@ _BUILT: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()
 class RobotSpheres:
     """Every collision geometry's spheres, in its parent joint's frame, as kernel arrays."""
 
-    sets: tuple[SphereSet, ...]  # per geometry, in the geometry's own frame
+    sets: tuple[SphereSet, ...]  # per geometry, in the geometry's own frame, unpadded
     solid: np.ndarray  # (G,) bool: the exact check treats the geometry as a solid
     jf: np.ndarray
     ji: np.ndarray
@@ -132,19 +133,22 @@ class RobotSpheres:
         geoms = robot.collision_model.geometryObjects
         sets, outer, groups, inner, bound = [], [], [], [], []
         gsph, gg, gi = [0], [0], [0]
-        for g in geoms:
+        # padding the geometry does not hold (meshes): every sphere of it grows by as much,
+        # outer ones to contain the padded geometry, inner ones as it reaches that far too
+        margins = robot.geometry_margins
+        for g, margin in zip(geoms, margins, strict=True):
             s = cached_spheres(g.geometry, settings)
             sets.append(s)
             placed = s.transformed(g.placement.homogeneous)  # into the parent joint's frame
             j = float(g.parentJoint)
-            C, R = placed.outer_centres, placed.outer_radii
+            C, R = placed.outer_centres, placed.outer_radii + margin
             for idx in _groups(C, R):
                 c, r = _enclosing(C[idx], R[idx])
                 groups.append([*c, r, j])
                 outer.append(np.column_stack([C[idx], R[idx], np.full(len(idx), j)]))
                 gsph.append(gsph[-1] + len(idx))
             gg.append(len(groups))
-            IC, IR = placed.inner_centres, placed.inner_radii
+            IC, IR = placed.inner_centres, placed.inner_radii + margin
             inner.append(np.column_stack([IC, IR, np.full(len(IR), j)]).reshape(-1, 5))
             gi.append(gi[-1] + len(IR))
             c, r = _enclosing(C, R)
@@ -186,6 +190,58 @@ def _mesh_box(o: Obstacle) -> tuple[int, np.ndarray, np.ndarray, np.ndarray]:
     return K.BOX, o.pose[:3, :3], centre, 0.5 * (hi - lo)
 
 
+MAX_GRID_CELLS = 16_000_000  # a distance grid beyond this (128 MB) is not built
+_GRIDS: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()  # Octree -> its grid
+
+
+@dataclass(frozen=True)
+class DistanceGrid:
+    """Distances [m] from each cell's centre to the nearest occupied voxel's centre.
+
+    The cells are the octree's voxels, over its box grown by one cell, in the obstacle's
+    frame: `corner` (3,) is the lower corner of cell (0, 0, 0), `dims` (3,) the cells per
+    axis, `distances` the values flattened x-major (0 in an occupied cell).
+    """
+
+    corner: np.ndarray
+    cell: float
+    dims: np.ndarray
+    distances: np.ndarray
+
+
+def distance_grid(octree: Octree) -> DistanceGrid | None:
+    """The octree's `DistanceGrid` (Euclidean distance transform), cached; None if too big."""
+    if octree in _GRIDS:
+        return _GRIDS[octree]
+    h = octree.resolution
+    keys = np.round(octree.centres / h - 0.5).astype(np.int64)  # voxel k spans [k h, (k+1) h]
+    lo, hi = keys.min(axis=0) - 1, keys.max(axis=0) + 1
+    dims = hi - lo + 1
+    grid = None
+    if int(np.prod(dims)) <= MAX_GRID_CELLS:
+        free = np.ones(tuple(dims), dtype=bool)
+        k = keys - lo
+        free[k[:, 0], k[:, 1], k[:, 2]] = False
+        d = ndimage.distance_transform_edt(free, sampling=h)
+        grid = DistanceGrid(lo * h, h, dims, np.ascontiguousarray(d, dtype=float).reshape(-1))
+    _GRIDS[octree] = grid
+    return grid
+
+
+def _octree_entry(o: Obstacle, grid: DistanceGrid | None) -> tuple[int, np.ndarray, np.ndarray]:
+    """(kind, world box lo, hi) of an octree: GRID where its distance grid exists.
+
+    Else BOUNDED: known by its box only (`kernels.point_obstacle` says -inf near it).
+    """
+    shape = o.shape
+    lo, hi = shape.lower, shape.upper
+    R = o.pose[:3, :3]
+    centre = R @ (0.5 * (lo + hi)) + o.pose[:3, 3]
+    half = np.abs(R) @ (0.5 * (hi - lo))
+    kind = K.GRID if grid is not None else K.BOUNDED
+    return kind, centre - half - 1e-12, centre + half + 1e-12
+
+
 def _z3(*v: float) -> np.ndarray:
     return np.array([*v, *([0.0] * (3 - len(v)))], dtype=float)
 
@@ -197,6 +253,7 @@ _OBSTACLE: ShapeTable = ShapeTable(
         Sphere: lambda s: (K.SPHERE, _z3(s.radius)),
         Cylinder: lambda s: (K.CYLINDER, _z3(s.radius, 0.5 * s.length)),
         Mesh: lambda s: None,  # bounded by its box: see _mesh_box
+        Octree: lambda s: K.GRID,  # a distance grid (or its box only): see _octree_entry
     },
 )
 
@@ -213,15 +270,37 @@ def _world_box(kind: int, R: np.ndarray, t: np.ndarray, size: np.ndarray):
     return t - half - 1e-12, t + half + 1e-12
 
 
-def obstacle_table(world: World) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-    """(of (K, 15), ot (K,), solid (K,) bool, diameter (K,)) of the world's obstacles."""
+def obstacle_table(
+    world: World,
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """(of (K, 29), ot (K,), og, solid (K,) bool, diameter (K,)) of the world's obstacles.
+
+    `og` holds the distance grids of the octrees, one after the other.
+    """
     n = len(world.obstacles)
-    of = np.zeros((n, 21))
+    of = np.zeros((n, K.GRID_COLUMNS))
     ot = np.zeros(n, dtype=np.int64)
     solid = np.zeros(n, dtype=bool)
     diameter = np.zeros(n)
+    grids: list[np.ndarray] = []
+    start = 0
     for k, o in enumerate(world.obstacles):
         entry = _OBSTACLE(o.shape, f"obstacle '{o.name}'")
+        if entry == K.GRID:
+            grid = distance_grid(o.shape)
+            kind, wlo, whi = _octree_entry(o, grid)
+            of[k, :9] = o.pose[:3, :3].reshape(-1)
+            of[k, 9:12] = o.pose[:3, 3]
+            of[k, 12:15] = 0.5 * (o.shape.upper - o.shape.lower)
+            of[k, 15:18], of[k, 18:21] = wlo, whi
+            if grid is not None:
+                of[k, 21:24], of[k, 24] = grid.corner, grid.cell
+                of[k, 25:28], of[k, 28] = grid.dims, start
+                grids.append(grid.distances)
+                start += len(grid.distances)
+            ot[k] = kind
+            diameter[k] = 2.0 * float(np.linalg.norm(of[k, 12:15]))
+            continue
         if entry is None:
             kind, R, t, size = _mesh_box(o)
         else:
@@ -241,7 +320,8 @@ def obstacle_table(world: World) -> tuple[np.ndarray, np.ndarray, np.ndarray, np
             diameter[k] = 2.0 * size[0]
         else:
             diameter[k] = 2.0 * float(np.hypot(size[0], size[1]))
-    return of, ot, solid, diameter
+    og = np.concatenate(grids) if grids else np.zeros(1)
+    return of, ot, og, solid, diameter
 
 
 class HierarchicalChecker(CollisionChecker):
@@ -265,7 +345,7 @@ class HierarchicalChecker(CollisionChecker):
         self.settings = settings or HierarchySettings()
         self.exact = CoalChecker(robot, world, convex_hulls=convex_hulls)
         self.spheres = RobotSpheres.of(robot, self.settings.spheres)
-        self.of, self.ot, solid_obstacle, diameter = obstacle_table(world)
+        self.of, self.ot, self.og, solid_obstacle, diameter = obstacle_table(world)
         s = self.spheres
         pr = np.zeros((len(self.pairs), 4), dtype=np.int64)
         for k, p in enumerate(self.pairs):
@@ -294,7 +374,7 @@ class HierarchicalChecker(CollisionChecker):
     @property
     def _args(self) -> tuple:
         s = self.spheres
-        return s.jf, s.ji, self._sp, self._ix, self.of, self.ot
+        return s.jf, s.ji, self._sp, self._ix, self.of, self.ot, self.og
 
     def _warm_up(self) -> None:
         """Run every kernel once, outside any timed call.

@@ -10,9 +10,12 @@ loads them before any timed call). The arrays, packed by `planner.collision.hier
   geometries' bounding spheres, the I inner spheres. `ix` int: S, Gr, G, I, then the
   sphere starts per group (Gr + 1), the group starts per geometry (G + 1), the inner
   sphere starts per geometry (G + 1);
-- obstacles `of` (K, 21): rotation (9), translation (3), size (3: box half extents,
-  sphere (r, 0, 0), cylinder (r, half length, 0)), world box lo (3), hi (3);
-  `ot` (K,) kind 0 box, 1 sphere, 2 cylinder, 3 bounded (only its world box is known);
+- obstacles `of` (K, 29): rotation (9), translation (3), size (3: box half extents,
+  sphere (r, 0, 0), cylinder (r, half length, 0)), world box lo (3), hi (3), and for a
+  distance grid its lower corner in the obstacle frame (3), cell side, cells per axis
+  (3), start in `og`; `ot` (K,) kind 0 box, 1 sphere, 2 cylinder, 3 bounded (only its
+  world box is known), 4 grid (occupied voxels: `og` float32 holds every grid's
+  distances, flattened x-major);
 - pairs `pr` (P, 4) int: geometry a, b (a geometry, or an obstacle), 1 if b is an
   obstacle, 1 if an inner sphere of a overlapping b proves a collision;
 - scratch `wf` float and `wb` bool, sized by `scratch_sizes`: frames and centres placed
@@ -29,7 +32,9 @@ from __future__ import annotations
 import numba
 import numpy as np
 
-BOX, SPHERE, CYLINDER, BOUNDED = 0, 1, 2, 3
+BOX, SPHERE, CYLINDER, BOUNDED, GRID = 0, 1, 2, 3, 4
+GRID_COLUMNS = 29  # columns of `of` (a distance grid's description needs the last 8)
+HALF_DIAGONAL = 0.5 * np.sqrt(3.0)  # of a unit cube
 ROOT, REVOLUTE, PRISMATIC = 0, 1, 2
 FREE, UNDECIDED, COLLIDES = 1, 0, -1
 PROVEN = 1e-12  # [m] a bound above this proves a pair apart
@@ -105,11 +110,37 @@ def place(spheres, Rw, tw, out):  # pragma: no cover - compiled
 
 
 @numba.njit(cache=True, inline="always")
-def point_obstacle(px, py, pz, of, ot, k):  # pragma: no cover - compiled
+def _grid_bound(lx, ly, lz, of, og, k):  # pragma: no cover - compiled
+    """A lower bound on the distance from a point (obstacle frame) to grid obstacle k.
+
+    The grid's cells are the voxels (side h); it holds, per cell, the distance D from
+    its centre c to the nearest occupied voxel's centre (0 if occupied). A point p in
+    the cell is at least D - |p - c| from that centre, and a voxel reaches at most its
+    half diagonal from its centre. Outside the grid, the distance to the grid's box
+    (which holds every voxel).
+    """
+    ox, oy, oz, h = of[k, 21], of[k, 22], of[k, 23], of[k, 24]  # grid's lower corner, cell
+    nx, ny, nz, base = int(of[k, 25]), int(of[k, 26]), int(of[k, 27]), int(of[k, 28])
+    fx, fy, fz = (lx - ox) / h, (ly - oy) / h, (lz - oz) / h
+    if fx < 0.0 or fy < 0.0 or fz < 0.0 or fx >= nx or fy >= ny or fz >= nz:
+        gx = max(-fx, 0.0, fx - nx) * h
+        gy = max(-fy, 0.0, fy - ny) * h
+        gz = max(-fz, 0.0, fz - nz) * h
+        return np.sqrt(gx * gx + gy * gy + gz * gz)
+    ix, iy, iz = int(fx), int(fy), int(fz)
+    cx, cy, cz = (fx - ix - 0.5) * h, (fy - iy - 0.5) * h, (fz - iz - 0.5) * h
+    D = og[base + (ix * ny + iy) * nz + iz]
+    return D - np.sqrt(cx * cx + cy * cy + cz * cz) - HALF_DIAGONAL * h
+
+
+@numba.njit(cache=True, inline="always")
+def point_obstacle(px, py, pz, of, ot, og, k):  # pragma: no cover - compiled
     """Signed distance from a point to solid obstacle k (negative inside).
 
-    A BOUNDED obstacle (a point cloud, an octree) is known only by its world box: near
-    it the distance is unknown and reported as -inf, so the exact check decides.
+    A BOUNDED obstacle is known only by its world box: near it the distance is unknown
+    and reported as -inf, so the exact check decides. A GRID obstacle (occupied voxels
+    with a distance grid in `og`) gives a lower bound, not the distance: it is never
+    solid, so no collision is proven from it.
     """
     dx, dy, dz = px - of[k, 9], py - of[k, 10], pz - of[k, 11]
     kind = ot[k]
@@ -120,6 +151,8 @@ def point_obstacle(px, py, pz, of, ot, k):  # pragma: no cover - compiled
     lx = of[k, 0] * dx + of[k, 3] * dy + of[k, 6] * dz  # into the obstacle frame: R^T d
     ly = of[k, 1] * dx + of[k, 4] * dy + of[k, 7] * dz
     lz = of[k, 2] * dx + of[k, 5] * dy + of[k, 8] * dz
+    if kind == GRID:
+        return _grid_bound(lx, ly, lz, of, og, k)
     if kind == BOX:
         qx = abs(lx) - of[k, 12]
         qy = abs(ly) - of[k, 13]
@@ -142,7 +175,7 @@ def _box_gap(px, py, pz, of, k):  # pragma: no cover - compiled
 
 
 @numba.njit(cache=True)
-def _state(q, need, cap, stop, jf, ji, sp, ix, of, ot, pr, wf, wb, out):  # noqa: C901
+def _state(q, need, cap, stop, jf, ji, sp, ix, of, ot, og, pr, wf, wb, out):  # noqa: C901
     """Bounds out (P,) at q, and the verdict: FREE, UNDECIDED, or COLLIDES.
 
     A pair is refined to its spheres below min(need[p], cap) (and always below PROVEN,
@@ -185,7 +218,7 @@ def _state(q, need, cap, stop, jf, ji, sp, ix, of, ot, pr, wf, wb, out):  # noqa
             gz = max(of[b, 17] - az_, 0.0, az_ - of[b, 20])
             d = np.sqrt(gx * gx + gy * gy + gz * gz) - ar
             if d < threshold:
-                d = point_obstacle(ax_, ay_, az_, of, ot, b) - ar
+                d = point_obstacle(ax_, ay_, az_, of, ot, og, b) - ar
         else:
             dx, dy, dz = ax_ - cw[b, 0], ay_ - cw[b, 1], az_ - cw[b, 2]
             d = np.sqrt(dx * dx + dy * dy + dz * dz) - ar - sp[gb0 + b, 3]
@@ -220,7 +253,7 @@ def _state(q, need, cap, stop, jf, ji, sp, ix, of, ot, pr, wf, wb, out):  # noqa
                     ez = max(of[b, 17] - gz_, 0.0, gz_ - of[b, 20])
                     dg = np.sqrt(ex * ex + ey * ey + ez * ez) - gr
                     if dg < best:
-                        dg = point_obstacle(gx_, gy_, gz_, of, ot, b) - gr
+                        dg = point_obstacle(gx_, gy_, gz_, of, ot, og, b) - gr
                     if dg >= best:
                         continue
                     if not done[G + g]:
@@ -244,7 +277,7 @@ def _state(q, need, cap, stop, jf, ji, sp, ix, of, ot, pr, wf, wb, out):  # noqa
                         ez = max(of[b, 17] - sz, 0.0, sz - of[b, 20])
                         ds = np.sqrt(ex * ex + ey * ey + ez * ez) - sr
                         if ds < best:
-                            ds = point_obstacle(sx, sy, sz, of, ot, b) - sr
+                            ds = point_obstacle(sx, sy, sz, of, ot, og, b) - sr
                             if ds < best:
                                 best = ds
                                 if stop and best <= 0.0:
@@ -298,28 +331,28 @@ def _state(q, need, cap, stop, jf, ji, sp, ix, of, ot, pr, wf, wb, out):  # noqa
                 px = Rw[j, 0, 0] * x + Rw[j, 0, 1] * y + Rw[j, 0, 2] * z + tw[j, 0]
                 py = Rw[j, 1, 0] * x + Rw[j, 1, 1] * y + Rw[j, 1, 2] * z + tw[j, 1]
                 pz = Rw[j, 2, 0] * x + Rw[j, 2, 1] * y + Rw[j, 2, 2] * z + tw[j, 2]
-                if point_obstacle(px, py, pz, of, ot, b) < sp[r, 3]:
+                if point_obstacle(px, py, pz, of, ot, og, b) < sp[r, 3]:
                     return COLLIDES
         verdict = UNDECIDED
     return verdict
 
 
 @numba.njit(cache=True)
-def decide_many(Q, need, jf, ji, sp, ix, of, ot, pr, wf, wb, bound, out):  # pragma: no cover
+def decide_many(Q, need, jf, ji, sp, ix, of, ot, og, pr, wf, wb, bound, out):  # pragma: no cover
     """Verdicts out (N,) of the states Q (N, dof); stops after the first COLLIDES.
 
     Returns the number of states decided. `need` (P,) is all zeros and `bound` (P,)
     scratch: only the verdicts are wanted.
     """
     for n in range(Q.shape[0]):
-        out[n] = _state(Q[n], need, 0.0, True, jf, ji, sp, ix, of, ot, pr, wf, wb, bound)
+        out[n] = _state(Q[n], need, 0.0, True, jf, ji, sp, ix, of, ot, og, pr, wf, wb, bound)
         if out[n] == COLLIDES:
             return n + 1
     return Q.shape[0]
 
 
 @numba.njit(cache=True)
-def decide_motion(qa, d, ts, need, jf, ji, sp, ix, of, ot, pr, wf, wb, bound, undecided):
+def decide_motion(qa, d, ts, need, jf, ji, sp, ix, of, ot, og, pr, wf, wb, bound, undecided):
     """Verdicts on the states qa + t d for t in ts (in that order); stops at a collision.
 
     Returns (n, m): n the number of states decided (the last one COLLIDES if n is short
@@ -332,7 +365,7 @@ def decide_motion(qa, d, ts, need, jf, ji, sp, ix, of, ot, pr, wf, wb, bound, un
     for n in range(ts.shape[0]):
         for i in range(qa.shape[0]):
             q[i] = qa[i] + ts[n] * d[i]
-        v = _state(q, need, 0.0, True, jf, ji, sp, ix, of, ot, pr, wf, wb, bound)
+        v = _state(q, need, 0.0, True, jf, ji, sp, ix, of, ot, og, pr, wf, wb, bound)
         if v == COLLIDES:
             return n + 1, -1
         if v == UNDECIDED:
@@ -342,9 +375,9 @@ def decide_motion(qa, d, ts, need, jf, ji, sp, ix, of, ot, pr, wf, wb, bound, un
 
 
 @numba.njit(cache=True)
-def bounds(q, need, cap, jf, ji, sp, ix, of, ot, pr, wf, wb, out):  # pragma: no cover
+def bounds(q, need, cap, jf, ji, sp, ix, of, ot, og, pr, wf, wb, out):  # pragma: no cover
     """Lower bounds out (P,) of every pair's distance at q, refined below min(need, cap)."""
-    return _state(q, need, cap, False, jf, ji, sp, ix, of, ot, pr, wf, wb, out)
+    return _state(q, need, cap, False, jf, ji, sp, ix, of, ot, og, pr, wf, wb, out)
 
 
 @numba.njit(cache=True)
@@ -362,7 +395,7 @@ def _grow(a, n):  # pragma: no cover - compiled
 
 
 @numba.njit(cache=True)
-def certify_motion(qa, d, Wm, tol, handoff, cap, jf, ji, sp, ix, of, ot, pr, wf, wb):
+def certify_motion(qa, d, Wm, tol, handoff, cap, jf, ji, sp, ix, of, ot, og, pr, wf, wb):
     """The motion qa -> qa + d by conservative advancement on sphere distance bounds.
 
     Intervals are split in bisection (breadth-first) order. An interval whose endpoints'
@@ -387,8 +420,8 @@ def certify_motion(qa, d, Wm, tol, handoff, cap, jf, ji, sp, ix, of, ot, pr, wf,
     hard = np.empty((8, 4))
     nts = 0
     nhard = 0
-    _state(qa, bfull, cap, False, jf, ji, sp, ix, of, ot, pr, wf, wb, C[0])  # qa: valid
-    v = _state(qa + d, bfull, cap, False, jf, ji, sp, ix, of, ot, pr, wf, wb, C[1])
+    _state(qa, bfull, cap, False, jf, ji, sp, ix, of, ot, og, pr, wf, wb, C[0])  # qa: valid
+    v = _state(qa + d, bfull, cap, False, jf, ji, sp, ix, of, ot, og, pr, wf, wb, C[1])
     if v == COLLIDES:
         return COLLIDES, ts[:0], hard[:0], C[:2]
     if v == UNDECIDED:
@@ -439,7 +472,7 @@ def certify_motion(qa, d, Wm, tol, handoff, cap, jf, ji, sp, ix, of, ot, pr, wf,
                 need[k] = -1.0
             else:
                 need[k] = max(half - lo, 0.0)
-        v = _state(qm, need, cap, False, jf, ji, sp, ix, of, ot, pr, wf, wb, C[rm])
+        v = _state(qm, need, cap, False, jf, ji, sp, ix, of, ot, og, pr, wf, wb, C[rm])
         if v == COLLIDES:
             return COLLIDES, ts[:0], hard[:0], C[:nrows]
         if v == UNDECIDED:
@@ -462,6 +495,8 @@ def certify_motion(qa, d, Wm, tol, handoff, cap, jf, ji, sp, ix, of, ot, pr, wf,
 __all__ = [
     "BOUNDED",
     "BOX",
+    "GRID",
+    "GRID_COLUMNS",
     "COLLIDES",
     "CYLINDER",
     "FREE",

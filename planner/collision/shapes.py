@@ -14,11 +14,18 @@ import pinocchio as pin
 
 from planner.errors import InvalidValue, MeshNotFound
 from planner.model.spatial import se3
-from planner.world.shapes import Box, Cylinder, Mesh, Shape, ShapeTable, Sphere
+from planner.world.shapes import Box, Cylinder, Mesh, Octree, Shape, ShapeTable, Sphere
 from planner.world.world import Obstacle
 
 
 def _mesh(shape: Mesh, owner: str) -> coal.CollisionGeometry:
+    if shape.inline:
+        bvh = coal.BVHModelOBBRSS()
+        bvh.beginModel(len(shape.triangles), len(shape.vertices))
+        bvh.addVertices(shape.vertices * np.asarray(shape.scale, dtype=float))
+        bvh.addTriangles(shape.triangles)
+        bvh.endModel()
+        return bvh
     if not os.path.isfile(shape.path):
         raise MeshNotFound(shape.path, owner)
     try:
@@ -34,6 +41,8 @@ _COAL: ShapeTable[coal.CollisionGeometry] = ShapeTable(
         Sphere: lambda s: coal.Sphere(float(s.radius)),
         Cylinder: lambda s: coal.Cylinder(float(s.radius), float(s.length)),
         Mesh: lambda s: s,  # read in `coal_shape`, which knows the owner for the error
+        # the voxel centres sit mid-voxel on octomap's grid: each lands in its own voxel
+        Octree: lambda s: coal.makeOctree(np.asarray(s.centres, dtype=float), s.resolution),
     },
 )
 

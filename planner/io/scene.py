@@ -13,20 +13,29 @@ from typing import Any
 
 import numpy as np
 
-from planner.errors import InvalidValue, MeshNotFound, MissingKey, UnknownName, quote
+from planner.collision.attached import attach
+from planner.collision.padding import pad
+from planner.errors import InvalidValue, MissingKey, UnknownName, quote
 from planner.io.constraint_spec import constraints_from_spec
 from planner.io.dh_spec import robot_from_dh_spec
 from planner.io.goal_spec import pose_goal_from_spec
 from planner.io.joint_limits import scene_limits
-from planner.io.moveit.messages import MAX_OBSTACLES, read_planning_scene
-from planner.io.poses import read_pose
+from planner.io.moveit.messages import MAX_OBSTACLES, MoveItScene, read_planning_scene
+from planner.io.moveit.problem import attached_bodies
+from planner.io.world_spec import (
+    PADDING_KEYS,
+    read_attached,
+    read_obstacle,
+    read_padding,
+    read_path,
+    resolve,
+)
 from planner.io.yamlio import (
     check_keys,
     load_document,
     mapping,
     number,
     numbers,
-    positive,
     sequence,
     text,
 )
@@ -37,7 +46,7 @@ from planner.planning.planners import settings_from_mapping
 from planner.planning.problem import JointGoal, Problem
 from planner.planning.settings import ConstrainedSettings, MotionCheckSettings, PlanSettings
 from planner.trajectory.limits import JointLimitsSpec, robot_limits
-from planner.world.shapes import Box, Cylinder, Mesh, Sphere
+from planner.world.attached import AttachedBody
 from planner.world.world import Obstacle, World
 
 SCENE_KEYS = {
@@ -45,6 +54,7 @@ SCENE_KEYS = {
     "description",
     "robot",
     "obstacles",
+    "attached",
     "allowed_collisions",
     "start",
     "goal",
@@ -56,7 +66,6 @@ SCENE_KEYS = {
     "limits",
 }
 ROBOT_KEYS = {"name", "urdf", "srdf", "package_dirs", "group", "joints", "locked", "dh"}
-OBSTACLE_KEYS = {"name", "box", "sphere", "cylinder", "mesh", "pose", "color"}
 PLANNER_KEYS = {
     "name",
     "time_limit",
@@ -67,7 +76,7 @@ PLANNER_KEYS = {
     "planning_step",
     "verify_step",
 }
-COLLISION_KEYS = {"backend", "convex_hulls"}
+COLLISION_KEYS = {"backend", "convex_hulls", *PADDING_KEYS}
 
 
 @dataclass
@@ -91,72 +100,6 @@ class SceneSpec:
     def world(self) -> World:
         """The scene's obstacles and allowed collisions."""
         return self.problem.world
-
-
-def _resolve(path: str, base: str) -> str:
-    path = os.path.expanduser(path)
-    return path if os.path.isabs(path) else os.path.normpath(os.path.join(base, path))
-
-
-def read_obstacle(d: Any, index: int, base: str) -> Obstacle:
-    """One entry of `obstacles:`."""
-    where = f"obstacles[{index}]"
-    check_keys(d, OBSTACLE_KEYS, where)
-    if "name" not in d:
-        raise MissingKey("name", where)
-    name = read_name(d["name"], f"{where}.name")
-    where = f"obstacle '{name}'"
-    kinds = [k for k in ("box", "sphere", "cylinder", "mesh") if k in d]
-    if len(kinds) != 1:
-        raise InvalidValue(where, "needs exactly one shape: box, sphere, cylinder or mesh")
-    kind = kinds[0]
-    v = d[kind]
-    shape: Box | Sphere | Cylinder | Mesh
-    if kind == "box":
-        size = numbers(v, 3, f"{where}.box")
-        shape = Box(tuple(positive(s, f"{where}.box") for s in size))
-    elif kind == "sphere":
-        r = v.get("radius") if isinstance(v, Mapping) else v
-        if isinstance(v, Mapping):
-            check_keys(v, {"radius"}, f"{where}.sphere")
-        shape = Sphere(positive(r, f"{where}.sphere radius"))
-    elif kind == "cylinder":
-        check_keys(v, {"radius", "length"}, f"{where}.cylinder")
-        for k in ("radius", "length"):
-            if k not in v:
-                raise MissingKey(k, f"{where}.cylinder")
-        shape = Cylinder(
-            positive(v["radius"], f"{where}.cylinder radius"),
-            positive(v["length"], f"{where}.cylinder length"),
-        )
-    else:
-        if isinstance(v, str):
-            v = {"path": v}
-        check_keys(v, {"path", "scale"}, f"{where}.mesh")
-        if "path" not in v:
-            raise MissingKey("path", f"{where}.mesh")
-        scale = v.get("scale", [1, 1, 1])
-        if isinstance(scale, int | float):
-            scale = [scale] * 3
-        path = _resolve(_path(v["path"], f"{where}.mesh.path"), base)
-        if not os.path.isfile(path):
-            raise MeshNotFound(v["path"], where, [path])
-        size = numbers(scale, 3, f"{where}.mesh.scale")
-        shape = Mesh(path, tuple(positive(s, f"{where}.mesh.scale") for s in size))
-    color = None
-    if "color" in d:
-        c = numbers(d["color"], None, f"{where}.color")
-        if len(c) not in (3, 4) or np.any(c < 0) or np.any(c > 1):
-            raise InvalidValue(f"{where}.color", "expected 3 or 4 numbers in [0, 1]")
-        color = tuple(float(x) for x in c) + ((1.0,) if len(c) == 3 else ())
-    return Obstacle(name, shape, read_pose(d.get("pose"), f"{where}.pose"), color)
-
-
-def _path(v: Any, where: str) -> str:
-    """A file or folder path: a non-empty string."""
-    if not isinstance(v, str) or not v:
-        raise InvalidValue(where, f"expected a path, got {quote(v)}")
-    return v
 
 
 def _locked(d: Mapping[str, Any]) -> dict[str, float]:
@@ -199,12 +142,12 @@ def read_robot(d: Any, base: str, *, locked_extra: Mapping[str, float] | None = 
             )
         srdf = d.get("srdf")
         return Robot(
-            _resolve(_path(d["urdf"], "robot.urdf"), base),
-            _resolve(_path(srdf, "robot.srdf"), base) if srdf is not None else None,
+            resolve(read_path(d["urdf"], "robot.urdf"), base),
+            resolve(read_path(srdf, "robot.srdf"), base) if srdf is not None else None,
             group=group,
             joints=joints,
             locked=locked,
-            package_dirs=[_resolve(_path(p, "robot.package_dirs"), base) for p in pkgs],
+            package_dirs=[resolve(read_path(p, "robot.package_dirs"), base) for p in pkgs],
         )
     if "name" in d:
         name = read_name(d["name"], "robot.name")
@@ -241,22 +184,56 @@ def load_scene(path: str | os.PathLike) -> SceneSpec:
     return load_document(path, _scene)
 
 
-def _obstacles(d: Mapping[str, Any], base: str) -> tuple[list[Obstacle], set[frozenset[str]]]:
-    """The scene's obstacles (its MoveIt scene's first) and the ACM pairs they bring."""
+def _moveit_scene(d: Mapping[str, Any], base: str) -> MoveItScene | None:
+    """The scene's `moveit_scene`, read (None when it has none)."""
+    if d.get("moveit_scene") is None:
+        return None
+    return read_planning_scene(resolve(read_path(d["moveit_scene"], "moveit_scene"), base))
+
+
+def _robot_in_world(
+    d: Mapping[str, Any], base: str, robot: Robot, moveit: MoveItScene | None, start: np.ndarray
+) -> Robot:
+    """The robot carrying the scene's `attached` bodies (its MoveIt scene's first), padded.
+
+    Padding comes from `collision:` (`padding`, `link_padding`, `link_scale`) on top of the
+    MoveIt scene's `link_padding` and `link_scale`.
+    """
+    entries = sequence(d.get("attached"), "attached")
+    bodies: list[AttachedBody] = [read_attached(a, i, base) for i, a in enumerate(entries)]
+    padding = read_padding(mapping(d.get("collision") or {}, "collision"))
+    if moveit is not None:
+        carried = [b for a in moveit.attached for b in attached_bodies(robot, a, start)]
+        bodies = carried + bodies
+        padding = moveit.padding.merged(padding)
+    return pad(attach(robot, bodies), padding)
+
+
+def _obstacles(
+    d: Mapping[str, Any], base: str, robot: Robot, start: np.ndarray, moveit: MoveItScene | None
+) -> tuple[list[Obstacle], set[frozenset[str]]]:
+    """The scene's obstacles (its MoveIt scene's first) and the ACM pairs they bring.
+
+    Point clouds are self-filtered for `robot` (attached bodies included) at `start`.
+    """
     entries = sequence(d.get("obstacles"), "obstacles")
     if len(entries) > MAX_OBSTACLES:
         raise InvalidValue("obstacles", f"{len(entries)} obstacles, more than {MAX_OBSTACLES}")
-    obstacles = [read_obstacle(o, i, base) for i, o in enumerate(entries)]
+    obstacles = [read_obstacle(o, i, base, robot, start) for i, o in enumerate(entries)]
     allowed: set[frozenset[str]] = set()
-    if d.get("moveit_scene") is not None:
-        path = _resolve(_path(d["moveit_scene"], "moveit_scene"), base)
-        extra_world = read_planning_scene(path).world
-        obstacles = list(extra_world.obstacles) + obstacles
-        allowed |= set(extra_world.allowed)
+    if moveit is not None:
+        obstacles = list(moveit.world.obstacles) + obstacles
+        allowed |= set(moveit.world.allowed)
         if len(obstacles) > MAX_OBSTACLES:
             raise InvalidValue(
                 "obstacles", f"{len(obstacles)} with the MoveIt scene's, more than {MAX_OBSTACLES}"
             )
+    taken = set(robot.link_names) & {o.name for o in obstacles}
+    if taken:
+        raise InvalidValue(
+            "obstacles",
+            f"names shared with robot links or attached bodies: {', '.join(sorted(taken))}",
+        )
     return obstacles, allowed
 
 
@@ -287,10 +264,12 @@ def _scene(d: Mapping[str, Any], path: str) -> SceneSpec:
     if d.get("description") is not None:
         text(d["description"], "description")
     robot = read_robot(d["robot"], base)
-    obstacles, allowed = _obstacles(d, base)
+    start = read_configuration(robot, d["start"], "start")
+    moveit = _moveit_scene(d, base)
+    robot = _robot_in_world(d, base, robot, moveit, start)
+    obstacles, allowed = _obstacles(d, base, robot, start, moveit)
     allowed |= _allowed(d.get("allowed_collisions"), robot, obstacles)
     world = World(tuple(obstacles), frozenset(allowed))
-    start = read_configuration(robot, d["start"], "start")
     goal = read_goal(robot, d["goal"])
     planner = dict(mapping(d.get("planner") or {}, "planner"))
     check_keys(planner, PLANNER_KEYS, "planner")

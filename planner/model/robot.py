@@ -9,12 +9,13 @@ interpolation wrap around (see `planner.planning.ompl_bridge`).
 
 from __future__ import annotations
 
+import copy
 import os
-from collections.abc import Mapping, Sequence
-from dataclasses import dataclass
+from collections.abc import Iterable, Mapping, Sequence
+from dataclasses import dataclass, replace
 from functools import cached_property
 from pathlib import Path
-from typing import Literal
+from typing import Any, Literal
 
 import coal
 import numpy as np
@@ -161,6 +162,7 @@ class Robot:
         else:
             self.model, self.collision_model, self.visual_model = full, collision, visual
         self._set_joints(group_names, "planning group")
+        self._no_extra_geometry()
 
     def _group_joints(
         self, full: pin.Model, group: str | None, joints: Sequence[str] | None
@@ -266,7 +268,90 @@ class Robot:
         self.locked = {}
         self.model, self.collision_model, self.visual_model = model, collision_model, visual_model
         self._set_joints([model.names[jm.id] for jm in model.joints[1:]], f"robot '{name}'")
+        self._no_extra_geometry()
         return self
+
+    def _no_extra_geometry(self) -> None:
+        """No attached bodies, no padding: the URDF's collision geometry as it is."""
+        self.attached: tuple[Any, ...] = ()  # what the attached geometry stands for
+        self.attached_geometry: frozenset[int] = frozenset()  # their collision geometry indices
+        self.padding: Any = None  # the padding asked for (planner.world.CollisionPadding)
+        self.geometry_margins = np.zeros(self.collision_model.ngeoms)  # [m] per geometry
+
+    # -- derived robots (attached bodies, padding) ------------------------------------
+
+    def _derived(self, model: pin.Model, collision_model: pin.GeometryModel) -> Robot:
+        """A shallow copy on new models, with every cached property dropped."""
+        robot = copy.copy(self)
+        for name in _CACHED:
+            robot.__dict__.pop(name, None)
+        robot.model, robot.collision_model = model, collision_model
+        return robot
+
+    def with_collision_geometry(
+        self,
+        objects: Sequence[pin.GeometryObject],
+        disabled_pairs: Iterable[frozenset[str]] = (),
+        attached: Sequence[Any] = (),
+    ) -> Robot:
+        """A copy of this robot that carries `objects` as collision geometry of their own.
+
+        Each object becomes a BODY frame named after it, a child of its `parentFrame` (a
+        link) at its placement, so `geometry_link` names it ("glass <-> shelf") and it can
+        be a task frame. The kinematic chain is shared (the copy of the model only adds
+        frames). `disabled_pairs` (pairs of body names) join the SRDF's disabled pairs;
+        every other pair of an object with robot geometry is checked, whatever joint
+        carries it (`planner.collision.body_pairs`). `attached` records what the objects
+        stand for (viewers draw them from it).
+        """
+        model = pin.Model(self.model)
+        gm = self.collision_model.copy()
+        taken = set(self.frame_names)
+        added = []
+        for obj in objects:
+            if obj.name in taken:
+                raise InvalidValue(
+                    f"attached body '{obj.name}'", "its name is taken by a robot frame: rename it"
+                )
+            taken.add(obj.name)
+            frame = pin.Frame(
+                obj.name, obj.parentJoint, obj.parentFrame, obj.placement, pin.FrameType.BODY
+            )
+            g = obj.copy()
+            g.parentFrame = model.addFrame(frame, False)
+            added.append(gm.addGeometryObject(g))
+        robot = self._derived(model, gm)
+        robot.srdf = replace(
+            self.srdf,
+            disabled_collisions=self.srdf.disabled_collisions | frozenset(disabled_pairs),
+        )
+        robot.attached = self.attached + tuple(attached)
+        robot.attached_geometry = self.attached_geometry | frozenset(added)
+        robot.geometry_margins = np.concatenate([self.geometry_margins, np.zeros(len(added))])
+        return robot
+
+    def with_padding(
+        self,
+        geometries: Mapping[int, pin.GeometryObject],
+        margins: np.ndarray,
+        padding: Any,
+    ) -> Robot:
+        """A copy of this robot whose collision geometry object i is `geometries[i]` where given.
+
+        `margins` (ngeoms,) [m] is padding the geometry itself does not hold (meshes):
+        every checker keeps geometry i at least `margins[i]` farther from everything it
+        is checked against. `padding` records what was asked for (reports).
+        """
+        margins = np.asarray(margins, dtype=float).reshape(-1)
+        if margins.shape != (self.collision_model.ngeoms,):
+            raise InvalidValue("padding", f"expected {self.collision_model.ngeoms} margins")
+        gm = self.collision_model.copy()
+        for i, g in geometries.items():
+            gm.geometryObjects[i] = g
+        robot = self._derived(self.model, gm)
+        robot.geometry_margins = margins.copy()
+        robot.padding = padding
+        return robot
 
     def __repr__(self) -> str:
         return f"Robot({self.name!r}, group={self.group_name!r}, dof={self.dof})"
@@ -514,6 +599,9 @@ class Robot:
         """The link (body frame name) that carries a collision geometry."""
         g = self.collision_model.geometryObjects[geometry_index]
         return self.model.frames[g.parentFrame].name
+
+
+_CACHED = tuple(k for k, v in vars(Robot).items() if isinstance(v, cached_property))
 
 
 def _urdf_info_from_model(model: pin.Model, name: str) -> UrdfInfo:

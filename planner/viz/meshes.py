@@ -18,7 +18,7 @@ import numpy as np
 
 from planner.errors import InvalidValue
 from planner.viz._meshcat import mg
-from planner.world import Box, Cylinder, Mesh, Obstacle, ShapeTable, Sphere
+from planner.world import Box, Cylinder, Mesh, Obstacle, Octree, ShapeTable, Sphere
 
 OBSTACLE_RGBA = (0.65, 0.65, 0.7, 1.0)  # obstacles without a colour of their own
 
@@ -223,10 +223,13 @@ def geometry_object(g: Any, rgba: Sequence[float] | None = None) -> mg.Object | 
 
 def _mesh_geometry(s: Mesh) -> tuple[mg.Geometry | None, np.ndarray]:
     """A mesh file as meshcat reads it (STL, OBJ, DAE), else its triangles as coal reads them."""
+    scale = np.diag([*map(float, s.scale), 1.0])
+    if s.inline:
+        return mg.TriangularMeshGeometry(s.vertices, s.triangles), scale
     geometry = _mesh_file_geometry(s.path)
     if geometry is None:
         geometry = _triangles(coal.MeshLoader().load(s.path))
-    return geometry, np.diag([*map(float, s.scale), 1.0])
+    return geometry, scale
 
 
 # Shape -> (meshcat geometry or None if it has none, intrinsic transform or None).
@@ -237,40 +240,54 @@ _OBSTACLE_GEOMETRY: ShapeTable[tuple[mg.Geometry | None, np.ndarray | None]] = S
         Sphere: lambda s: (mg.Sphere(s.radius), None),
         Cylinder: lambda s: (mg.Cylinder(s.length, s.radius), _rot_x_90()),
         Mesh: _mesh_geometry,
+        # the occupied voxels as points one voxel wide (a box per voxel is too heavy a page)
+        Octree: lambda s: (mg.PointsGeometry(np.asarray(s.centres, dtype=np.float32).T), None),
     },
 )
 
-# Shape -> half side lengths (3,) [m] of its box in its own frame, for framing the view.
+# Shape -> (lo, hi) corners (3,) [m] of its box in its own frame, for framing the view.
 # A mesh counts as its origin only (its extent is not known without reading it).
-_HALF_EXTENTS: ShapeTable[np.ndarray] = ShapeTable(
-    "half extents",
+_LOCAL_BOX: ShapeTable[tuple[np.ndarray, np.ndarray]] = ShapeTable(
+    "local box",
     {
-        Box: lambda s: np.asarray(s.size) / 2,
-        Sphere: lambda s: np.full(3, s.radius),
-        Cylinder: lambda s: np.array([s.radius, s.radius, s.length / 2]),
-        Mesh: lambda s: np.zeros(3),
+        Box: lambda s: (-np.asarray(s.size) / 2, np.asarray(s.size) / 2),
+        Sphere: lambda s: (np.full(3, -s.radius), np.full(3, s.radius)),
+        Cylinder: lambda s: (
+            -np.array([s.radius, s.radius, s.length / 2]),
+            np.array([s.radius, s.radius, s.length / 2]),
+        ),
+        Mesh: lambda s: (np.zeros(3), np.zeros(3)),
+        Octree: lambda s: (s.lower, s.upper),
     },
 )
+
+VOXEL_RGBA = (0.45, 0.55, 0.75, 1.0)  # octree obstacles without a colour of their own
 
 
 def obstacle_object(o: Obstacle) -> mg.Object:
-    """A meshcat object for an obstacle, in its colour (grey if it has none)."""
+    """A meshcat object for an obstacle, in its colour (grey if it has none; octrees blue)."""
     owner = f"obstacle '{o.name}'"
     geometry, matrix = _OBSTACLE_GEOMETRY(o.shape, owner)
     if geometry is None:
         raise InvalidValue(owner, f"cannot draw shape {o.shape!r}")
+    if isinstance(geometry, mg.PointsGeometry) and isinstance(o.shape, Octree):
+        colour = rgb_int(o.color or VOXEL_RGBA)
+        return mg.Points(geometry, mg.PointsMaterial(size=o.shape.resolution, color=colour))
     return MeshObject(geometry, material(o.color or OBSTACLE_RGBA), matrix)
 
 
 def obstacle_corners(o: Obstacle) -> np.ndarray:
     """World points (8, 3) bounding an obstacle, for framing the view."""
-    half = _HALF_EXTENTS(o.shape, f"obstacle '{o.name}'")
-    corners = np.array([[sx, sy, sz] for sx in (-1, 1) for sy in (-1, 1) for sz in (-1, 1)]) * half
+    lo, hi = _LOCAL_BOX(o.shape, f"obstacle '{o.name}'")
+    corners = np.array(
+        [[x, y, z] for x in (lo[0], hi[0]) for y in (lo[1], hi[1]) for z in (lo[2], hi[2])]
+    )
     return corners @ o.pose[:3, :3].T + o.pose[:3, 3]
 
 
 __all__ = [
     "OBSTACLE_RGBA",
+    "VOXEL_RGBA",
     "ColladaObject",
     "MeshObject",
     "geometry_object",

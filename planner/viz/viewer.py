@@ -2,9 +2,10 @@
 
 What is drawn, as meshcat scene-tree groups under ``/meshcat/planner``:
 
-- ``robot``: the robot's visual meshes, animated along the path (meshcat's play, pause
-  and time scrubber are under *Animations* in the controls panel);
-- ``obstacles``: the world's obstacles in their colours;
+- ``robot``: the robot's visual meshes and the bodies it carries, animated along the
+  path (meshcat's play, pause and time scrubber are under *Animations* in the controls
+  panel);
+- ``obstacles``: the world's obstacles in their colours (octrees as their voxels);
 - ``ghosts``: translucent copies of the robot at the start (green) and the goal
   (orange), at every goal configuration a goal offers, and at the goal configurations
   a result reports (``family_<label>``, one per IK family);
@@ -71,12 +72,19 @@ VIEW_DIRECTION = (-1.0, -0.5, 0.9)  # from the scene centre towards the camera
 
 
 class _Poser:
-    """World poses of a geometry model's objects for planning vectors, through `Kinematics`."""
+    """World poses of a geometry model's objects for planning vectors, through `Kinematics`.
+
+    The visual model has nothing of attached bodies: they are drawn from their collision
+    geometry (`Robot.attached_geometry`), in their own colours.
+    """
 
     def __init__(self, robot: Robot, model: Any):
         self.robot = robot
         self.kin = Kinematics(robot)
         self.objects = list(model.geometryObjects)
+        if model is not robot.collision_model:
+            cm = robot.collision_model.geometryObjects
+            self.objects += [cm[i] for i in sorted(robot.attached_geometry)]
         self.names = _unique_names([g.name for g in self.objects])
 
     def poses(self, q: np.ndarray) -> list[np.ndarray]:

@@ -1,8 +1,10 @@
 """Importers for MoveIt's `PlanningScene` and `MotionPlanRequest` messages written as YAML.
 
-Field names follow the ROS messages (moveit_msgs, shape_msgs, geometry_msgs). Fields
-that do not change the geometry or the request (headers, colours, padding of zero)
-are accepted and ignored; a key that is not a field of the message is an error.
+Field names follow the ROS messages (moveit_msgs, shape_msgs, geometry_msgs,
+octomap_msgs). Fields that do not change the geometry or the request (headers, colours,
+an attached object's weight and detach posture) are accepted and ignored; a key that is
+not a field of the message is an error. Attached collision objects, link padding and
+scale, and binary octomaps are read.
 """
 
 from __future__ import annotations
@@ -12,12 +14,16 @@ from collections.abc import Mapping
 from dataclasses import dataclass, field
 from typing import Any
 
-from planner.errors import InvalidValue, MissingKey, quote, warn
+import numpy as np
+
+from planner.errors import InvalidValue, MissingKey, quote
 from planner.io.poses import read_ros_pose
 from planner.io.yamlio import check_keys as _check_keys
 from planner.io.yamlio import load_document, name, number, numbers, positive, sequence
 from planner.io.yamlio import mapping as _mapping
-from planner.world.shapes import Box, Cylinder, Sphere
+from planner.world.attached import AttachedBody, CollisionPadding
+from planner.world.octomap import decode_binary
+from planner.world.shapes import Box, Cylinder, Mesh, Octree, Sphere
 from planner.world.world import Obstacle, World
 
 _SCENE_KEYS = {
@@ -71,6 +77,11 @@ _ROBOT_STATE_KEYS = {
     "is_diff",
 }
 _JOINT_STATE_KEYS = {"header", "name", "position", "velocity", "effort"}
+_ATTACHED_KEYS = {"link_name", "object", "touch_links", "detach_posture", "weight"}
+_OCTOMAP_WITH_POSE_KEYS = {"header", "origin", "octomap"}
+_OCTOMAP_KEYS = {"header", "binary", "id", "resolution", "data"}
+_OCTOMAP_IDS = ("OcTree", "ColorOcTree")  # their binary streams are the same
+_ADD, _REMOVE, _APPEND, _MOVE = 0, 1, 2, 3
 MAX_OBSTACLES = 2000  # a scene with more obstacles is refused (docs/scene-format.md)
 CONSTRAINTS_KEYS = {
     "name",
@@ -107,13 +118,29 @@ def read_primitive(prim: Mapping[str, Any], where: str):
 
 
 @dataclass(frozen=True)
+class MoveItAttached:
+    """An attached collision object as read: its parts' poses are in frame `frame`.
+
+    `frame` is the object's `header.frame_id`: empty or the link itself for poses relative
+    to the link; another frame (a link, the world) is resolved against the robot state
+    (`planner.io.moveit.problem.attached_bodies`).
+    """
+
+    link: str
+    frame: str
+    bodies: tuple[AttachedBody, ...]  # poses T_frame_part
+
+
+@dataclass(frozen=True)
 class MoveItScene:
-    """A planning scene: the world and the robot state it holds."""
+    """A planning scene: the world, the robot state it holds, what the robot carries, padding."""
 
     world: World
     joint_names: tuple[str, ...] = ()
     joint_positions: tuple[float, ...] = ()
     name: str = ""
+    attached: tuple[MoveItAttached, ...] = ()
+    padding: CollisionPadding = CollisionPadding()
 
 
 def read_planning_scene(path: str | os.PathLike) -> MoveItScene:
@@ -137,12 +164,102 @@ def _planning_scene(d: Mapping[str, Any], path: str) -> MoveItScene:
             groups.setdefault(oid, []).append(part)
         if len(obstacles) > MAX_OBSTACLES:
             raise InvalidValue(f"{where}: world", f"more than {MAX_OBSTACLES} obstacles")
+    octomap = read_octomap(world.get("octomap"), f"{where}: world.octomap")
+    if octomap is not None:
+        obstacles.append(octomap)
     allowed = _read_acm(
         d.get("allowed_collision_matrix"), groups, f"{where}: allowed_collision_matrix"
     )
-    names, positions = read_joint_state(d.get("robot_state"), f"{where}: robot_state")
+    rw = f"{where}: robot_state"
+    names, positions = read_joint_state(d.get("robot_state"), rw)
+    attached = read_attached_objects(d.get("robot_state"), rw, colors)
     label = name(d["name"], f"{where}: name") if d.get("name") else ""
-    return MoveItScene(World(tuple(obstacles), allowed), names, positions, label)
+    padding = read_link_padding(d, where)
+    world_ = World(tuple(obstacles), allowed)
+    return MoveItScene(world_, names, positions, label, attached, padding)
+
+
+def read_link_padding(d: Mapping[str, Any], where: str) -> CollisionPadding:
+    """`link_padding` and `link_scale` (`moveit_msgs/LinkPadding`, `LinkScale` lists)."""
+    out: dict[str, dict[str, float]] = {}
+    for key, field_ in (("link_padding", "padding"), ("link_scale", "scale")):
+        values: dict[str, float] = {}
+        for i, e in enumerate(sequence(d.get(key), f"{where}: {key}")):
+            ew = f"{where}: {key}[{i}]"
+            e = _check_keys(e, {"link_name", field_}, ew)
+            for k in ("link_name", field_):
+                if k not in e:
+                    raise MissingKey(k, ew)
+            values[name(e["link_name"], f"{ew}.link_name")] = number(e[field_], f"{ew}.{field_}")
+        out[key] = values
+    padding = {k: v for k, v in out["link_padding"].items() if v != 0}  # MoveIt lists every link
+    scale = {k: v for k, v in out["link_scale"].items() if v != 1}
+    try:
+        return CollisionPadding(0.0, padding, scale)
+    except InvalidValue as e:
+        raise InvalidValue(f"{where}: {e.where}", e.reason) from None
+
+
+def read_octomap(v: Any, where: str) -> Obstacle | None:
+    """`world.octomap` (`octomap_msgs/OctomapWithPose`, binary) as an octree obstacle `octomap`.
+
+    None when it holds no data (MoveIt sends an empty octomap when there is none).
+    """
+    if not v:
+        return None
+    v = _check_keys(v, _OCTOMAP_WITH_POSE_KEYS, where)
+    om = _check_keys(v.get("octomap") or {}, _OCTOMAP_KEYS, f"{where}.octomap")
+    data = sequence(om.get("data"), f"{where}.octomap.data")
+    if not data:
+        return None
+    ow = f"{where}.octomap"
+    if om.get("binary") is not True:
+        raise InvalidValue(ow, "only binary octomaps are read (binary: true)")
+    if om.get("id", "OcTree") not in _OCTOMAP_IDS:
+        raise InvalidValue(ow, f"id {quote(om.get('id'))} is not one of {', '.join(_OCTOMAP_IDS)}")
+    if "resolution" not in om:
+        raise MissingKey("resolution", ow)
+    resolution = positive(om["resolution"], f"{ow}.resolution")
+    if not all(isinstance(b, int) and not isinstance(b, bool) and -128 <= b <= 255 for b in data):
+        raise InvalidValue(f"{ow}.data", "expected bytes (integers in [-128, 255])")
+    raw = bytes(b & 0xFF for b in data)
+    centres = decode_binary(raw, resolution, ow)
+    if not len(centres):
+        return None
+    T = read_ros_pose(v.get("origin"), f"{where}.origin")
+    return Obstacle("octomap", Octree(centres, resolution, "world.octomap"), T)
+
+
+def read_attached_objects(
+    rs: Any, where: str, colors: Mapping[str, tuple[float, float, float, float]] | None = None
+) -> tuple[MoveItAttached, ...]:
+    """`attached_collision_objects` of a `moveit_msgs/RobotState` (empty when absent)."""
+    if not rs:
+        return ()
+    rs = _mapping(rs, where)
+    out = []
+    for i, a in enumerate(sequence(rs.get("attached_collision_objects"), where)):
+        aw = f"{where}.attached_collision_objects[{i}]"
+        a = _check_keys(a, _ATTACHED_KEYS, aw)
+        for k in ("link_name", "object"):
+            if k not in a:
+                raise MissingKey(k, aw)
+        link = name(a["link_name"], f"{aw}.link_name")
+        touch = tuple(
+            name(t, f"{aw}.touch_links")
+            for t in sequence(a.get("touch_links"), f"{aw}.touch_links")
+        )
+        oid, parts = _collision_object(a["object"], f"{aw}.object", attached=True)
+        header = _mapping(_mapping(a["object"], aw).get("header") or {}, f"{aw}.object.header")
+        frame = str(header.get("frame_id") or "")
+        color = (colors or {}).get(oid)
+        bodies = tuple(
+            AttachedBody(part, link, shape, T, touch, color)
+            for part, (shape, T) in zip(_part_names(oid, len(parts)), parts, strict=True)
+        )
+        if bodies:
+            out.append(MoveItAttached(link, frame, bodies))
+    return tuple(out)
 
 
 def _part_names(oid: str, n: int) -> list[str]:
@@ -163,29 +280,76 @@ def _object_colors(v: Any, where: str) -> dict[str, tuple[float, float, float, f
     return colors
 
 
-def _collision_object(obj: Any, where: str) -> tuple[str, list[tuple[Any, Any]]]:
-    """(id, [(shape, T_world_part)]) of a `moveit_msgs/CollisionObject`; no parts if not ADD."""
+def _operation(v: Any, where: str) -> int:
+    """A `CollisionObject.operation`: 0 ADD, 1 REMOVE, 2 APPEND, 3 MOVE (number or name)."""
+    ops = {"ADD": _ADD, "REMOVE": _REMOVE, "APPEND": _APPEND, "MOVE": _MOVE}
+    if isinstance(v, str) and v.upper() in ops:
+        return ops[v.upper()]
+    if isinstance(v, int) and not isinstance(v, bool) and v in ops.values():
+        return v
+    raise InvalidValue(
+        f"{where}.operation", f"expected ADD, REMOVE, APPEND or MOVE, got {quote(v)}"
+    )
+
+
+def _collision_object(
+    obj: Any, where: str, *, attached: bool = False
+) -> tuple[str, list[tuple[Any, Any]]]:
+    """(id, [(shape, T_frame_part)]) of a `moveit_msgs/CollisionObject`.
+
+    Only ADD (and, for an attached object, APPEND) brings parts; REMOVE and MOVE none.
+    """
     obj = _mapping(obj, where)
     _check_keys(obj, _OBJECT_KEYS, where)
     if "id" not in obj:
         raise MissingKey("id", where)
     oid = name(obj["id"], f"{where}.id")
-    if obj.get("operation", 0) not in (0, "ADD", "add"):
+    op = _operation(obj.get("operation", _ADD), where)
+    if not (op == _ADD or (attached and op == _APPEND)):
         return oid, []
-    if obj.get("meshes"):
-        raise InvalidValue(f"{where} ('{oid}')", "inline meshes are not supported; use primitives")
+    if obj.get("planes"):
+        raise InvalidValue(f"{where} ('{oid}')", "planes are not supported: give a thin box")
     T_obj = read_ros_pose(obj.get("pose"), f"{where}.pose")
-    prims = sequence(obj.get("primitives"), f"{where}.primitives")
-    poses = sequence(obj.get("primitive_poses"), f"{where}.primitive_poses")
-    if len(prims) != len(poses):
-        raise InvalidValue(f"{where} ('{oid}')", f"{len(prims)} primitives but {len(poses)} poses")
-    return oid, [
-        (
-            read_primitive(prim, f"{where}.primitives[{k}]"),
-            T_obj @ read_ros_pose(pose, f"{where}.primitive_poses[{k}]"),
-        )
-        for k, (prim, pose) in enumerate(zip(prims, poses, strict=True))
-    ]
+    parts = []
+    for kind, plural, reader in (
+        ("primitive", "primitives", read_primitive),
+        ("mesh", "meshes", read_mesh),
+    ):
+        shapes = sequence(obj.get(plural), f"{where}.{plural}")
+        poses = sequence(obj.get(f"{kind}_poses"), f"{where}.{kind}_poses")
+        if len(shapes) != len(poses):
+            n = f"{len(shapes)} {plural} but {len(poses)} poses"
+            raise InvalidValue(f"{where} ('{oid}')", n)
+        parts += [
+            (
+                reader(shape, f"{where}.{plural}[{k}]"),
+                T_obj @ read_ros_pose(pose, f"{where}.{kind}_poses[{k}]"),
+            )
+            for k, (shape, pose) in enumerate(zip(shapes, poses, strict=True))
+        ]
+    return oid, parts
+
+
+def read_mesh(mesh: Any, where: str) -> Mesh:
+    """A `shape_msgs/Mesh`: `triangles` ({vertex_indices: [3]}), `vertices` ({x, y, z} or [3])."""
+    mesh = _check_keys(_mapping(mesh, where), {"triangles", "vertices"}, where)
+    vertices = []
+    for i, v in enumerate(sequence(mesh.get("vertices"), f"{where}.vertices")):
+        if isinstance(v, Mapping):
+            v = _check_keys(v, {"x", "y", "z"}, f"{where}.vertices[{i}]")
+            v = [v.get(k, 0.0) for k in "xyz"]
+        vertices.append(numbers(v, 3, f"{where}.vertices[{i}]"))
+    triangles = []
+    for i, t in enumerate(sequence(mesh.get("triangles"), f"{where}.triangles")):
+        if isinstance(t, Mapping):
+            t = _check_keys(t, {"vertex_indices"}, f"{where}.triangles[{i}]").get("vertex_indices")
+        idx = numbers(t, 3, f"{where}.triangles[{i}]")
+        if not np.all(idx == np.round(idx)):
+            raise InvalidValue(f"{where}.triangles[{i}]", "vertex indices must be integers")
+        triangles.append(idx.astype(np.int64))
+    if not vertices or not triangles:
+        raise InvalidValue(where, "an inline mesh needs vertices and triangles")
+    return Mesh(f"inline mesh {where}", vertices=np.array(vertices), triangles=np.array(triangles))
 
 
 def read_joint_state(rs: Any, where: str) -> tuple[tuple[str, ...], tuple[float, ...]]:
@@ -194,8 +358,6 @@ def read_joint_state(rs: Any, where: str) -> tuple[tuple[str, ...], tuple[float,
         return (), ()
     rs = _mapping(rs, where)
     _check_keys(rs, _ROBOT_STATE_KEYS, where)
-    if rs.get("attached_collision_objects"):
-        warn(f"{where}: attached_collision_objects are not supported: ignored")
     js = _mapping(rs.get("joint_state") or {}, f"{where}.joint_state")
     _check_keys(js, _JOINT_STATE_KEYS, f"{where}.joint_state")
     names = tuple(
@@ -257,6 +419,7 @@ class MoveItRequest:
     max_acceleration_scaling_factor: float | None = None
     num_planning_attempts: int = 0  # MoveIt: 0 or 1, one attempt
     unsupported: tuple[str, ...] = ()  # fields given that this library does not honour
+    attached: tuple[MoveItAttached, ...] = ()  # the start state's attached objects
 
 
 def read_motion_plan_request(path: str | os.PathLike) -> MoveItRequest:
@@ -268,6 +431,7 @@ def _motion_plan_request(d: Mapping[str, Any], path: str) -> MoveItRequest:
     where = "motion plan request"
     _check_keys(d, _REQUEST_KEYS, where)
     names, positions = read_joint_state(d.get("start_state"), f"{where}: start_state")
+    attached = read_attached_objects(d.get("start_state"), f"{where}: start_state")
     joint_goals, pose_goals = _goal_constraints(d.get("goal_constraints"), where)
     pc = d.get("path_constraints") or {}
     attempts = d.get("num_planning_attempts")
@@ -304,6 +468,7 @@ def _motion_plan_request(d: Mapping[str, Any], path: str) -> MoveItRequest:
             for k in ("trajectory_constraints", "reference_trajectories", "max_cartesian_speed")
             if d.get(k)
         ),
+        attached=attached,
     )
 
 

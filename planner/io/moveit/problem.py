@@ -13,21 +13,26 @@ from __future__ import annotations
 
 import os
 from collections.abc import Mapping, Sequence
+from dataclasses import replace
 from typing import Any
 
 import numpy as np
 
+from planner.collision.attached import attach
+from planner.collision.padding import pad
 from planner.errors import GroupNotFound, InvalidValue, SceneFileError, warn
 from planner.io.moveit.constraints import constraints_from_moveit, fixed_frame_pose, vector3
-from planner.io.moveit.messages import MoveItRequest, MoveItScene, read_primitive
+from planner.io.moveit.messages import MoveItAttached, MoveItRequest, MoveItScene, read_primitive
 from planner.io.poses import read_ros_pose
 from planner.io.yamlio import mapping, name, number, sequence
+from planner.kinematics.kinematics import Kinematics
 from planner.model.robot import Robot
 from planner.model.urdf import read_urdf
 from planner.planning.goals import GoalSet, PoseGoal, TaskGoal
 from planner.planning.planners import PLANNERS
 from planner.planning.problem import JointGoal, Problem
 from planner.planning.settings import MotionCheckSettings, PlanSettings
+from planner.world.attached import AttachedBody
 from planner.world.shapes import Box, Sphere
 
 _MOVABLE = ("revolute", "continuous", "prismatic")
@@ -71,10 +76,42 @@ def problem_from_moveit(robot, scene: MoveItScene, request: MoveItRequest, name:
                 list(g), list(g.values()), "goal joint_constraints", base=start
             )
         )
+    robot = robot_in_scene(robot, scene, request, start)
     constraints = []
     if request.path_constraints:
         constraints = constraints_from_moveit(robot, request.path_constraints)
     return Problem(robot, scene.world, start, goal, name=name, constraints=constraints)
+
+
+def robot_in_scene(
+    robot: Robot, scene: MoveItScene, request: MoveItRequest | None, q: np.ndarray
+) -> Robot:
+    """The robot carrying the scene's and the request's attached objects, padded as the scene says.
+
+    The request's start state wins over the scene's robot state for an object of one id.
+    Object poses given in another frame than the link are fixed to the link at `q`.
+    """
+    given = list(scene.attached) + list(request.attached if request is not None else ())
+    bodies: dict[str, AttachedBody] = {}
+    for a in given:
+        for b in attached_bodies(robot, a, q):
+            bodies[b.name] = b
+    return pad(attach(robot, list(bodies.values())), scene.padding)
+
+
+def attached_bodies(robot: Robot, a: MoveItAttached, q: np.ndarray) -> list[AttachedBody]:
+    """The bodies of an attached collision object with poses T_link_body (frames resolved at q)."""
+    frame = a.frame.lstrip("/")
+    if frame in ("", a.link):
+        return list(a.bodies)
+    if a.link not in robot.link_names:
+        return list(a.bodies)  # `attach` names the unknown link
+    kin = Kinematics(robot)
+    T_world_link = kin.frame_pose(q, a.link)
+    world = ("world", robot.model.frames[0].name)
+    T_world_frame = np.eye(4) if frame in world else kin.frame_pose(q, robot.frame_id(frame))
+    T_link_frame = np.linalg.inv(T_world_link) @ T_world_frame
+    return [replace(b, pose=T_link_frame @ b.pose) for b in a.bodies]
 
 
 def pose_goal_from_moveit(robot: Robot, pose_goals: list[dict[str, Any]]) -> TaskGoal:
