@@ -235,3 +235,24 @@ def test_mbm_obstacles_as_a_cloud_give_paths_clear_of_the_primitives(mbm_suite, 
     assert r.solved, r.message
     check = recheck_path(problem.robot, problem.world, r.path, step=0.005, backend="coal")
     assert check.valid, check.pairs
+
+
+def test_self_filter_removes_voxels_inside_a_link(panda):
+    """A voxel deep inside a link mesh touches no triangle, yet it is on the robot."""
+    import pinocchio as pin
+
+    q = panda.neutral()
+    data, gd = panda.model.createData(), pin.GeometryData(panda.collision_model)
+    pin.forwardKinematics(panda.model, data, panda.q_pin(q))
+    pin.updateGeometryPlacements(panda.model, data, panda.collision_model, gd)
+    i = next(
+        i for i in range(panda.collision_model.ngeoms) if panda.geometry_link(i) == "panda_link0"
+    )
+    geo = panda.collision_model.geometryObjects[i].geometry.clone()
+    geo.computeLocalAABB()
+    inside = gd.oMg[i].act(np.asarray(geo.aabb_center, dtype=float))
+    res = 0.01
+    centres = voxel_centres(inside[None, :], res)
+    world = World((Obstacle("cloud", Octree(centres, res), np.eye(4)),))
+    assert make_checker(panda, world).is_valid(q)  # the checker sees no triangle touched
+    assert not self_filter(panda, q, centres, res, padding=0.0).any()

@@ -3,8 +3,10 @@
 A camera that sees the arm reports the arm as an obstacle; without this every start state
 would be in collision. As MoveIt's self filter does with points, every voxel within
 `padding` of the robot's collision geometry (attached bodies and padding included) at the
-start state is removed. Voxels are tested as their circumscribed balls, so no voxel that
-is kept comes closer than `padding` to the robot there.
+start state is removed. Voxels are tested as their circumscribed balls against each
+link's convex hull (a mesh's own triangles would keep a voxel lying inside the link, which
+the checker then cannot see at the start but which traps the arm), so no voxel that is
+kept comes closer than `padding` to the robot there.
 """
 
 from __future__ import annotations
@@ -49,19 +51,19 @@ def self_filter(
     pin.updateGeometryPlacements(model, data, gm, gd)
     voxel = 0.5 * np.sqrt(3.0) * float(resolution)
     request = coal.CollisionRequest()
+    hulls = robot.collision_hulls  # solids: a voxel inside a link is on it
     for i, g in enumerate(gm.geometryObjects):
         M = gd.oMg[i]
         reach = float(padding) + voxel + float(robot.geometry_margins[i])
         local = (centres - M.translation) @ M.rotation  # R^T (c - t), row by row
         probe = coal.Sphere(reach)
         T_geometry = coal.Transform3s(M.rotation, M.translation)
+        hull = hulls[i]
         for k in _box_candidates(local, g.geometry, reach):
             if not keep[k]:
                 continue
             T_probe = coal.Transform3s(np.eye(3), centres[k])
-            if coal.collide(
-                probe, T_probe, g.geometry, T_geometry, request, coal.CollisionResult()
-            ):
+            if coal.collide(probe, T_probe, hull, T_geometry, request, coal.CollisionResult()):
                 keep[k] = False
     return keep
 

@@ -128,7 +128,7 @@ def read_pointcloud(
 
     The file's points are in the sensor frame (`sensor.pose` is T_world_sensor, default
     the identity). With a robot and a start state, voxels within `self_filter` [m]
-    (default 3 cm; `false`: none) of the robot at the start are removed.
+    (default 3 cm, also for `true`; `false`: none) of the robot at the start are removed.
     """
     v = check_keys(v, POINTCLOUD_KEYS, where)
     for k in ("path", "resolution"):
@@ -140,7 +140,7 @@ def read_pointcloud(
     T = read_pose(sensor.get("pose"), f"{where}.sensor.pose")
     padding = v.get("self_filter", DEFAULT_PADDING)
     if padding is not False:
-        padding = 0.0 if padding is True else number(padding, f"{where}.self_filter")
+        padding = DEFAULT_PADDING if padding is True else number(padding, f"{where}.self_filter")
         if padding < 0:
             raise InvalidValue(f"{where}.self_filter", f"expected >= 0 [m] or false, got {padding}")
     points = read_points(path) @ T[:3, :3].T + T[:3, 3]
