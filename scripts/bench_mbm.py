@@ -162,6 +162,18 @@ def summarise(rows: list[Row], args, wall: float) -> dict:
         for r in rows
         if not (r.solved and r.valid)
     ]
+    # every problem's outcome, so that runs split by scene can be merged exactly
+    out["runs"] = [
+        {
+            "scene": r.scene,
+            "index": r.index,
+            "solved": r.solved,
+            "valid": r.valid,
+            "planning_time": None if np.isnan(r.planning_time) else r.planning_time,
+            "checks": r.checks,
+        }
+        for r in rows
+    ]
     return out
 
 
