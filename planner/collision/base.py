@@ -79,10 +79,10 @@ class CollisionChecker(ABC):
 
     backend: str = ""
 
-    def __init__(self, robot: Robot, world: World):
+    def __init__(self, robot: Robot, world: World, pairs: list[BodyPair] | None = None):
         self.robot = robot
         self.world = world
-        self.pairs = body_pairs(robot, world)
+        self.pairs = body_pairs(robot, world) if pairs is None else pairs
         self.checks = 0
 
     @abstractmethod

@@ -6,6 +6,9 @@ broad phase, narrow phase), about 15 us for the Panda among ten boxes.
 
 from __future__ import annotations
 
+from functools import cached_property
+from typing import Any
+
 import numpy as np
 import pinocchio as pin
 
@@ -66,16 +69,27 @@ class CoalChecker(CollisionChecker):
         self._hull_manager = pin.BroadPhaseManager_DynamicAABBTreeCollisionManager(
             self._model, self._hull_model, self._hull_data
         )
-        self._margin_data = pin.GeometryData(self._hull_model)
-        self._margin_manager = pin.BroadPhaseManager_DynamicAABBTreeCollisionManager(
-            self._model, self._hull_model, self._margin_data
+
+    @cached_property
+    def _margin_query(self) -> tuple[pin.GeometryData, Any]:
+        """(data, broad phase) of margin queries on the hulls: built on first use."""
+        data = pin.GeometryData(self._hull_model)
+        manager = pin.BroadPhaseManager_DynamicAABBTreeCollisionManager(
+            self._model, self._hull_model, data
         )
-        # the same on the exact geometry, for where a hull is too coarse (a hand's hull
-        # spans the gap between its fingers, where grasped objects sit)
-        self._exact_margin_data = pin.GeometryData(gm)
-        self._exact_margin_manager = pin.BroadPhaseManager_DynamicAABBTreeCollisionManager(
-            self._model, gm, self._exact_margin_data
+        return data, manager
+
+    @cached_property
+    def _exact_margin_query(self) -> tuple[pin.GeometryData, Any]:
+        """The same on the exact geometry, for where a hull is too coarse.
+
+        A hand's hull spans the gap between its fingers, where grasped objects sit.
+        """
+        data = pin.GeometryData(self.geometry_model)
+        manager = pin.BroadPhaseManager_DynamicAABBTreeCollisionManager(
+            self._model, self.geometry_model, data
         )
+        return data, manager
 
     def _set_padding(self, model: pin.GeometryModel, data: pin.GeometryData) -> None:
         """Security margins of the padding on `data` (nothing to do without padding)."""
@@ -106,10 +120,9 @@ class CoalChecker(CollisionChecker):
         self.checks += 1
         self._margins.flat[self._margin_flat] = margins + self.padding
         if exact:
-            data, model = self._exact_margin_data, self.geometry_model
-            manager = self._exact_margin_manager
+            (data, manager), model = self._exact_margin_query, self.geometry_model
         else:
-            data, model, manager = self._margin_data, self._hull_model, self._margin_manager
+            (data, manager), model = self._margin_query, self._hull_model
         data.setSecurityMargins(model, self._margins, True, False)
         return not pin.computeCollisions(self._model, self._data, manager, self._q_pin(q), True)
 

@@ -341,9 +341,9 @@ class HierarchicalChecker(CollisionChecker):
         convex_hulls: bool = False,
         settings: HierarchySettings | None = None,
     ):
-        super().__init__(robot, world)
-        self.settings = settings or HierarchySettings()
         self.exact = CoalChecker(robot, world, convex_hulls=convex_hulls)
+        super().__init__(robot, world, self.exact.pairs)  # the same pairs, listed once
+        self.settings = settings or HierarchySettings()
         self.spheres = RobotSpheres.of(robot, self.settings.spheres)
         self.of, self.ot, self.og, solid_obstacle, diameter = obstacle_table(world)
         s = self.spheres

@@ -16,6 +16,7 @@ from __future__ import annotations
 
 import math
 import time
+import weakref
 from collections.abc import Callable
 from functools import lru_cache
 
@@ -23,13 +24,29 @@ import numpy as np
 
 from planner.model.robot import Robot
 
+# Per robot, computed once (a plan call would otherwise spend about 2 ms on them):
+# robot -> read-only arrays; weak keys, so a robot that goes takes its entries along.
+_SPEED_BOUNDS: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()
+_JOINT_RADII: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()
+
+
+def _frozen(a: np.ndarray) -> np.ndarray:
+    a.flags.writeable = False
+    return a
+
 
 def point_speed_bounds(robot: Robot) -> np.ndarray:
     """R (dof,): r_i bounds the speed of any robot point per unit speed of joint i [m/rad].
 
-    Computed once from the model: link offsets along the chain, prismatic travel, and
-    the bounding sphere of each collision geometry. Configuration-independent.
+    Computed once per robot from the model: link offsets along the chain, prismatic
+    travel, and the bounding sphere of each collision geometry. Configuration-independent.
     """
+    if robot not in _SPEED_BOUNDS:
+        _SPEED_BOUNDS[robot] = _frozen(_point_speed_bounds(robot))
+    return _SPEED_BOUNDS[robot]
+
+
+def _point_speed_bounds(robot: Robot) -> np.ndarray:
     model = robot.model
     gm = robot.collision_model
     nj = model.njoints
@@ -89,8 +106,14 @@ def geometry_joint_radii(robot: Robot) -> np.ndarray:
     """Rho (ngeoms, dof): rho[g, i] bounds the distance from joint i's origin to geometry g.
 
     Zero where joint i does not carry g; 1 for a prismatic joint that carries g (its
-    points move exactly as far as the joint).
+    points move exactly as far as the joint). Computed once per robot.
     """
+    if robot not in _JOINT_RADII:
+        _JOINT_RADII[robot] = _frozen(_geometry_joint_radii(robot))
+    return _JOINT_RADII[robot]
+
+
+def _geometry_joint_radii(robot: Robot) -> np.ndarray:
     model = robot.model
     gm = robot.collision_model
     nj = model.njoints
@@ -124,16 +147,16 @@ def pair_motion_weights(robot: Robot, pairs) -> np.ndarray:
     robot bodies, joints that carry both move them rigidly together and drop out.
     """
     rho = geometry_joint_radii(robot)
-    carried = rho > 0
-    W = np.zeros((len(pairs), robot.dof))
-    for k, p in enumerate(pairs):
-        if p.b_is_obstacle:
-            W[k] = rho[p.a]
-        else:
-            only_a = carried[p.a] & ~carried[p.b]
-            only_b = carried[p.b] & ~carried[p.a]
-            W[k] = np.where(only_a, rho[p.a], 0.0) + np.where(only_b, rho[p.b], 0.0)
-    return W
+    if not len(pairs):
+        return np.zeros((0, robot.dof))
+    a = np.array([p.a for p in pairs])
+    b = np.array([p.b for p in pairs])
+    obstacle = np.array([p.b_is_obstacle for p in pairs])
+    ra = rho[a]
+    rb = np.where(obstacle[:, None], 0.0, rho[np.where(obstacle, 0, b)])
+    ca, cb = ra > 0, rb > 0
+    # an obstacle carries nothing (rb = 0): the robot body's joints all count
+    return np.where(ca & ~cb, ra, 0.0) + np.where(cb & ~ca, rb, 0.0)
 
 
 @lru_cache(maxsize=4096)
