@@ -8,9 +8,11 @@ the planner asks for them), so they have the distribution planning sees. For eac
   meshes) and the hierarchy (`HierarchicalChecker`, one call per state), and the share of
   states each level decides (outer spheres: free; inner spheres: colliding; the rest go
   to the exact check);
-- microseconds per motion check at the planning step: discrete checks in bisection order
-  with the exact check, against the hierarchy's certified kernel (sphere distance
-  bounds certify clear stretches; undecided states go to the exact check).
+- microseconds per motion check at the planning step, on the motions the planner asked
+  about: discrete checks in bisection order with the exact check; the same states in
+  one batched kernel call (what planning uses: undecided states go to the exact check);
+  and the hierarchy's certified kernel (sphere distance bounds certify clear
+  stretches, as the final certification does).
 
 Every verdict of the hierarchy is compared with the exact check's (a mismatch is an
 error). Prints a table; `--json OUT` writes it.
@@ -58,7 +60,8 @@ class Row:
     to_exact: float
     motions: int
     exact_us_per_motion: float
-    hierarchy_us_per_motion: float
+    batched_us_per_motion: float
+    certified_us_per_motion: float
     mismatches: int
 
 
@@ -66,18 +69,26 @@ class _Recorder(HierarchicalChecker):
     """Records the states and motions the planner asks about."""
 
     def __init__(self, *args, **kwargs):
-        super().__init__(*args, **kwargs)
         self.states: list[np.ndarray] = []
         self.motions: list[tuple[np.ndarray, np.ndarray]] = []
+        self.recording = False  # not the checker's own warm-up
+        super().__init__(*args, **kwargs)
+        self.recording = True
+
+    def is_valid(self, q):
+        if self.recording:
+            self.states.append(np.array(q))
+        return super().is_valid(q)
 
     def all_valid(self, Q):
-        self.states.extend(np.array(Q))
+        if self.recording:
+            self.states.extend(np.array(Q))
         return super().all_valid(Q)
 
-    def certify_motion(self, qa, d, W, tol, handoff, cap):
-        if tol > 1e-3:  # the planning step: OMPL's motions
+    def motion_valid(self, qa, d, ts):
+        if self.recording:  # the planner's batched discrete motion checks
             self.motions.append((np.array(qa), np.array(qa) + np.array(d)))
-        return super().certify_motion(qa, d, W, tol, handoff, cap)
+        return super().motion_valid(qa, d, ts)
 
 
 def _time(fn, items, reps: int = 3) -> float:
@@ -107,11 +118,12 @@ def measure(robot_name: str, scene: str, problem: Problem, limit: int) -> Row:
     discrete = SegmentValidator(
         problem.robot, exact.is_valid, step, speed_bounds=point_speed_bounds(problem.robot)
     )
+    batched = SegmentValidator(problem.robot, hier.is_valid, step, motion_valid=hier.motion_valid)
     W = pair_motion_weights(problem.robot, hier.pairs)
     certified = CertifiedSegmentValidator(problem.robot, hier, W, step)
     for qa, qb in motions[:50]:
-        if discrete.check(qa, qb) != certified.check(qa, qb):
-            mismatches += 1
+        truth = discrete.check(qa, qb)
+        mismatches += (batched.check(qa, qb) != truth) + (certified.check(qa, qb) != truth)
     n = max(len(states), 1)
     return Row(
         robot=robot_name,
@@ -126,7 +138,8 @@ def measure(robot_name: str, scene: str, problem: Problem, limit: int) -> Row:
         to_exact=float((verdicts == kernels.UNDECIDED).sum() / n),
         motions=len(motions),
         exact_us_per_motion=_time(lambda m: discrete.check(*m), motions, reps=1),
-        hierarchy_us_per_motion=_time(lambda m: certified.check(*m), motions, reps=1),
+        batched_us_per_motion=_time(lambda m: batched.check(*m), motions, reps=1),
+        certified_us_per_motion=_time(lambda m: certified.check(*m), motions, reps=1),
         mismatches=mismatches,
     )
 
@@ -167,14 +180,15 @@ def _print_row(r: Row, *, header: bool) -> None:
     if header:
         print(
             f"{'robot':16s}{'scene':32s}{'pairs':>6s}{'exact us':>10s}{'hier us':>9s}"
-            f"{'free%':>7s}{'coll%':>7s}{'exact%':>7s}{'exact us/mot':>13s}{'hier us/mot':>12s}"
-            f"{'bad':>5s}"
+            f"{'free%':>7s}{'coll%':>7s}{'exact%':>7s}{'exact us/mot':>13s}{'batch us/mot':>13s}"
+            f"{'cert us/mot':>12s}{'bad':>5s}"
         )
     print(
         f"{r.robot:16s}{r.scene:32s}{r.pairs:>6d}{r.exact_us_per_state:>10.1f}"
         f"{r.hierarchy_us_per_state:>9.1f}{100 * r.free_by_spheres:>7.0f}"
         f"{100 * r.colliding_by_spheres:>7.0f}{100 * r.to_exact:>7.0f}"
-        f"{r.exact_us_per_motion:>13.0f}{r.hierarchy_us_per_motion:>12.0f}{r.mismatches:>5d}",
+        f"{r.exact_us_per_motion:>13.0f}{r.batched_us_per_motion:>13.0f}"
+        f"{r.certified_us_per_motion:>12.0f}{r.mismatches:>5d}",
         flush=True,
     )
 
@@ -183,7 +197,7 @@ def _print_summary(rows: list[Row]) -> None:
     print()
     print(
         f"{'robot':16s}{'exact us/state':>15s}{'hier us/state':>14s}"
-        f"{'exact us/motion':>16s}{'hier us/motion':>15s}"
+        f"{'exact us/motion':>16s}{'batched us/motion':>18s}{'certified us/motion':>20s}"
     )
     for robot in dict.fromkeys(r.robot for r in rows):
         rs = [r for r in rows if r.robot == robot]
@@ -193,7 +207,8 @@ def _print_summary(rows: list[Row]) -> None:
 
         print(
             f"{robot:16s}{med('exact_us_per_state'):>15.1f}{med('hierarchy_us_per_state'):>14.1f}"
-            f"{med('exact_us_per_motion'):>16.0f}{med('hierarchy_us_per_motion'):>15.0f}"
+            f"{med('exact_us_per_motion'):>16.0f}{med('batched_us_per_motion'):>18.0f}"
+            f"{med('certified_us_per_motion'):>20.0f}"
         )
 
 
