@@ -34,6 +34,7 @@ class Row:
     valid: bool
     planning_time: float
     simplify_time: float
+    solve_time: float  # OMPL's solve alone: planning time less certification and repair
     path_length: float
     checks: int
     repaired: int
@@ -91,7 +92,8 @@ def main() -> int:
             try:
                 res = plan(problem, settings)
             except Exception as e:  # recorded, the benchmark goes on
-                rows.append(Row(scene, index, False, False, np.nan, np.nan, np.nan, 0, 0, repr(e)))
+                nan = np.nan
+                rows.append(Row(scene, index, False, False, nan, nan, nan, nan, 0, 0, repr(e)))
                 print(f"{scene} {index:04d} ERROR {e}", flush=True)
                 continue
             valid = False
@@ -108,6 +110,7 @@ def main() -> int:
                     valid,
                     res.planning_time,
                     res.simplify_time,
+                    res.solve_time,
                     res.path_length,
                     res.validity_checks,
                     res.repaired_segments,
@@ -142,6 +145,7 @@ def _stats(rows: list[Row]) -> dict:
         "median_planning_time": float(np.median(times)),
         "p95_planning_time": float(np.percentile(times, 95)),
         "median_simplify_time": float(np.median(simp)),
+        "median_solve_time": float(np.median([r.solve_time for r in solved])) if solved else 0.0,
         "median_path_length": float(np.median(lengths)),
         "median_validity_checks": float(np.median([r.checks for r in solved])) if solved else 0.0,
         "repaired_paths": sum(r.repaired > 0 for r in rows),
@@ -170,6 +174,7 @@ def summarise(rows: list[Row], args, wall: float) -> dict:
             "solved": r.solved,
             "valid": r.valid,
             "planning_time": None if np.isnan(r.planning_time) else r.planning_time,
+            "solve_time": None if np.isnan(r.solve_time) else r.solve_time,
             "checks": r.checks,
         }
         for r in rows
