@@ -1,8 +1,11 @@
 """Point clouds as obstacles: voxelised into an `Octree`, and sampled from shapes' surfaces.
 
 A cloud becomes occupied voxels on octomap's grid (`planner.world.octomap`): every voxel
-that holds a point is occupied, whole. Sampling shape surfaces at a spacing no larger than
-the voxel side gives the clouds the tests and benchmarks use in place of primitives.
+that holds a point is occupied, whole. Sampling shape surfaces gives the clouds the tests
+and benchmarks use in place of primitives, as a camera would see them: the voxels do not
+contain the shapes (at 1 cm samples and voxels, a few per cent of a surface lies outside
+every voxel, by up to about 5 mm), so a path clear of the cloud is clear of what was
+sensed, not of the shapes themselves.
 """
 
 from __future__ import annotations
