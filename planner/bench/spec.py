@@ -14,9 +14,9 @@ from dataclasses import dataclass, fields
 from typing import Any
 
 from planner.collision import backend as collision_backend
-from planner.errors import InvalidValue, MissingKey, quote
+from planner.errors import InvalidValue, MissingKey
 from planner.io.yamlio import check_keys as _check_keys
-from planner.io.yamlio import load_document, positive, text
+from planner.io.yamlio import integer, load_document, positive, text
 from planner.planning import MotionCheckSettings, PlanSettings
 from planner.planning.planners import PlannerSettings, planner_spec, settings_from_mapping
 from planner.planning.settings import MAX_SEED, checked_time_limit
@@ -184,14 +184,6 @@ def _list(v: Any, where: str) -> list[Any]:
     return v
 
 
-def _count(v: Any, where: str, *, minimum: int, maximum: int | None = None) -> int:
-    if isinstance(v, bool) or not isinstance(v, int) or v < minimum:
-        raise InvalidValue(where, f"expected an integer >= {minimum}, got {quote(v)}")
-    if maximum is not None and v > maximum:
-        raise InvalidValue(where, f"expected an integer <= {maximum}, got {quote(v)}")
-    return v
-
-
 def _bool(v: Any, where: str) -> bool:
     if not isinstance(v, bool):
         raise InvalidValue(where, f"expected true or false, got {v!r}")
@@ -221,7 +213,7 @@ def _source(s: Any, i: int, base: str) -> ProblemSource:
     if not patterns:
         raise InvalidValue(f"{where}.{kind}", "expected a path, a glob or a list of them")
     resolved = tuple(_resolve(p, base, f"{where}.{kind}") for p in patterns)
-    limit = _count(s["limit"], f"{where}.limit", minimum=1) if "limit" in s else None
+    limit = integer(s["limit"], f"{where}.limit", minimum=1) if "limit" in s else None
     indices = None
     if "indices" in s:
         if kind != "moveit":
@@ -231,7 +223,7 @@ def _source(s: Any, i: int, base: str) -> ProblemSource:
             raise InvalidValue(
                 f"{where}.indices", f"expected a list of problem numbers, got {idx!r}"
             )
-        indices = tuple(_count(v, f"{where}.indices", minimum=0) for v in idx)
+        indices = tuple(integer(v, f"{where}.indices", minimum=0) for v in idx)
     robot = None
     if "robot" in s:
         if kind != "moveit":
@@ -307,12 +299,12 @@ def _seeds(d: Mapping[str, Any]) -> tuple[int, ...]:
         )
     if "seeds" in d:
         seeds = _list(d["seeds"], "seeds")
-        out = tuple(_count(s, "seeds", minimum=0, maximum=MAX_SEED) for s in seeds)
+        out = tuple(integer(s, "seeds", minimum=0, maximum=MAX_SEED) for s in seeds)
         if len(set(out)) != len(out):
             raise InvalidValue("seeds", f"repeated seed in {list(out)}")
         return out
-    first = _count(d.get("seed", 0), "seed", minimum=0, maximum=MAX_SEED)
-    n = _count(d.get("repeats", 1), "repeats", minimum=1, maximum=MAX_REPEATS)
+    first = integer(d.get("seed", 0), "seed", minimum=0, maximum=MAX_SEED)
+    n = integer(d.get("repeats", 1), "repeats", minimum=1, maximum=MAX_REPEATS)
     if first + n - 1 > MAX_SEED:
         raise InvalidValue("seed", f"seed + repeats - 1 must be at most 2**63 - 1 = {MAX_SEED}")
     return tuple(range(first, first + n))
