@@ -83,6 +83,12 @@ class CollisionChecker(ABC):
         self.robot = robot
         self.world = world
         self.pairs = body_pairs(robot, world) if pairs is None else pairs
+        # padding the geometry does not hold (meshes, `Robot.geometry_margins`), per pair
+        # [m]: a pair closer than this collides, in every backend
+        m = robot.geometry_margins
+        self.padding = np.array(
+            [m[p.a] + (0.0 if p.b_is_obstacle else m[p.b]) for p in self.pairs], dtype=float
+        )
         self.checks = 0
 
     @abstractmethod

@@ -43,12 +43,8 @@ class CoalChecker(CollisionChecker):
         ib = np.array([p.b + self._n_robot if p.b_is_obstacle else p.b for p in self.pairs])
         self._margin_flat = ia * ng + ib  # upper triangle: ia < ib for every pair
         self._margins = np.zeros((ng, ng))
-        # padding the geometry does not hold (meshes, `Robot.geometry_margins`): a security
-        # margin on every pair of that geometry, in every query below
-        m = robot.geometry_margins
-        self.padding = np.array(
-            [m[p.a] + (0.0 if p.b_is_obstacle else m[p.b]) for p in self.pairs], dtype=float
-        )
+        # the pairs' padding (`CollisionChecker.padding`): a security margin in every query
+        self._padded = bool(self.padding.any())
         self._set_padding(gm, self.geometry_data)
         # The dynamic AABB tree: its array variant and SaP miss collisions here (measured:
         # 80 % and 99.97 % agreement with the all-pairs check on 3000 random Panda states).
@@ -93,7 +89,7 @@ class CoalChecker(CollisionChecker):
 
     def _set_padding(self, model: pin.GeometryModel, data: pin.GeometryData) -> None:
         """Security margins of the padding on `data` (nothing to do without padding)."""
-        if self.padding.any():
+        if self._padded:
             self._margins.flat[self._margin_flat] = self.padding
             data.setSecurityMargins(model, self._margins, True, False)
 
@@ -118,7 +114,7 @@ class CoalChecker(CollisionChecker):
         (cheap, conservative), or on the exact geometry with `exact=True`.
         """
         self.checks += 1
-        self._margins.flat[self._margin_flat] = margins + self.padding
+        self._margins.flat[self._margin_flat] = margins + self.padding if self._padded else margins
         if exact:
             (data, manager), model = self._exact_margin_query, self.geometry_model
         else:

@@ -13,7 +13,8 @@ import numpy as np
 import pinocchio as pin
 
 from planner.collision.base import CollisionChecker
-from planner.collision.shapes import coal_shape
+from planner.collision.shapes import coal_shape, local_box
+from planner.collision.sphere_set import mesh_triangles
 from planner.errors import InvalidValue
 from planner.model.robot import Robot
 from planner.world.octomap import encode_binary
@@ -24,11 +25,7 @@ from planner.world.world import Obstacle, World
 def fcl_geometry(geometry: coal.CollisionGeometry, owner: str) -> fcl.CollisionGeometry:
     """Translate a coal geometry (as Pinocchio loaded it) into an FCL geometry."""
     if isinstance(geometry, coal.BVHModelBase):
-        verts = np.asarray(geometry.vertices(), dtype=float)
-        tris = np.array(
-            [[geometry.tri_indices(i)[k] for k in range(3)] for i in range(geometry.num_tris)],
-            dtype=np.int64,
-        )
+        verts, tris = mesh_triangles(geometry)
         m = fcl.BVHModel()
         m.beginModel(len(verts), len(tris))
         m.addSubModel(verts, tris)
@@ -65,9 +62,7 @@ def _grown_box(
     geometry: coal.CollisionGeometry, margin: float
 ) -> tuple[fcl.CollisionObject, np.ndarray]:
     """(a box containing the geometry grown by `margin`, its centre in the geometry's frame)."""
-    geo = geometry.clone()  # never touch shared geometry: live broad phases cache it
-    geo.computeLocalAABB()
-    lo, hi = np.asarray(geo.aabb_local.min_), np.asarray(geo.aabb_local.max_)
+    lo, hi = local_box(geometry)
     return fcl.CollisionObject(fcl.Box(*(hi - lo + 2.0 * margin))), 0.5 * (lo + hi)
 
 
@@ -98,11 +93,10 @@ class FclChecker(CollisionChecker):
             for p in self.pairs
         ]
         self._request = fcl.CollisionRequest()
-        # padding the geometry does not hold (meshes): a pair closer than it collides. A
-        # distance query is slow, so it runs only where the geometries' boxes, grown by
-        # their padding, touch (a padded mesh lies inside its grown box)
+        # a pair closer than its padding (`CollisionChecker.padding`) collides. A distance
+        # query is slow, so it runs only where the geometries' boxes, grown by their
+        # padding, touch (a padded mesh lies inside its grown box)
         m = robot.geometry_margins
-        self.padding = [m[p.a] + (0.0 if p.b_is_obstacle else m[p.b]) for p in self.pairs]
         self._boxes = {
             i: _grown_box(g.geometry, float(m[i]))
             for i, g in enumerate(gm.geometryObjects)

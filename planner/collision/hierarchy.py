@@ -233,13 +233,11 @@ def _octree_entry(o: Obstacle, grid: DistanceGrid | None) -> tuple[int, np.ndarr
 
     Else BOUNDED: known by its box only (`kernels.point_obstacle` says -inf near it).
     """
-    shape = o.shape
-    lo, hi = shape.lower, shape.upper
+    lo, hi = o.shape.lower, o.shape.upper
     R = o.pose[:3, :3]
     centre = R @ (0.5 * (lo + hi)) + o.pose[:3, 3]
-    half = np.abs(R) @ (0.5 * (hi - lo))
-    kind = K.GRID if grid is not None else K.BOUNDED
-    return kind, centre - half - 1e-12, centre + half + 1e-12
+    wlo, whi = _world_box(K.BOX, R, centre, 0.5 * (hi - lo))  # the voxels' oriented box
+    return (K.GRID if grid is not None else K.BOUNDED), wlo, whi
 
 
 def _z3(*v: float) -> np.ndarray:

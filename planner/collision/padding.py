@@ -22,6 +22,8 @@ import coal
 import numpy as np
 
 from planner.collision.attached import attached_links, check_link
+from planner.collision.shapes import bvh_mesh
+from planner.collision.sphere_set import mesh_triangles
 from planner.errors import InvalidValue
 from planner.model.robot import Robot
 from planner.world.attached import CollisionPadding
@@ -29,17 +31,8 @@ from planner.world.attached import CollisionPadding
 
 def _scaled_mesh(geometry: coal.BVHModelBase, scale: float) -> coal.BVHModelBase:
     """A copy of a BVH mesh with its vertices scaled about its frame."""
-    V = np.asarray(geometry.vertices(), dtype=float) * scale
-    F = np.array(
-        [[geometry.tri_indices(i)[k] for k in range(3)] for i in range(geometry.num_tris)],
-        dtype=np.int64,
-    )
-    out = type(geometry)()
-    out.beginModel(len(F), len(V))
-    out.addVertices(V)
-    out.addTriangles(F)
-    out.endModel()
-    return out
+    V, F = mesh_triangles(geometry)
+    return bvh_mesh(V * scale, F, type(geometry))
 
 
 def grown(geometry: coal.CollisionGeometry, scale: float, padding: float, owner: str):

@@ -15,6 +15,7 @@ import coal
 import numpy as np
 import pinocchio as pin
 
+from planner.collision.shapes import local_box
 from planner.model.robot import Robot
 
 DEFAULT_PADDING = 0.03  # [m] as MoveIt's sensor configurations use (`padding_offset`)
@@ -24,10 +25,8 @@ def _box_candidates(
     local: np.ndarray, geometry: coal.CollisionGeometry, reach: float
 ) -> np.ndarray:
     """Indices of the points (in the geometry's frame) within `reach` of its local box."""
-    geo = geometry.clone()  # never touch shared geometry: live broad phases cache it
-    geo.computeLocalAABB()
-    lo = np.asarray(geo.aabb_local.min_) - reach
-    hi = np.asarray(geo.aabb_local.max_) + reach
+    lo, hi = local_box(geometry)
+    lo, hi = lo - reach, hi + reach
     return np.flatnonzero(np.all((local >= lo) & (local <= hi), axis=1))
 
 

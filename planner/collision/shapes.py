@@ -18,14 +18,30 @@ from planner.world.shapes import Box, Cylinder, Mesh, Octree, Shape, ShapeTable,
 from planner.world.world import Obstacle
 
 
+def bvh_mesh(vertices: np.ndarray, triangles: np.ndarray, kind: type = coal.BVHModelOBBRSS):
+    """A coal BVH mesh (of class `kind`) from vertices (V, 3) and triangle indices (T, 3)."""
+    bvh = kind()
+    bvh.beginModel(len(triangles), len(vertices))
+    bvh.addVertices(np.asarray(vertices, dtype=float))
+    bvh.addTriangles(np.asarray(triangles, dtype=np.int64))
+    bvh.endModel()
+    return bvh
+
+
+def local_box(geometry: coal.CollisionGeometry) -> tuple[np.ndarray, np.ndarray]:
+    """(lo, hi) (3,) of the geometry's box in its own frame.
+
+    Computed on a clone: a broad phase caches the bounding volumes of its geometries, and
+    recomputing them on shared geometry silently breaks it.
+    """
+    geo = geometry.clone()
+    geo.computeLocalAABB()
+    return np.asarray(geo.aabb_local.min_), np.asarray(geo.aabb_local.max_)
+
+
 def _mesh(shape: Mesh, owner: str) -> coal.CollisionGeometry:
     if shape.inline:
-        bvh = coal.BVHModelOBBRSS()
-        bvh.beginModel(len(shape.triangles), len(shape.vertices))
-        bvh.addVertices(shape.vertices * np.asarray(shape.scale, dtype=float))
-        bvh.addTriangles(shape.triangles)
-        bvh.endModel()
-        return bvh
+        return bvh_mesh(shape.vertices * np.asarray(shape.scale, dtype=float), shape.triangles)
     if not os.path.isfile(shape.path):
         raise MeshNotFound(shape.path, owner)
     try:
@@ -81,4 +97,4 @@ def geometry_model(robot, world, pairs, *, convex_hulls: bool) -> pin.GeometryMo
     return gm
 
 
-__all__ = ["coal_shape", "geometry_model", "obstacle_object"]
+__all__ = ["bvh_mesh", "coal_shape", "local_box", "geometry_model", "obstacle_object"]

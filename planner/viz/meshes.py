@@ -16,6 +16,7 @@ from typing import Any
 import coal
 import numpy as np
 
+from planner.collision.sphere_set import mesh_triangles
 from planner.errors import InvalidValue
 from planner.viz._meshcat import mg
 from planner.world import Box, Cylinder, Mesh, Obstacle, Octree, ShapeTable, Sphere
@@ -136,9 +137,7 @@ def _triangles(geom: Any) -> mg.TriangularMeshGeometry | None:
     """A triangle mesh geometry from a coal BVH model (None if it has no triangles)."""
     if getattr(geom, "num_tris", 0) <= 0:
         return None
-    vertices = np.asarray(geom.vertices(), dtype=float)
-    triangles = (geom.tri_indices(i) for i in range(geom.num_tris))
-    return mg.TriangularMeshGeometry(vertices, np.array([[t[0], t[1], t[2]] for t in triangles]))
+    return mg.TriangularMeshGeometry(*mesh_triangles(geom))
 
 
 def _rot_x_90() -> np.ndarray:
