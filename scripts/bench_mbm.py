@@ -13,7 +13,7 @@ import json
 import os
 import sys
 import time
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 
@@ -50,6 +50,12 @@ def main() -> int:
     ap.add_argument("--planner", default="RRTConnect")
     ap.add_argument("--time-limit", type=float, default=10.0, help="[s] per problem")
     ap.add_argument("--seed", type=int, default=0)
+    ap.add_argument(
+        "--vary-seed",
+        action="store_true",
+        help="seed + problem index for each problem (one seed for all correlates the luck "
+        "of a family's similar problems)",
+    )
     ap.add_argument("--scenes", nargs="*", default=None, help="scene families (default: all 7)")
     ap.add_argument(
         "--recheck-step", type=float, default=0.005, help="[rad] independent re-check step"
@@ -63,6 +69,7 @@ def main() -> int:
     ap.add_argument(
         "--no-hierarchy", action="store_true", help="the exact coal check alone (no sphere level)"
     )
+    ap.add_argument("--ompl", action="store_true", help="OMPL's RRT-Connect, not the compiled one")
     ap.add_argument(
         "--discrete-verify", action="store_true", help="verify at --verify-step, no certificate"
     )
@@ -76,6 +83,7 @@ def main() -> int:
         time_limit=args.time_limit,
         seed=args.seed,
         simplify=not args.no_simplify,
+        compiled=not args.ompl,
         motion=MotionCheckSettings(
             hierarchy=not args.no_hierarchy,
             planning_step=args.planning_step,
@@ -89,6 +97,8 @@ def main() -> int:
     for scene in args.scenes or suite.scene_names():
         for index in suite.indices(scene)[: args.per_scene]:
             problem = suite.problem(scene, index)
+            if args.vary_seed:
+                settings = replace(settings, seed=args.seed + index)
             try:
                 res = plan(problem, settings)
             except Exception as e:  # recorded, the benchmark goes on

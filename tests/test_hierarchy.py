@@ -193,6 +193,37 @@ def test_certified_motions_pass_a_dense_recheck(shelf):
     assert free >= 5
 
 
+def test_kernel_finished_certificates_agree_with_the_python_hand_off(shelf):
+    """Near the shelf the spheres leave intervals open: the kernel finishes them by calling
+    back into the exact level; the same intervals handed back to Python get the same
+    answers, and every motion either certifies passes a dense python-fcl re-check."""
+    robot, world = shelf.robot, shelf.world
+    h = HierarchicalChecker(robot, world)
+    W = pair_motion_weights(robot, h.pairs)
+    kernel = CertifiedSegmentValidator(robot, h, W, 1e-4)
+    python = CertifiedSegmentValidator(robot, h, W, 1e-4)
+    python._kernel = lambda *a, exact_margin=None: h.certify_motion(*a)  # hand back
+    fcl = make_checker(robot, world, "python-fcl")
+    rng = np.random.default_rng(5)
+    answers, calls = [], 0
+    for _ in range(60):
+        qa = shelf.problem.goal.q + rng.normal(0, 0.15, robot.dof)
+        qb = qa + rng.normal(0, 0.3, robot.dof)
+        qa, qb = np.clip(qa, robot.lower, robot.upper), np.clip(qb, robot.lower, robot.upper)
+        if not h.is_valid(qa):
+            continue
+        before = h.exact_checks
+        a = kernel.check(qa, qb)
+        calls += h.exact_checks - before
+        b = python.check(qa, qb)
+        answers.append((a, b))
+        if a or b:
+            assert recheck_path(robot, world, np.array([qa, qb]), step=0.002, checker=fcl).valid
+    answers = np.array(answers)
+    assert len(answers) >= 20 and calls > 0
+    assert answers[:, 0].sum() >= 5 and (answers[:, 0] == answers[:, 1]).mean() >= 0.9
+
+
 def test_obstacle_table_boxes_contain_their_obstacles(rng):
     world = _random_world(rng)
     of, ot, _, solid, diameter = obstacle_table(world)

@@ -122,6 +122,30 @@ class CoalChecker(CollisionChecker):
         data.setSecurityMargins(model, self._margins, True, False)
         return not pin.computeCollisions(self._model, self._data, manager, self._q_pin(q), True)
 
+    def pairs_valid_with_margins(
+        self, q: np.ndarray, pairs: np.ndarray, margins: np.ndarray, *, exact: bool = False
+    ) -> bool:
+        """True if each pair `pairs[i]` is at least `margins[i]` [m] apart at `q`.
+
+        The other pairs are not looked at: for a caller that has proven them apart
+        already (the sphere hierarchy). One placement update, then one narrow-phase query
+        per listed pair, on the hulls or, with `exact=True`, the exact geometry: about a
+        third of the broad phase's cost when one or two pairs are listed.
+        """
+        self.checks += 1
+        if exact:
+            (data, _), model = self._exact_margin_query, self.geometry_model
+        else:
+            (data, _), model = self._margin_query, self._hull_model
+        pin.updateGeometryPlacements(self._model, self._data, model, data, self._q_pin(q))
+        requests = data.collisionRequests
+        padding = self.padding
+        for k, m in zip(pairs.tolist(), margins.tolist(), strict=True):
+            requests[k].security_margin = m + padding[k] if self._padded else m
+            if pin.computeCollision(model, data, k):
+                return False
+        return True
+
     def colliding_pairs(self, q: np.ndarray) -> list[tuple[str, str]]:
         """Names of every colliding pair at `q`."""
         pin.computeCollisions(

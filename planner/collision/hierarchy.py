@@ -31,6 +31,7 @@ import coal
 import numpy as np
 from scipy import ndimage
 
+from planner.collision import callback
 from planner.collision import kernels as K
 from planner.collision.base import CollisionChecker
 from planner.collision.coal_backend import CoalChecker
@@ -374,6 +375,15 @@ class HierarchicalChecker(CollisionChecker):
         s = self.spheres
         return s.jf, s.ji, self._sp, self._ix, self.of, self.ot, self.og
 
+    @property
+    def decide_arrays(self) -> tuple:
+        """The arrays `kernels.decide_motion` takes after (qa, d, ts), and its `bound` scratch.
+
+        In the order (jf, ji, sp, ix, of, ot, og, pr, wf, wb, need, bound): for compiled
+        callers that decide motions themselves (`planner.planning.rrt_connect`).
+        """
+        return (*self._args, self._pr_decide, self._wf, self._wb, self._zero, self._scratch)
+
     def _warm_up(self) -> None:
         """Run every kernel once, outside any timed call.
 
@@ -385,6 +395,8 @@ class HierarchicalChecker(CollisionChecker):
         self.clearance_bounds(q)
         W = np.zeros((len(self.pairs), self.robot.dof))
         self.certify_motion(q, np.zeros_like(q), W, 0.01, 0.0, 0.05)
+        self.certify_motion(q, np.zeros_like(q), W, 0.01, 0.0, 0.05, exact_margin=0.0)
+        callback.warm_up(self)
         self.checks = self.decided_free = self.decided_colliding = self.exact_checks = 0
 
     def decide_states(self, Q: np.ndarray) -> np.ndarray:
@@ -474,13 +486,29 @@ class HierarchicalChecker(CollisionChecker):
         return True
 
     def certify_motion(
-        self, qa: np.ndarray, d: np.ndarray, W: np.ndarray, tol: float, handoff: float, cap: float
+        self,
+        qa: np.ndarray,
+        d: np.ndarray,
+        W: np.ndarray,
+        tol: float,
+        handoff: float,
+        cap: float,
+        *,
+        exact_margin: float | None = None,
     ) -> tuple[int, np.ndarray, np.ndarray, np.ndarray]:
         """`kernels.certify_motion` for the motion qa -> qa + d with pair weights W (P, dof).
 
-        Returns (status, ts, hard, C): see the kernel. Each state it bounds counts as a
-        check.
+        With `exact_margin` [m], the intervals the spheres cannot certify are finished in
+        the kernel, which asks this checker's exact level for what it lacks (`callback`);
+        without, they are handed back. Returns (status, ts, hard, C): see the kernel.
+        Each state it bounds counts as a check.
         """
+        if exact_margin is None:
+            return self._certify(qa, d, W, tol, handoff, cap, 0, 0.0)
+        with callback.registered(self) as token:
+            return self._certify(qa, d, W, tol, handoff, cap, token, exact_margin)
+
+    def _certify(self, qa, d, W, tol, handoff, cap, token, exact_margin):
         status, ts, hard, C = K.certify_motion(
             np.asarray(qa, dtype=float),
             np.asarray(d, dtype=float),
@@ -492,6 +520,8 @@ class HierarchicalChecker(CollisionChecker):
             self.pr,
             self._wf,
             self._wb,
+            int(token),
+            float(exact_margin),
         )
         self.checks += len(C)
         return int(status), ts, hard, C
@@ -507,6 +537,19 @@ class HierarchicalChecker(CollisionChecker):
         self.checks += 1
         self.exact_checks += 1
         return self.exact.is_valid_with_margins(q, margins, exact=exact)
+
+    def open_margins(self, q: np.ndarray, margins: np.ndarray, *, exact: bool = False) -> bool:
+        """True if every pair k with `margins[k] > 0` is at least that far apart at `q`.
+
+        The exact level's margin query of only those pairs: for a caller whose sphere
+        bounds have proven the pairs it sets to 0 apart (`CertifiedSegmentValidator`).
+        """
+        pairs = np.flatnonzero(margins > 0.0)
+        if not len(pairs):
+            return True
+        self.checks += 1
+        self.exact_checks += 1
+        return self.exact.pairs_valid_with_margins(q, pairs, margins[pairs], exact=exact)
 
     def clearance_bounds(
         self, q: np.ndarray, need: np.ndarray | None = None, cap: float = np.inf

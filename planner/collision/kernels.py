@@ -32,6 +32,8 @@ from __future__ import annotations
 import numba
 import numpy as np
 
+from planner.collision import callback
+
 BOX, SPHERE, CYLINDER, BOUNDED, GRID = 0, 1, 2, 3, 4
 GRID_COLUMNS = 29  # columns of `of` (a distance grid's description needs the last 8)
 HALF_DIAGONAL = 0.5 * np.sqrt(3.0)  # of a unit cube
@@ -395,19 +397,58 @@ def _grow(a, n):  # pragma: no cover - compiled
 
 
 @numba.njit(cache=True)
-def certify_motion(qa, d, Wm, tol, handoff, cap, jf, ji, sp, ix, of, ot, og, pr, wf, wb):
+def _finish(qm, need, c, margins, v, token, exact_margin):  # pragma: no cover - compiled
+    """Give midpoint qm the clearances `need` the sphere bounds c lack, from the exact level.
+
+    Pairs whose bound c[k] reaches need[k] (or that need nothing, need[k] <= 0) are
+    proven; the others are asked of the hulls as margins, where those fail the state is
+    checked exactly, and margins up to `exact_margin` are asked of the exact geometry.
+    A margin granted raises c[k] to it. Returns COLLIDES if the exact check says so.
+    """
+    lacking, largest = False, 0.0
+    for k in range(need.shape[0]):
+        margins[k] = 0.0
+        if need[k] > 0.0 and c[k] < need[k]:
+            margins[k] = need[k]
+            lacking = True
+            largest = max(largest, need[k])
+    if lacking:
+        granted = callback.call(token, callback.MARGINS, qm, margins) == 1
+        if not granted:
+            if callback.call(token, callback.VALID, qm, margins) == 0:
+                return COLLIDES
+            granted = (
+                largest <= exact_margin
+                and callback.call(token, callback.EXACT_MARGINS, qm, margins) == 1
+            )
+        if granted:
+            for k in range(need.shape[0]):
+                c[k] = max(c[k], margins[k])
+    elif v == UNDECIDED and callback.call(token, callback.VALID, qm, margins) == 0:
+        return COLLIDES
+    return FREE
+
+
+@numba.njit(cache=True)
+def certify_motion(  # noqa: C901
+    qa, d, Wm, tol, handoff, cap, jf, ji, sp, ix, of, ot, og, pr, wf, wb, token, exact_margin
+):
     """The motion qa -> qa + d by conservative advancement on sphere distance bounds.
 
     Intervals are split in bisection (breadth-first) order. An interval whose endpoints'
     bounds c_a + c_b exceed how far its pairs can approach (Wm @ |dq|) is certified free;
     one whose motion bound is at most `tol` is accepted (its ends are checked states);
-    one the spheres cannot certify before its bound falls to `handoff` is handed back.
-    A state the spheres cannot decide is recorded for the exact check.
+    one the spheres cannot certify before its bound falls to `handoff` is handed back,
+    or, with a `token` (`callback`), finished here: its midpoints ask the exact level
+    for the margins the spheres lack (hulls, then the exact geometry for margins up to
+    `exact_margin` [m], `CertifiedSegmentValidator`'s rule), and an exact check where
+    the hulls fail. A state the spheres cannot decide is recorded for the exact check.
 
-    Returns (status, ts, hard, C): status COLLIDES if an inner sphere proved a collision
-    (at the end state or a midpoint), else FREE; ts (n,) the fractions of the states to
-    check exactly (in order; t = 1 is the end state); hard (m, 4) the handed-back
-    intervals (ta, tb, row of c_a in C, row of c_b in C); C (rows, P) clearances >= 0.
+    Returns (status, ts, hard, C): status COLLIDES if an inner sphere or the exact check
+    proved a collision (at the end state or a midpoint), else FREE; ts (n,) the
+    fractions of the states to check exactly (in order; t = 1 is the end state); hard
+    (m, 4) the handed-back intervals (ta, tb, row of c_a in C, row of c_b in C), none
+    with a token; C (rows, P) clearances >= 0.
     """  # pragma: no cover - compiled
     P = pr.shape[0]
     n = qa.shape[0]
@@ -435,6 +476,7 @@ def certify_motion(qa, d, Wm, tol, handoff, cap, jf, ji, sp, ix, of, ot, og, pr,
     it[0, 0], it[0, 1], ir[0, 0], ir[0, 1] = 0.0, 1.0, 0, 1
     head, tail = 0, 1
     need = np.empty(P)
+    margins = np.empty(P)
     qm = np.empty(n)
     while head < tail:
         ta, tb, ra, rb = it[head, 0], it[head, 1], ir[head, 0], ir[head, 1]
@@ -449,7 +491,8 @@ def certify_motion(qa, d, Wm, tol, handoff, cap, jf, ji, sp, ix, of, ot, og, pr,
                 certified = False
         if certified or bmax <= tol:
             continue
-        if bmax <= handoff:
+        finish = bmax <= handoff  # the spheres alone no longer certify this interval
+        if finish and token == 0:
             if nhard == hard.shape[0]:
                 hard = _grow_rows(hard, 2 * nhard)
             hard[nhard, 0], hard[nhard, 1], hard[nhard, 2], hard[nhard, 3] = ta, tb, ra, rb
@@ -475,7 +518,9 @@ def certify_motion(qa, d, Wm, tol, handoff, cap, jf, ji, sp, ix, of, ot, og, pr,
         v = _state(qm, need, cap, False, jf, ji, sp, ix, of, ot, og, pr, wf, wb, C[rm])
         if v == COLLIDES:
             return COLLIDES, ts[:0], hard[:0], C[:nrows]
-        if v == UNDECIDED:
+        if finish and _finish(qm, need, C[rm], margins, v, token, exact_margin) == COLLIDES:
+            return COLLIDES, ts[:0], hard[:0], C[:nrows]
+        if v == UNDECIDED and not finish:
             if nts == ts.shape[0]:
                 ts = _grow(ts, 2 * nts)
             ts[nts] = tm

@@ -4,7 +4,8 @@ The pipeline (`planner.planning.pipeline`) in joint space:
 
 1. check the start and a joint goal (or sample goal configurations for a pose goal);
 2. solve with the chosen OMPL planner; motions are checked at `planning_step` [m] of
-   robot point motion, in bisection order;
+   robot point motion, in bisection order (RRT-Connect to a joint goal with the sphere
+   hierarchy runs compiled instead: `planner.planning.rrt_connect`);
 3. certify every segment of the path (`CertifiedSegmentValidator`, or discrete checks at
    `verify_step` without certificates); a segment that fails is re-planned lazily at
    half the step (only path segments pay the fine check, not the thousands of tree edges);
@@ -17,8 +18,9 @@ import time
 
 import numpy as np
 
-from planner.collision import CollisionChecker
+from planner.collision import CollisionChecker, HierarchicalChecker
 from planner.errors import InvalidValue
+from planner.planning import rrt_connect
 from planner.planning.goal_sampling import GoalSampler, make_goal_sampler
 from planner.planning.motion import (
     CertifiedSegmentValidator,
@@ -42,7 +44,7 @@ from planner.planning.planners import (
     planner_spec,
 )
 from planner.planning.problem import JointGoal, Problem
-from planner.planning.result import PlanResult, PlanStatus
+from planner.planning.result import GraphSize, PlanResult, PlanStatus
 from planner.planning.settings import PlanSettings
 from planner.planning.simplify import SimplifySettings, simplify_path
 
@@ -65,6 +67,13 @@ class _Checks:
             )
         else:
             self.coarse = self.discrete(self.planning_step)
+        # segment repairs run the compiled RRT-Connect too (a robot without continuous
+        # joints: OMPL's default range needs the space's extent)
+        self.compiled = bool(
+            settings.compiled
+            and isinstance(checker, HierarchicalChecker)
+            and not robot.continuous.any()
+        )
         self.certified = bool(margins and m.certify)
         if self.certified:
             self.fine = CertifiedSegmentValidator(
@@ -111,14 +120,23 @@ def plan_joint_space(
     seed_ompl(settings.seed)  # before any OMPL object: space set-up draws a random projection
     checks = _Checks(problem, settings, checker)
     js = JointSpace(robot)
-    setup = JointSpaceSetup(js, checker.is_valid, checks.coarse)
-    run = Run(problem, settings, checker, checks.planning_step, checks.verify_step)
-    try:
-        raw = _solve(setup, run, sampler)
+    reach = _compiled_reach(problem, settings, checker, checks)
+    if checks.compiled:
+        rrt_connect.warm_up(checker)  # outside the clock: loads the compiled planner
+    if reach is not None:
+        run = Run(problem, settings, checker, checks.planning_step, checks.verify_step)
+        raw = _solve_compiled(run, checks, reach)
         if raw is None:
             return _unsolved(run, sampler)
-    finally:
-        setup.close()
+    else:
+        setup = JointSpaceSetup(js, checker.is_valid, checks.coarse)
+        run = Run(problem, settings, checker, checks.planning_step, checks.verify_step)
+        try:
+            raw = _solve(setup, run, sampler)
+            if raw is None:
+                return _unsolved(run, sampler)
+        finally:
+            setup.close()
     verified, repaired = _certify(js, checks, run, raw)
     run.planning_done()
     if verified is None:
@@ -177,6 +195,62 @@ def _solve(setup: JointSpaceSetup, run: Run, sampler: GoalSampler | None) -> np.
     return raw
 
 
+def _compiled_reach(
+    problem: Problem, settings: PlanSettings, checker: CollisionChecker, checks: _Checks
+) -> float | None:
+    """RRT-Connect's range [rad] if this request runs compiled (`rrt_connect`), else None.
+
+    It does for RRT-Connect to a joint goal with the sphere hierarchy and discrete motion
+    checks while planning (`PlanSettings.compiled`); the range is the one OMPL's planner
+    would get (`_default_settings`, or the request's own; OMPL's default 0.2 x the
+    space's extent for None, on a space without continuous joints).
+    """
+    if not (
+        settings.compiled
+        and settings.planner == "RRTConnect"
+        and isinstance(problem.goal, JointGoal)
+        and isinstance(checker, HierarchicalChecker)
+        and isinstance(checks.coarse, SegmentValidator)
+    ):
+        return None
+    ps = settings.planner_settings
+    if ps is None:
+        return POINT_MOTION_RANGE / expected_point_motion(problem.robot)
+    if type(ps) is not RRTConnectSettings:
+        return None
+    if ps.range is not None:
+        return float(ps.range)
+    robot = problem.robot
+    if robot.continuous.any():
+        return None
+    return 0.2 * float(np.linalg.norm(robot.upper - robot.lower))
+
+
+def _solve_compiled(run: Run, checks: _Checks, reach: float) -> np.ndarray | None:
+    """The raw path (N, dof) by the compiled RRT-Connect, or None (time or budget spent)."""
+    problem, settings = run.problem, run.settings
+    budget = settings.check_budget
+    with run.solving():
+        sol = rrt_connect.solve(
+            checks.checker,
+            problem.start,
+            problem.goal.q,
+            speed_bounds=checks.speed_bounds,
+            step=checks.planning_step,
+            reach=reach,
+            seed=settings.seed,
+            deadline=run.deadline,
+            budget=None if budget is None else budget - run.checks(),
+        )
+    n = sol.start_tree + sol.goal_tree
+    run.graph = GraphSize(n, n - 2)
+    if sol.path is None:
+        return None
+    raw = sol.path
+    raw[0], raw[-1] = problem.start, problem.goal.q
+    return raw
+
+
 def _default_settings(run: Run) -> PlannerSettings | None:
     """RRT-Connect's range scaled to the robot's reach (`RRTConnectSettings`); else None."""
     if run.settings.planner != "RRTConnect":
@@ -228,9 +302,12 @@ def _repair_segment(
     with the certificate itself. Certifying only the sub-path is what keeps this cheap.
     """
     final = step < 0.005
-    validator = checks.fine if final else checks.discrete(step)
-    limit = max(deadline - time.perf_counter(), 0.05)
-    sub = plan_segment(js, checks.checker.is_valid, validator, qa, qb, limit)
+    if not final and checks.compiled:
+        sub = _compiled_segment(checks, qa, qb, deadline, step)
+    else:
+        validator = checks.fine if final else checks.discrete(step)
+        limit = max(deadline - time.perf_counter(), 0.05)
+        sub = plan_segment(js, checks.checker.is_valid, validator, qa, qb, limit)
     if sub is None:
         return None
     if final:
@@ -245,6 +322,28 @@ def _repair_segment(
             return None
         out.extend(piece[1:])
     return np.array(out)
+
+
+def _compiled_segment(
+    checks: _Checks, qa: np.ndarray, qb: np.ndarray, deadline: float, step: float
+) -> np.ndarray | None:
+    """`plan_segment` by the compiled RRT-Connect: qa -> qb at `step`, OMPL's default range."""
+    robot = checks.robot
+    sol = rrt_connect.solve(
+        checks.checker,
+        qa,
+        qb,
+        speed_bounds=checks.speed_bounds,
+        step=step,
+        reach=0.2 * float(np.linalg.norm(robot.upper - robot.lower)),
+        seed=0,
+        deadline=max(deadline, time.perf_counter() + 0.05),
+    )
+    if sol.path is None:
+        return None
+    sub = sol.path
+    sub[0], sub[-1] = qa, qb
+    return sub
 
 
 __all__ = ["plan_joint_space"]

@@ -295,6 +295,8 @@ class CertifiedSegmentValidator:
         self._bounds = getattr(checker, "clearance_bounds", None)
         self._kernel = getattr(checker, "certify_motion", None)
         self._with_margins = getattr(checker, "exact_margins", checker.is_valid_with_margins)
+        # the same for only the pairs the sphere bounds leave short (the rest are proven)
+        self._open_margins = getattr(checker, "open_margins", None)
         self.W = np.ascontiguousarray(weights, dtype=float)
         self.step = float(tolerance)
         self.handoff = float(handoff)
@@ -329,7 +331,9 @@ class CertifiedSegmentValidator:
     def _check_kernel(self, qa: np.ndarray, qb: np.ndarray, deadline: float | None) -> bool:
         d = self._diff(qa, qb)
         handoff = self.handoff if self.handoff > self.step else 0.0
-        status, ts, hard, C = self._kernel(qa, d, self.W, self.step, handoff, self.cap)
+        status, ts, hard, C = self._kernel(
+            qa, d, self.W, self.step, handoff, self.cap, exact_margin=self.exact_margin
+        )
         if status < 0:
             return False
         exact = self.checker.exact_is_valid
@@ -360,17 +364,20 @@ class CertifiedSegmentValidator:
             qm = qa + tm * d
             need = np.maximum(0.5 * b - np.minimum(ca, cb), 0.0)
             cm = zero
+            margins = self._with_margins
             if bounds is not None:
                 lb = bounds(qm, need)
                 if np.all(lb >= need):
                     continue  # the spheres certify both halves
                 cm = np.maximum(lb, 0.0)
                 need = np.where(lb >= need, 0.0, need)  # ask the rest only what they lack
-            if self._with_margins(qm, need):
+                if self._open_margins is not None:
+                    margins = self._open_margins  # the pairs set to 0 are proven apart
+            if margins(qm, need):
                 continue  # ca + need >= b/2 and need + cb >= b/2: both halves certified
             if not self.is_valid(qm):
                 return False
-            if need.max() <= self.exact_margin and self._with_margins(qm, need, exact=True):
+            if need.max() <= self.exact_margin and margins(qm, need, exact=True):
                 continue  # the hulls were too coarse here; the exact geometry has the room
             queue.append((ta, tm, ca, cm))
             queue.append((tm, tb, cm, cb))

@@ -29,6 +29,8 @@ MAX_TIME_LIMIT = 1e9  # [s] about 31.7 years: OMPL's clock overflows past about 
 MIN_PLANNING_STEP = 1e-3
 MIN_VERIFY_STEP = 1e-4
 MIN_CERTIFY_TOLERANCE = 1e-6
+# default planning step: this many times the thinnest obstacle plus the thinnest link
+PLANNING_STEP_FACTOR = 2.0
 
 
 def choice(kind: type[E], value: object, what: str) -> E:
@@ -83,11 +85,14 @@ def checked_seed(v: object, what: str = "seed") -> int:
 class MotionCheckSettings:
     """How finely motions are checked, as robot point motion between checked states.
 
-    `planning_step=None` takes the thinnest obstacle dimension plus the thinnest robot
-    link, clamped to [1 cm, 10 cm]: a link cannot jump through an obstacle between two
-    checked states without overlapping it in one of them (for straight-ish motions).
-    The planning step is a speed knob only: every returned path is certified (or, with
-    `certify=False`, checked at `verify_step`) and failing segments are re-planned.
+    `planning_step=None` takes twice the thinnest obstacle dimension plus the thinnest
+    robot link, clamped to [1 cm, 20 cm]. At once that sum, a link could not jump
+    through an obstacle between two checked states without overlapping it in one of
+    them (for straight-ish motions); at twice it sometimes can, and the certification
+    catches it. The planning step is a speed knob only: every returned path is certified
+    (or, with `certify=False`, checked at `verify_step`) and failing segments are
+    re-planned (compiled, `planner.planning.rrt_connect`). Twice was the fastest of
+    1, 1.5, 2, 3 and 4 times on MBM Panda and Fetch problems (docs/benchmarks.md).
     """
 
     planning_step: float | None = None  # [m] during planning
@@ -133,7 +138,7 @@ class MotionCheckSettings:
         if self.planning_step is not None:
             return float(self.planning_step)
         thin = min_feature_size(list(problem.world.obstacles)) + problem.robot.thinnest_link
-        return float(np.clip(thin, 0.01, 0.10))
+        return float(np.clip(PLANNING_STEP_FACTOR * thin, 0.01, 0.20))
 
 
 class Space(enum.StrEnum):
@@ -220,6 +225,9 @@ class PlanSettings:
     simplify_time: float = 1.0  # [s] budget for simplification; inf: its attempt counts only
     check_budget: int | None = None  # stop solving after this many collision checks
     planner_settings: PlannerSettings | None = None
+    # RRT-Connect to a joint goal with the sphere hierarchy runs compiled (no Python call
+    # per motion, `planner.planning.rrt_connect`); False: OMPL's RRT-Connect
+    compiled: bool = True
     motion: MotionCheckSettings = field(default_factory=MotionCheckSettings)
     goal_sampling: GoalSamplingSettings = field(default_factory=GoalSamplingSettings)
     constrained: ConstrainedSettings = field(default_factory=ConstrainedSettings)
@@ -231,6 +239,7 @@ class PlanSettings:
         object.__setattr__(self, "time_limit", checked_time_limit(self.time_limit))
         checked_seed(self.seed)
         _flag(self.simplify, "simplify")
+        _flag(self.compiled, "compiled")
         if self.simplify_time != np.inf:
             _positive(self.simplify_time, "simplify_time", " of seconds")
         if self.check_budget is not None and (

@@ -1,0 +1,66 @@
+"""The exact check, called back from compiled code.
+
+A compiled loop (the certification kernel, the compiled RRT-Connect) decides what the
+spheres can; for the rest it calls `call(token, kind, q, margins)`, which leaves
+compiled code (`numba.objmode`, about 1 us on top of the query) and asks the checker
+registered under `token`:
+
+- VALID: the exact check of state q (`CoalChecker.is_valid`);
+- MARGINS, EXACT_MARGINS: is every pair k with margins[k] > 0 at least that far apart
+  (`HierarchicalChecker.open_margins`, on the hulls or the exact geometry)?
+
+Tokens, not objects, cross into compiled code: numba cannot hold a Python object, and a
+token per run keeps concurrent runs apart.
+"""
+
+from __future__ import annotations
+
+import itertools
+from contextlib import contextmanager
+
+import numba
+import numpy as np
+
+VALID, MARGINS, EXACT_MARGINS = 0, 1, 2
+
+_CHECKERS: dict[int, object] = {}
+_TOKENS = itertools.count(1)
+
+
+@contextmanager
+def registered(checker):
+    """A token for `checker` (a `HierarchicalChecker`) while the block runs."""
+    token = next(_TOKENS)
+    _CHECKERS[token] = checker
+    try:
+        yield token
+    finally:
+        del _CHECKERS[token]
+
+
+def _answer(token: int, kind: int, q: np.ndarray, margins: np.ndarray) -> int:
+    checker = _CHECKERS[token]
+    if kind == VALID:
+        checker.exact_checks += 1
+        return int(checker.exact.is_valid(q))
+    return int(checker.open_margins(q, margins, exact=kind == EXACT_MARGINS))
+
+
+@numba.njit(cache=True)
+def call(token, kind, q, margins):  # pragma: no cover - compiled
+    """1 if the query `kind` passes at q for the checker under `token`, else 0."""
+    with numba.objmode(v="int64"):
+        v = _answer(token, kind, q, margins)
+    return v
+
+
+def warm_up(checker) -> None:
+    """Set up the call back (on its first use, numba builds the way out of compiled code)."""
+    q = checker.robot.neutral()
+    counts = checker.checks, checker.exact_checks
+    with registered(checker) as token:
+        call(token, VALID, q, np.zeros(len(checker.pairs)))
+    checker.checks, checker.exact_checks = counts
+
+
+__all__ = ["EXACT_MARGINS", "MARGINS", "VALID", "call", "registered", "warm_up"]

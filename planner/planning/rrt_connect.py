@@ -1,0 +1,407 @@
+"""RRT-Connect compiled together with the sphere hierarchy: no Python call per motion.
+
+OMPL's RRT-Connect asks Python about every motion it tries: on an 8-joint robot in a
+bookshelf that is 10,000-20,000 calls, each costing more than the sphere check behind
+it. This is the same algorithm (Kuffner and LaValle 2000, as OMPL implements it: two
+trees, extend one by at most `range` towards a uniform sample, then connect the other
+to the new state until it is trapped or reaches it) written in numba next to the
+kernels (`planner.collision.kernels`), so a motion is checked without leaving compiled
+code:
+
+- states are checked as `HierarchicalChecker.motion_valid` checks them: the end state,
+  then the interior at `step` [m] of point motion in bisection order, each decided by
+  the spheres where they can prove the answer;
+- only the states they leave open go to the exact coal check, called back from
+  compiled code (`numba.objmode`, about 1 us on top of the check itself).
+
+The verdicts are the exact check's, so the paths are what OMPL's RRT-Connect would find
+with the same checker; the pipeline certifies and simplifies them as any other path.
+Nearest neighbours are exact, from a kd-tree per tree (a linear scan cost more than the
+collision checks once a tree holds a few thousand states). Used for a joint goal with the
+sphere hierarchy (`PlanSettings.compiled`).
+"""
+
+from __future__ import annotations
+
+import itertools
+import time
+from collections.abc import Callable
+from dataclasses import dataclass
+
+import numba
+import numpy as np
+
+from planner.collision import kernels as K
+from planner.collision.hierarchy import HierarchicalChecker
+
+TRAPPED, ADVANCED, REACHED = 0, 1, 2
+FOUND, STOPPED = 1, 0
+# counters (int64 array) the compiled loop keeps: states checked, decided free by the
+# spheres, decided colliding by the spheres, sent to the exact check
+CHECKS, FREE, COLLIDING, EXACT = 0, 1, 2, 3
+
+_EXACT: dict[int, Callable[[np.ndarray], bool]] = {}  # token -> the exact check of one run
+_TOKENS = itertools.count(1)
+
+
+def _exact(token: int, q: np.ndarray) -> int:
+    """The exact check registered under `token` (called from compiled code)."""
+    return 1 if _EXACT[token](q) else 0
+
+
+def _now() -> float:
+    return time.perf_counter()
+
+
+@numba.njit(cache=True)
+def _end_then_bisection(n, out, lo, hi):  # pragma: no cover - compiled
+    """out[:m] = 1, then k/n for k = 1..n-1 in bisection order; returns m (= n)."""
+    out[0] = 1.0
+    m, head, tail = 1, 0, 1
+    lo[0], hi[0] = 0, n
+    while head < tail:
+        a, b = lo[head], hi[head]
+        head += 1
+        if b - a < 2:
+            continue
+        mid = (a + b) // 2
+        out[m] = mid / n
+        m += 1
+        lo[tail], hi[tail], lo[tail + 1], hi[tail + 1] = a, mid, mid, b
+        tail += 2
+    return m
+
+
+@numba.njit(cache=True, inline="always")
+def _wrapped(e):  # pragma: no cover - compiled
+    """An angle difference into [-pi, pi)."""
+    return (e + np.pi) % (2.0 * np.pi) - np.pi
+
+
+@numba.njit(cache=True)
+def _motion(qa, qb, cfg, work):  # pragma: no cover - compiled
+    """True if the motion qa -> qb is collision-free at `step` [m] (qa assumed valid).
+
+    `cfg` = (cont, r, step, token, ka, counters, sd): continuous joints, point-speed
+    bounds, step, exact-check token, the kernels' arrays (`decide_arrays`), counters, the
+    joints the kd-trees split on. `work` =
+    (buf, ibuf, d, q, y): scratch; `buf` (float) and `ibuf` (int, five runs) hold at
+    least the number of states of the longest motion tried.
+    """
+    cont, r, step, token, ka, counters, _ = cfg
+    buf, ibuf, d, q, _ = work
+    jf, ji, sp, ix, of, ot, og, pr, wf, wb, need, bound = ka
+    dof = qa.shape[0]
+    s = 0.0
+    for i in range(dof):
+        e = qb[i] - qa[i]
+        if cont[i]:
+            e = _wrapped(e)
+        d[i] = e
+        s += r[i] * abs(e)
+    n = max(1, int(np.ceil(s / step)))
+    N = buf.shape[0]
+    ts = buf[:n]
+    _end_then_bisection(n, ts, ibuf[N : 3 * N], ibuf[3 * N : 5 * N])
+    und = ibuf[:N]
+    done, m = K.decide_motion(qa, d, ts, need, jf, ji, sp, ix, of, ot, og, pr, wf, wb, bound, und)
+    counters[CHECKS] += done
+    if m < 0:
+        counters[COLLIDING] += 1
+        counters[FREE] += done - 1
+        return False
+    counters[FREE] += done - m
+    for k in range(m):
+        t = ts[und[k]]
+        for i in range(dof):
+            q[i] = qa[i] + t * d[i]
+        counters[EXACT] += 1
+        if exact_check(token, q) == 0:
+            return False
+    return True
+
+
+@numba.njit(cache=True)
+def exact_check(token, q):  # pragma: no cover - compiled
+    """1 if q passes the exact check registered under `token` (a call back into Python)."""
+    with numba.objmode(v="int64"):
+        v = _exact(token, q)
+    return v
+
+
+@numba.njit(cache=True, inline="always")
+def _distance2(x, T, k, cont, best):  # pragma: no cover - compiled
+    """Squared L2 distance x - T[k] (continuous joints wrapped); stops early past `best`."""
+    s = 0.0
+    for i in range(x.shape[0]):
+        e = x[i] - T[k, i]
+        if cont[i]:
+            e = _wrapped(e)
+        s += e * e
+        if s >= best:
+            break
+    return s
+
+
+@numba.njit(cache=True)
+def _nearest(T, L, n, x, cont, sd):  # pragma: no cover - compiled
+    """(index, distance) of the state of T[:n] nearest to x (L2, continuous joints wrapped).
+
+    An exact search of the tree's kd-tree `L` (left, right, split; see `_insert`), which
+    splits on the joints in `sd` only: a wrapped joint bounds nothing. Without such
+    joints, a linear scan.
+    """
+    best, bi = np.inf, 0
+    if sd.shape[0] == 0:
+        for k in range(n):
+            s = _distance2(x, T, k, cont, best)
+            if s < best:
+                best, bi = s, k
+        return bi, np.sqrt(best)
+    stack = np.empty(n + 1, dtype=np.int64)  # depth-first: at most one entry per level
+    bound = np.empty(n + 1)  # a lower bound on the squared distance to that subtree
+    top = 0
+    stack[0], bound[0] = 0, 0.0
+    while top >= 0:
+        k, b = stack[top], bound[top]
+        top -= 1
+        if b >= best:
+            continue
+        s = _distance2(x, T, k, cont, best)
+        if s < best:
+            best, bi = s, k
+        dim = sd[L[k, 2]]
+        gap = x[dim] - T[k, dim]
+        near, far = (L[k, 0], L[k, 1]) if gap < 0.0 else (L[k, 1], L[k, 0])
+        if far >= 0:
+            top += 1
+            stack[top], bound[top] = far, max(b, gap * gap)
+        if near >= 0:
+            top += 1
+            stack[top], bound[top] = near, b
+    return bi, np.sqrt(best)
+
+
+@numba.njit(cache=True)
+def _insert(T, L, i, sd):  # pragma: no cover - compiled
+    """Add state i to the kd-tree L of T (node 0 its root; split joints cycle through sd)."""
+    L[i, 0] = L[i, 1] = -1
+    L[i, 2] = 0
+    if i == 0 or sd.shape[0] == 0:
+        return
+    k = 0
+    while True:
+        dim = sd[L[k, 2]]
+        side = 0 if T[i, dim] < T[k, dim] else 1
+        c = L[k, side]
+        if c < 0:
+            L[k, side] = i
+            L[i, 2] = (L[k, 2] + 1) % sd.shape[0]
+            return
+        k = c
+
+
+@numba.njit(cache=True)
+def _extend(T, P, L, ns, t, x, reach, cfg, work):  # pragma: no cover - compiled
+    """Grow tree t by at most `reach` towards x: (TRAPPED | ADVANCED | REACHED, new index)."""
+    cont, sd = cfg[0], cfg[6]
+    y = work[4]
+    k, dist = _nearest(T[t], L[t], ns[t], x, cont, sd)
+    qn = T[t, k]
+    arrived = dist <= reach
+    f = 1.0 if arrived else reach / dist
+    for i in range(x.shape[0]):
+        e = x[i] - qn[i]
+        if cont[i]:
+            e = _wrapped(e)
+            y[i] = _wrapped(qn[i] + f * e)
+        else:
+            y[i] = qn[i] + f * e
+    if arrived:
+        for i in range(x.shape[0]):
+            y[i] = x[i]
+    if not _motion(qn, y, cfg, work):
+        return TRAPPED, -1
+    i = ns[t]
+    T[t, i] = y
+    P[t, i] = k
+    _insert(T[t], L[t], i, sd)
+    ns[t] += 1
+    return (REACHED if arrived else ADVANCED), i
+
+
+@numba.njit(cache=True)
+def _grown(T, P, L, cap):  # pragma: no cover - compiled
+    T2 = np.empty((2, cap, T.shape[2]))
+    P2 = np.empty((2, cap), dtype=np.int64)
+    L2 = np.empty((2, cap, 3), dtype=np.int64)
+    T2[:, : T.shape[1]] = T
+    P2[:, : P.shape[1]] = P
+    L2[:, : L.shape[1]] = L
+    return T2, P2, L2
+
+
+@numba.njit(cache=True)
+def _chain(T, P, t, k):  # pragma: no cover - compiled
+    """States of tree t from node k up to its root."""
+    n = 0
+    j = k
+    while j >= 0:
+        n += 1
+        j = P[t, j]
+    out = np.empty((n, T.shape[2]))
+    j = k
+    for m in range(n):
+        out[m] = T[t, j]
+        j = P[t, j]
+    return out
+
+
+@numba.njit(cache=True)
+def plan(start, goal, lower, upper, reach, seed, deadline, budget, cfg):  # pragma: no cover
+    """RRT-Connect from start to goal (see the module docstring), sampling in [lower, upper].
+
+    Returns (status, path (N, dof) start to goal, states in the start tree, in the goal
+    tree, iterations). Stops (STOPPED, empty path) at `deadline` (a `time.perf_counter`
+    value) or once the checks counted reach `budget`. `cfg` as for `_motion`.
+    """
+    r, step, counters = cfg[1], cfg[2], cfg[5]
+    dof = start.shape[0]
+    np.random.seed(seed)
+    cap = 1024
+    T = np.empty((2, cap, dof))
+    P = np.empty((2, cap), dtype=np.int64)
+    ns = np.ones(2, dtype=np.int64)
+    T[0, 0], T[1, 0] = start, goal
+    P[0, 0] = P[1, 0] = -1
+    L = np.empty((2, cap, 3), dtype=np.int64)  # kd-trees of the two trees (`_insert`)
+    _insert(T[0], L[0], 0, cfg[6])
+    _insert(T[1], L[1], 0, cfg[6])
+    nb = int(np.ceil(np.sum(r) * reach / step)) + 2  # states of the longest motion tried
+    d, q, y = np.empty(dof), np.empty(dof), np.empty(dof)
+    work = (np.empty(nb), np.empty(5 * nb, dtype=np.int64), d, q, y)
+    x, xc = np.empty(dof), np.empty(dof)
+    a = 0
+    it = 0
+    empty = np.empty((0, dof))
+    while True:
+        if it % 16 == 0:
+            with numba.objmode(now="float64"):
+                now = _now()
+            if now > deadline:
+                return STOPPED, empty, ns[0], ns[1], it
+        if counters[CHECKS] >= budget:
+            return STOPPED, empty, ns[0], ns[1], it
+        it += 1
+        for i in range(dof):
+            x[i] = lower[i] + np.random.random() * (upper[i] - lower[i])
+        if max(ns[0], ns[1]) + 2 > cap:
+            cap *= 2
+            T, P, L = _grown(T, P, L, cap)
+        st, ia = _extend(T, P, L, ns, a, x, reach, cfg, work)
+        if st != TRAPPED:
+            xc[:] = T[a, ia]
+            b = 1 - a
+            while True:
+                if ns[b] + 2 > cap:
+                    cap *= 2
+                    T, P, L = _grown(T, P, L, cap)
+                sb, ib = _extend(T, P, L, ns, b, xc, reach, cfg, work)
+                if sb != ADVANCED:
+                    break
+            if sb == REACHED:
+                ks, kg = (ia, ib) if a == 0 else (ib, ia)
+                head = _chain(T, P, 0, ks)[::-1]
+                tail = _chain(T, P, 1, kg)
+                path = np.empty((head.shape[0] + tail.shape[0] - 1, dof))
+                path[: head.shape[0]] = head
+                path[head.shape[0] :] = tail[1:]
+                return FOUND, path, ns[0], ns[1], it
+        a = 1 - a
+
+
+@dataclass(frozen=True)
+class Solution:
+    """What one compiled RRT-Connect run found: the path (None if stopped) and its trees."""
+
+    path: np.ndarray | None
+    start_tree: int
+    goal_tree: int
+    iterations: int
+
+
+def _seed32(seed: int) -> int:
+    return int((seed ^ (seed >> 32)) & 0xFFFFFFFF)
+
+
+def solve(
+    checker: HierarchicalChecker,
+    start: np.ndarray,
+    goal: np.ndarray,
+    *,
+    speed_bounds: np.ndarray,
+    step: float,
+    reach: float,
+    seed: int,
+    deadline: float,
+    budget: int | None = None,
+) -> Solution:
+    """RRT-Connect start -> goal with `checker`'s spheres and exact check (see the module).
+
+    `step` [m] of point motion between checked states (`speed_bounds` r: a motion dq
+    moves no robot point more than r @ |dq|), `reach` [rad] the longest
+    extension, `deadline` a `time.perf_counter()` value, `budget` a cap on checks. The
+    checker's counters count this run's checks as `motion_valid` counts them.
+    """
+    robot = checker.robot
+    from_robot = robot.sampling_lower, robot.sampling_upper  # continuous joints: [-pi, pi]
+    token = next(_TOKENS)
+    _EXACT[token] = checker.exact.is_valid
+    counters = np.zeros(4, dtype=np.int64)
+    try:
+        cfg = (
+            np.array(robot.continuous, dtype=np.bool_),
+            np.array(speed_bounds, dtype=float),
+            float(step),
+            token,
+            checker.decide_arrays,
+            counters,
+            np.flatnonzero(~robot.continuous).astype(np.int64),  # kd-tree split joints
+        )
+        status, path, n0, n1, it = plan(
+            # writeable copies: numba compiles read-only arrays as other types
+            np.array(start, dtype=float),
+            np.array(goal, dtype=float),
+            np.array(from_robot[0], dtype=float),
+            np.array(from_robot[1], dtype=float),
+            float(reach),
+            _seed32(seed),
+            float(deadline),
+            np.iinfo(np.int64).max if budget is None else int(budget),
+            cfg,
+        )
+    finally:
+        del _EXACT[token]
+        checker.checks += int(counters[CHECKS])
+        checker.decided_free += int(counters[FREE])
+        checker.decided_colliding += int(counters[COLLIDING])
+        checker.exact_checks += int(counters[EXACT])
+    return Solution(path if status == FOUND else None, int(n0), int(n1), int(it))
+
+
+def warm_up(checker: HierarchicalChecker) -> None:
+    """Load (or compile) the planner once, outside any timed call: a run that stops at once."""
+    q = checker.robot.neutral()
+    counts = checker.checks, checker.exact_checks
+    r = np.ones(len(q))
+    solve(checker, q, q, speed_bounds=r, step=0.05, reach=1.0, seed=0, deadline=-np.inf)
+    token = next(_TOKENS)
+    _EXACT[token] = checker.exact.is_valid
+    try:
+        exact_check(token, q)  # the call back from compiled code is set up on its first use
+    finally:
+        del _EXACT[token]
+    checker.checks, checker.exact_checks = counts
+
+
+__all__ = ["Solution", "solve", "warm_up"]

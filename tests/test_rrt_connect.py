@@ -1,0 +1,115 @@
+"""The compiled RRT-Connect: exact verdicts, OMPL's behaviour, seeds, budgets and deadlines."""
+
+from __future__ import annotations
+
+import os
+
+import numpy as np
+import pytest
+
+from planner.collision import CoalChecker, make_checker
+from planner.io.scene import load_scene
+from planner.planning import plan, rrt_connect
+from planner.planning.motion import SegmentValidator, expected_point_motion, point_speed_bounds
+from planner.planning.ompl import JointSpace, JointSpaceSetup, seed_ompl
+from planner.planning.planners import POINT_MOTION_RANGE, RRTConnectSettings
+from planner.planning.result import PlanStatus
+from planner.planning.settings import PlanSettings
+from planner.planning.verify import recheck_path
+from tests.conftest import SCENES
+
+STEP = 0.03  # [m] planning step of these tests
+
+
+@pytest.fixture(scope="module")
+def shelf():
+    return load_scene(os.path.join(SCENES, "panda_shelf.yaml"))
+
+
+@pytest.fixture(scope="module")
+def checker(shelf):
+    return make_checker(shelf.robot, shelf.world, hierarchy=True)
+
+
+def _solve(problem, checker, seed, **kw):
+    robot = problem.robot
+    kw.setdefault("deadline", np.inf)
+    return rrt_connect.solve(
+        checker,
+        problem.start,
+        problem.goal.q,
+        speed_bounds=point_speed_bounds(robot),
+        step=STEP,
+        reach=POINT_MOTION_RANGE / expected_point_motion(robot),
+        seed=seed,
+        **kw,
+    )
+
+
+def test_every_motion_of_the_tree_path_passes_the_exact_check_alone(shelf, checker):
+    exact = CoalChecker(shelf.robot, shelf.world)
+    segments = SegmentValidator(shelf.robot, exact.is_valid, STEP)
+    checker.exact_checks = 0
+    sol = _solve(shelf.problem, checker, seed=3)
+    assert sol.path is not None and len(sol.path) >= 2
+    assert np.array_equal(sol.path[0], shelf.problem.start)
+    assert np.allclose(sol.path[-1], shelf.problem.goal.q)
+    assert checker.exact_checks > 0  # the call back into the exact check was used
+    for a, b in zip(sol.path[:-1], sol.path[1:], strict=True):
+        assert segments.check(a, b)
+    reach = POINT_MOTION_RANGE / expected_point_motion(shelf.robot)
+    assert np.linalg.norm(np.diff(sol.path, axis=0), axis=1).max() <= reach + 1e-9
+
+
+def test_same_seed_same_path_other_seed_other_path(shelf, checker):
+    a, b, c = (_solve(shelf.problem, checker, seed=s) for s in (5, 5, 6))
+    assert np.array_equal(a.path, b.path) and a.iterations == b.iterations
+    assert not np.array_equal(a.path, c.path)
+
+
+def test_a_check_budget_or_a_past_deadline_stops_it(shelf, checker):
+    checker.checks = 0
+    sol = _solve(shelf.problem, checker, seed=0, budget=50)
+    assert sol.path is None and 50 <= checker.checks < 50 + 400  # at most one motion past it
+    sol = _solve(shelf.problem, checker, seed=0, deadline=-np.inf)
+    assert sol.path is None and sol.iterations == 0
+    r = plan(shelf.problem, PlanSettings(check_budget=50, simplify=False))
+    assert r.status is PlanStatus.TIMEOUT and "50 collision checks" in r.message
+
+
+def test_it_explores_as_omples_rrt_connect_does(shelf, checker):
+    """Same algorithm, other random numbers: the checks per solve match in the median."""
+    robot, problem = shelf.robot, shelf.problem
+    reach = POINT_MOTION_RANGE / expected_point_motion(robot)
+    r = point_speed_bounds(robot)
+    compiled, ompl = [], []
+    for seed in range(12):
+        checker.checks = 0
+        assert _solve(problem, checker, seed).path is not None
+        compiled.append(checker.checks)
+        checker.checks = 0
+        seed_ompl(seed)
+        segments = SegmentValidator(robot, checker.is_valid, STEP, speed_bounds=r)
+        setup = JointSpaceSetup(JointSpace(robot), checker.is_valid, segments)
+        try:
+            setup.set_start(problem.start)
+            setup.set_goal_configuration(problem.goal.q)
+            setup.set_planner("RRTConnect", RRTConnectSettings(range=reach))
+            setup.setup()
+            assert setup.solve(60.0)
+        finally:
+            setup.close()
+        ompl.append(checker.checks)
+    ratio = np.median(compiled) / np.median(ompl)
+    assert 0.5 < ratio < 2.0, (compiled, ompl)
+
+
+def test_plan_uses_it_by_default_and_ompl_when_asked(shelf):
+    fast = plan(shelf.problem, PlanSettings(seed=1, simplify=False))
+    slow = plan(shelf.problem, PlanSettings(seed=1, simplify=False, compiled=False))
+    for r in (fast, slow):
+        assert r.solved
+        check = recheck_path(shelf.robot, shelf.world, r.path, step=0.005, backend="python-fcl")
+        assert check.valid, check.pairs
+    assert fast.graph.states >= 2 and fast.graph.motions == fast.graph.states - 2
+    assert not np.array_equal(fast.raw_path, slow.raw_path)  # other random numbers
