@@ -113,3 +113,37 @@ def test_plan_uses_it_by_default_and_ompl_when_asked(shelf):
         assert check.valid, check.pairs
     assert fast.graph.states >= 2 and fast.graph.motions == fast.graph.states - 2
     assert not np.array_equal(fast.raw_path, slow.raw_path)  # other random numbers
+
+
+def test_a_segment_that_fails_certification_is_repaired_compiled():
+    """A 5 mm board that 15 cm steps miss: the straight segment fails the certificate and
+    the compiled repair plans around the board; every piece is certified and re-checks."""
+    from planner.kinematics.kinematics import Kinematics
+    from planner.model.robot import Robot
+    from planner.model.spatial import pose_from_xyz_rpy
+    from planner.planning.joint_space import _certify, _Checks
+    from planner.planning.pipeline import Run
+    from planner.planning.problem import Problem
+    from planner.planning.settings import MotionCheckSettings
+    from planner.world.shapes import Box
+    from planner.world.world import Obstacle, World
+
+    robot = Robot.from_name("panda")
+    qa = np.array([-0.4, 0.3, 0.0, -1.8, 0.0, 2.1, 0.785])
+    qb = qa.copy()
+    qb[0] = 0.4
+    tip = Kinematics(robot).frame_pose(0.5 * (qa + qb), "panda_hand_tcp")[:3, 3]
+    board = Obstacle("board", Box((0.3, 0.005, 0.02)), pose_from_xyz_rpy(tip, [0, 0, 0]))
+    world = World((board,))
+    problem = Problem(robot, world, qa, qb)
+    settings = PlanSettings(motion=MotionCheckSettings(planning_step=0.15))
+    checker = make_checker(robot, world, hierarchy=True)
+    checks = _Checks(problem, settings, checker)
+    assert checks.compiled and not checks.fine.check(qa, qb)
+    run = Run(problem, settings, checker, checks.planning_step, checks.verify_step)
+    path, repaired = _certify(JointSpace(robot), checks, run, np.array([qa, qb]))
+    assert repaired == 1 and path is not None and len(path) > 2
+    assert np.array_equal(path[0], qa) and np.array_equal(path[-1], qb)
+    assert all(checks.fine.check(a, b) for a, b in zip(path[:-1], path[1:], strict=True))
+    check = recheck_path(robot, world, path, step=0.005, backend="python-fcl")
+    assert check.valid, check.pairs

@@ -137,7 +137,10 @@ def plan_joint_space(
                 return _unsolved(run, sampler)
         finally:
             setup.close()
-    verified, repaired = _certify(js, checks, run, raw)
+    if reach is None:
+        verified, repaired = _certify(js, checks, run, raw)
+    else:
+        verified, repaired = _certify_or_replan(js, checks, run, raw, reach)
     run.planning_done()
     if verified is None:
         return run.result(
@@ -280,17 +283,43 @@ def _unsolved(run: Run, sampler: GoalSampler | None) -> PlanResult:
 
 
 def _certify(
-    js: JointSpace, checks: _Checks, run: Run, path: np.ndarray
+    js: JointSpace, checks: _Checks, run: Run, path: np.ndarray, deadline: float | None = None
 ) -> tuple[np.ndarray | None, int]:
-    """The path with every segment certified; failing segments re-planned (lazily again)."""
+    """The path with every segment certified; failing segments re-planned (lazily again).
+
+    Repairs stop at `deadline` (default: the run's).
+    """
     bad = checks.failing(path)
     if not bad:
         return path, 0
+    deadline = run.deadline if deadline is None else deadline
 
     def replan(qa: np.ndarray, qb: np.ndarray) -> np.ndarray | None:
-        return _repair_segment(js, checks, qa, qb, run.deadline, checks.planning_step / 2)
+        return _repair_segment(js, checks, qa, qb, deadline, checks.planning_step / 2)
 
     return splice(path, bad, replan), len(bad)
+
+
+def _certify_or_replan(
+    js: JointSpace, checks: _Checks, run: Run, raw: np.ndarray, reach: float
+) -> tuple[np.ndarray | None, int]:
+    """`_certify` with half the time left; if its repairs fail, plan again at half the step.
+
+    The default planning step is coarse (`MotionCheckSettings`): a tree edge can clip an
+    obstacle between its checked states, in a pocket so narrow that no repair finds its
+    way around. Then the whole problem is planned again, compiled, at half the step, with
+    the time that is left.
+    """
+    verified, repaired = _certify(js, checks, run, raw, time.perf_counter() + run.remaining() / 2)
+    if verified is not None or run.remaining() <= 0:
+        return verified, repaired
+    checks.planning_step /= 2
+    run.planning_step = checks.planning_step
+    again = _solve_compiled(run, checks, reach)
+    if again is None:
+        return None, repaired
+    verified, more = _certify(js, checks, run, again)
+    return verified, repaired + more
 
 
 def _repair_segment(
@@ -327,15 +356,21 @@ def _repair_segment(
 def _compiled_segment(
     checks: _Checks, qa: np.ndarray, qb: np.ndarray, deadline: float, step: float
 ) -> np.ndarray | None:
-    """`plan_segment` by the compiled RRT-Connect: qa -> qb at `step`, OMPL's default range."""
+    """`plan_segment` by the compiled RRT-Connect: qa -> qb at `step`.
+
+    Its range is the segment's length (at least 0.05 rad): the detour around what the
+    straight segment clips is usually near it, and extensions as long as OMPL's default
+    (0.2 x the space's extent) wander off in a narrow passage.
+    """
     robot = checks.robot
+    length = float(np.linalg.norm(robot.difference(qa, qb)))
     sol = rrt_connect.solve(
         checks.checker,
         qa,
         qb,
         speed_bounds=checks.speed_bounds,
         step=step,
-        reach=0.2 * float(np.linalg.norm(robot.upper - robot.lower)),
+        reach=max(length, 0.05),
         seed=0,
         deadline=max(deadline, time.perf_counter() + 0.05),
     )

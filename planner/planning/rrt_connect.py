@@ -144,12 +144,14 @@ def _distance2(x, T, k, cont, best):  # pragma: no cover - compiled
 
 
 @numba.njit(cache=True)
-def _nearest(T, L, n, x, cont, sd):  # pragma: no cover - compiled
+def _nearest(T, L, n, x, cont, sd, stack, bound):  # pragma: no cover - compiled
     """(index, distance) of the state of T[:n] nearest to x (L2, continuous joints wrapped).
 
     An exact search of the tree's kd-tree `L` (left, right, split; see `_insert`), which
     splits on the joints in `sd` only: a wrapped joint bounds nothing. Without such
-    joints, a linear scan.
+    joints, a linear scan. `stack` (int) and `bound` (float) are scratch of n + 1
+    entries: a depth-first search holds at most one entry per level; `bound[i]` is a
+    lower bound on the squared distance to the subtree at `stack[i]`.
     """
     best, bi = np.inf, 0
     if sd.shape[0] == 0:
@@ -158,8 +160,6 @@ def _nearest(T, L, n, x, cont, sd):  # pragma: no cover - compiled
             if s < best:
                 best, bi = s, k
         return bi, np.sqrt(best)
-    stack = np.empty(n + 1, dtype=np.int64)  # depth-first: at most one entry per level
-    bound = np.empty(n + 1)  # a lower bound on the squared distance to that subtree
     top = 0
     stack[0], bound[0] = 0, 0.0
     while top >= 0:
@@ -202,11 +202,14 @@ def _insert(T, L, i, sd):  # pragma: no cover - compiled
 
 
 @numba.njit(cache=True)
-def _extend(T, P, L, ns, t, x, reach, cfg, work):  # pragma: no cover - compiled
-    """Grow tree t by at most `reach` towards x: (TRAPPED | ADVANCED | REACHED, new index)."""
+def _extend(T, P, L, ns, t, x, reach, cfg, work, nn):  # pragma: no cover - compiled
+    """Grow tree t by at most `reach` towards x: (TRAPPED | ADVANCED | REACHED, new index).
+
+    `nn` the nearest-neighbour scratch (`_nearest`'s stack and bound).
+    """
     cont, sd = cfg[0], cfg[6]
     y = work[4]
-    k, dist = _nearest(T[t], L[t], ns[t], x, cont, sd)
+    k, dist = _nearest(T[t], L[t], ns[t], x, cont, sd, nn[0], nn[1])
     qn = T[t, k]
     arrived = dist <= reach
     f = 1.0 if arrived else reach / dist
@@ -277,6 +280,7 @@ def plan(start, goal, lower, upper, reach, seed, deadline, budget, cfg):  # prag
     L = np.empty((2, cap, 3), dtype=np.int64)  # kd-trees of the two trees (`_insert`)
     _insert(T[0], L[0], 0, cfg[6])
     _insert(T[1], L[1], 0, cfg[6])
+    nn = (np.empty(cap + 1, dtype=np.int64), np.empty(cap + 1))  # `_nearest`'s scratch
     nb = int(np.ceil(np.sum(r) * reach / step)) + 2  # states of the longest motion tried
     d, q, y = np.empty(dof), np.empty(dof), np.empty(dof)
     work = (np.empty(nb), np.empty(5 * nb, dtype=np.int64), d, q, y)
@@ -298,7 +302,8 @@ def plan(start, goal, lower, upper, reach, seed, deadline, budget, cfg):  # prag
         if max(ns[0], ns[1]) + 2 > cap:
             cap *= 2
             T, P, L = _grown(T, P, L, cap)
-        st, ia = _extend(T, P, L, ns, a, x, reach, cfg, work)
+            nn = (np.empty(cap + 1, dtype=np.int64), np.empty(cap + 1))
+        st, ia = _extend(T, P, L, ns, a, x, reach, cfg, work, nn)
         if st != TRAPPED:
             xc[:] = T[a, ia]
             b = 1 - a
@@ -306,7 +311,8 @@ def plan(start, goal, lower, upper, reach, seed, deadline, budget, cfg):  # prag
                 if ns[b] + 2 > cap:
                     cap *= 2
                     T, P, L = _grown(T, P, L, cap)
-                sb, ib = _extend(T, P, L, ns, b, xc, reach, cfg, work)
+                    nn = (np.empty(cap + 1, dtype=np.int64), np.empty(cap + 1))
+                sb, ib = _extend(T, P, L, ns, b, xc, reach, cfg, work, nn)
                 if sb != ADVANCED:
                     break
             if sb == REACHED:
