@@ -14,8 +14,12 @@ the planner asks for them), so they have the distribution planning sees. For eac
   and the hierarchy's certified kernel (sphere distance bounds certify clear
   stretches, as the final certification does).
 
-Every verdict of the hierarchy is compared with the exact check's (a mismatch is an
-error). Prints a table; `--json OUT` writes it.
+Every verdict of the hierarchy (states, batched motions) is compared with the exact
+check's (a mismatch is an error). The certified kernel at the planning step is another
+discretisation of the same motion (intervals stop splitting at the step, not at fixed
+states), so its answers may differ from the discrete check's where a collision lies
+between the states one of them looks at; those are counted apart (`coarse_differences`),
+not as errors. Prints a table; `--json OUT` writes it.
 
     python scripts/bench_checker.py --json checker.json
 """
@@ -63,6 +67,7 @@ class Row:
     batched_us_per_motion: float
     certified_us_per_motion: float
     mismatches: int
+    coarse_differences: int = 0  # certified at the planning step vs discrete at it
 
 
 class _Recorder(HierarchicalChecker):
@@ -104,7 +109,8 @@ def _time(fn, items, reps: int = 3) -> float:
 
 def measure(robot_name: str, scene: str, problem: Problem, limit: int) -> Row:
     rec = _Recorder(problem.robot, problem.world)
-    plan(problem, PlanSettings(seed=0, simplify=False, time_limit=10), checker=rec)
+    # OMPL's RRT-Connect: its queries come through Python, where they are recorded
+    plan(problem, PlanSettings(seed=0, simplify=False, time_limit=10, compiled=False), checker=rec)
     rng = np.random.default_rng(0)
     states = [rec.states[i] for i in rng.permutation(len(rec.states))[:limit]]
     motions = [rec.motions[i] for i in rng.permutation(len(rec.motions))[:limit]]
@@ -121,9 +127,11 @@ def measure(robot_name: str, scene: str, problem: Problem, limit: int) -> Row:
     batched = SegmentValidator(problem.robot, hier.is_valid, step, motion_valid=hier.motion_valid)
     W = pair_motion_weights(problem.robot, hier.pairs)
     certified = CertifiedSegmentValidator(problem.robot, hier, W, step)
+    coarse = 0
     for qa, qb in motions[:50]:
         truth = discrete.check(qa, qb)
-        mismatches += (batched.check(qa, qb) != truth) + (certified.check(qa, qb) != truth)
+        mismatches += batched.check(qa, qb) != truth
+        coarse += certified.check(qa, qb) != truth
     n = max(len(states), 1)
     return Row(
         robot=robot_name,
@@ -140,7 +148,8 @@ def measure(robot_name: str, scene: str, problem: Problem, limit: int) -> Row:
         exact_us_per_motion=_time(lambda m: discrete.check(*m), motions, reps=1),
         batched_us_per_motion=_time(lambda m: batched.check(*m), motions, reps=1),
         certified_us_per_motion=_time(lambda m: certified.check(*m), motions, reps=1),
-        mismatches=mismatches,
+        mismatches=int(mismatches),
+        coarse_differences=int(coarse),
     )
 
 
@@ -181,14 +190,14 @@ def _print_row(r: Row, *, header: bool) -> None:
         print(
             f"{'robot':16s}{'scene':32s}{'pairs':>6s}{'exact us':>10s}{'hier us':>9s}"
             f"{'free%':>7s}{'coll%':>7s}{'exact%':>7s}{'exact us/mot':>13s}{'batch us/mot':>13s}"
-            f"{'cert us/mot':>12s}{'bad':>5s}"
+            f"{'cert us/mot':>12s}{'bad':>5s}{'coarse':>7s}"
         )
     print(
         f"{r.robot:16s}{r.scene:32s}{r.pairs:>6d}{r.exact_us_per_state:>10.1f}"
         f"{r.hierarchy_us_per_state:>9.1f}{100 * r.free_by_spheres:>7.0f}"
         f"{100 * r.colliding_by_spheres:>7.0f}{100 * r.to_exact:>7.0f}"
         f"{r.exact_us_per_motion:>13.0f}{r.batched_us_per_motion:>13.0f}"
-        f"{r.certified_us_per_motion:>12.0f}{r.mismatches:>5d}",
+        f"{r.certified_us_per_motion:>12.0f}{r.mismatches:>5d}{r.coarse_differences:>7d}",
         flush=True,
     )
 

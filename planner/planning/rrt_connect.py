@@ -289,11 +289,10 @@ def plan(start, goal, lower, upper, reach, seed, deadline, budget, cfg):  # prag
     it = 0
     empty = np.empty((0, dof))
     while True:
-        if it % 16 == 0:
-            with numba.objmode(now="float64"):
-                now = _now()
-            if now > deadline:
-                return STOPPED, empty, ns[0], ns[1], it
+        with numba.objmode(now="float64"):  # every iteration, as OMPL's (about 1 us)
+            now = _now()
+        if now > deadline:
+            return STOPPED, empty, ns[0], ns[1], it
         if counters[CHECKS] >= budget:
             return STOPPED, empty, ns[0], ns[1], it
         it += 1
