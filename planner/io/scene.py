@@ -73,6 +73,7 @@ PLANNER_KEYS = {
     "simplify",
     "simplify_time",
     "settings",
+    "compiled",
     "planning_step",
     "verify_step",
 }
@@ -303,7 +304,7 @@ def plan_settings(spec: SceneSpec, **overrides: Any) -> PlanSettings:
     if overrides.get("backend") is not None:
         motion["backend"] = overrides["backend"]
     kwargs: dict[str, Any] = {
-        k: p[k] for k in ("time_limit", "seed", "simplify", "simplify_time") if k in p
+        k: p[k] for k in ("time_limit", "seed", "simplify", "simplify_time", "compiled") if k in p
     }
     if "name" in p:
         kwargs["planner"] = p["name"]
