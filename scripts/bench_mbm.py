@@ -22,6 +22,7 @@ sys.path.insert(0, os.path.join(os.path.dirname(__file__), ".."))
 from planner.collision import make_checker  # noqa: E402
 from planner.io.mbm import MbmSuite  # noqa: E402
 from planner.planning import plan  # noqa: E402
+from planner.planning.planners import RRTConnectSettings  # noqa: E402
 from planner.planning.settings import MotionCheckSettings, PlanSettings
 from planner.planning.verify import recheck_path  # noqa: E402
 
@@ -48,6 +49,9 @@ def main() -> int:
         "--per-scene", type=int, default=100, help="problems per scene family (max 100)"
     )
     ap.add_argument("--planner", default="RRTConnect")
+    ap.add_argument(
+        "--range", type=float, default=None, help="[rad] RRT-Connect's range (default: from reach)"
+    )
     ap.add_argument("--time-limit", type=float, default=10.0, help="[s] per problem")
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument(
@@ -83,6 +87,7 @@ def main() -> int:
         time_limit=args.time_limit,
         seed=args.seed,
         simplify=not args.no_simplify,
+        planner_settings=None if args.range is None else RRTConnectSettings(range=args.range),
         compiled=not args.ompl,
         motion=MotionCheckSettings(
             hierarchy=not args.no_hierarchy,
