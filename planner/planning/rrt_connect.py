@@ -1,10 +1,10 @@
 """RRT-Connect compiled together with the sphere hierarchy: no Python call per motion.
 
-OMPL's RRT-Connect asks Python about every motion it tries: on an 8-joint robot in a
-bookshelf that is 10,000-20,000 calls, each costing more than the sphere check behind
-it. This is the same algorithm (Kuffner and LaValle 2000, as OMPL implements it: two
-trees, extend one by at most `range` towards a uniform sample, then connect the other
-to the new state until it is trapped or reaches it) written in numba next to the
+OMPL's RRT-Connect asks Python about every motion it tries, and each call costs about
+as much as the sphere checks behind it. This is the same algorithm (Kuffner and
+LaValle 2000, as OMPL implements it: two trees, extend one by at most `range` towards
+a uniform sample, then connect the other to the new state until it is trapped or
+reaches it) written in numba next to the
 kernels (`planner.collision.kernels`), so a motion is checked without leaving compiled
 code:
 
@@ -12,10 +12,11 @@ code:
   then the interior at `step` [m] of point motion in bisection order, each decided by
   the spheres where they can prove the answer;
 - only the states they leave open go to the exact coal check, called back from
-  compiled code (`numba.objmode`, about 1 us on top of the check itself).
+  compiled code (`planner.collision.callback`).
 
-The verdicts are the exact check's, so the paths are what OMPL's RRT-Connect would find
-with the same checker; the pipeline certifies and simplifies them as any other path.
+The verdicts are the exact check's, so it explores as OMPL's RRT-Connect does with the
+same checker (with other random numbers: numba's generator, seeded by the plan's seed);
+the pipeline certifies and simplifies its paths as any other.
 Nearest neighbours are exact, from a kd-tree per tree (a linear scan cost more than the
 collision checks once a tree holds a few thousand states). Used for a joint goal with the
 sphere hierarchy (`PlanSettings.compiled`).
@@ -23,30 +24,21 @@ sphere hierarchy (`PlanSettings.compiled`).
 
 from __future__ import annotations
 
-import itertools
 import time
-from collections.abc import Callable
 from dataclasses import dataclass
 
 import numba
 import numpy as np
 
+from planner.collision import callback
 from planner.collision import kernels as K
 from planner.collision.hierarchy import HierarchicalChecker
 
 TRAPPED, ADVANCED, REACHED = 0, 1, 2
 FOUND, STOPPED = 1, 0
 # counters (int64 array) the compiled loop keeps: states checked, decided free by the
-# spheres, decided colliding by the spheres, sent to the exact check
-CHECKS, FREE, COLLIDING, EXACT = 0, 1, 2, 3
-
-_EXACT: dict[int, Callable[[np.ndarray], bool]] = {}  # token -> the exact check of one run
-_TOKENS = itertools.count(1)
-
-
-def _exact(token: int, q: np.ndarray) -> int:
-    """The exact check registered under `token` (called from compiled code)."""
-    return 1 if _EXACT[token](q) else 0
+# spheres, decided colliding by the spheres (the exact checks count themselves)
+CHECKS, FREE, COLLIDING = 0, 1, 2
 
 
 def _now() -> float:
@@ -115,18 +107,9 @@ def _motion(qa, qb, cfg, work):  # pragma: no cover - compiled
         t = ts[und[k]]
         for i in range(dof):
             q[i] = qa[i] + t * d[i]
-        counters[EXACT] += 1
-        if exact_check(token, q) == 0:
+        if callback.call(token, callback.VALID, q, q) == 0:  # (no margins for VALID)
             return False
     return True
-
-
-@numba.njit(cache=True)
-def exact_check(token, q):  # pragma: no cover - compiled
-    """1 if q passes the exact check registered under `token` (a call back into Python)."""
-    with numba.objmode(v="int64"):
-        v = _exact(token, q)
-    return v
 
 
 @numba.njit(cache=True, inline="always")
@@ -360,10 +343,8 @@ def solve(
     """
     robot = checker.robot
     from_robot = robot.sampling_lower, robot.sampling_upper  # continuous joints: [-pi, pi]
-    token = next(_TOKENS)
-    _EXACT[token] = checker.exact.is_valid
-    counters = np.zeros(4, dtype=np.int64)
-    try:
+    counters = np.zeros(3, dtype=np.int64)
+    with callback.registered(checker) as token:
         cfg = (
             np.array(robot.continuous, dtype=np.bool_),
             np.array(speed_bounds, dtype=float),
@@ -385,28 +366,19 @@ def solve(
             np.iinfo(np.int64).max if budget is None else int(budget),
             cfg,
         )
-    finally:
-        del _EXACT[token]
-        checker.checks += int(counters[CHECKS])
-        checker.decided_free += int(counters[FREE])
-        checker.decided_colliding += int(counters[COLLIDING])
-        checker.exact_checks += int(counters[EXACT])
+    checker.checks += int(counters[CHECKS])
+    checker.decided_free += int(counters[FREE])
+    checker.decided_colliding += int(counters[COLLIDING])
     return Solution(path if status == FOUND else None, int(n0), int(n1), int(it))
 
 
 def warm_up(checker: HierarchicalChecker) -> None:
     """Load (or compile) the planner once, outside any timed call: a run that stops at once."""
     q = checker.robot.neutral()
-    counts = checker.checks, checker.exact_checks
+    checks = checker.checks
     r = np.ones(len(q))
     solve(checker, q, q, speed_bounds=r, step=0.05, reach=1.0, seed=0, deadline=-np.inf)
-    token = next(_TOKENS)
-    _EXACT[token] = checker.exact.is_valid
-    try:
-        exact_check(token, q)  # the call back from compiled code is set up on its first use
-    finally:
-        del _EXACT[token]
-    checker.checks, checker.exact_checks = counts
+    checker.checks = checks
 
 
 __all__ = ["Solution", "solve", "warm_up"]
