@@ -11,8 +11,8 @@ from planner.collision import CoalChecker, make_checker
 from planner.io.scene import load_scene
 from planner.planning import plan, rrt_connect
 from planner.planning.motion import SegmentValidator, expected_point_motion, point_speed_bounds
-from planner.planning.ompl import JointSpace, JointSpaceSetup, seed_ompl
-from planner.planning.planners import POINT_MOTION_RANGE, RRTConnectSettings
+from planner.planning.ompl import JointSpace, plan_segment, seed_ompl
+from planner.planning.planners import POINT_MOTION_RANGE
 from planner.planning.result import PlanStatus
 from planner.planning.settings import PlanSettings
 from planner.planning.verify import recheck_path
@@ -90,15 +90,11 @@ def test_it_explores_as_omples_rrt_connect_does(shelf, checker):
         checker.checks = 0
         seed_ompl(seed)
         segments = SegmentValidator(robot, checker.is_valid, STEP, speed_bounds=r)
-        setup = JointSpaceSetup(JointSpace(robot), checker.is_valid, segments)
-        try:
-            setup.set_start(problem.start)
-            setup.set_goal_configuration(problem.goal.q)
-            setup.set_planner("RRTConnect", RRTConnectSettings(range=reach))
-            setup.setup()
-            assert setup.solve(60.0)
-        finally:
-            setup.close()
+        js = JointSpace(robot)
+        path = plan_segment(
+            js, checker.is_valid, segments, problem.start, problem.goal.q, 60.0, range=reach
+        )
+        assert path is not None
         ompl.append(checker.checks)
     ratio = np.median(compiled) / np.median(ompl)
     assert 0.5 < ratio < 2.0, (compiled, ompl)

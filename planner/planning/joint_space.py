@@ -67,8 +67,8 @@ class _Checks:
             )
         else:
             self.coarse = self.discrete(self.planning_step)
-        # segment repairs run the compiled RRT-Connect too (a robot without continuous
-        # joints: OMPL's default range needs the space's extent)
+        # segment repairs run the compiled RRT-Connect too; on robots with continuous
+        # joints they stay OMPL's (measured compiled on bounded joints only)
         self.compiled = bool(
             settings.compiled
             and isinstance(checker, HierarchicalChecker)
@@ -218,7 +218,7 @@ def _compiled_reach(
         return None
     ps = settings.planner_settings
     if ps is None:
-        return POINT_MOTION_RANGE / expected_point_motion(problem.robot)
+        return _default_range(problem.robot)
     if type(ps) is not RRTConnectSettings:
         return None
     if ps.range is not None:
@@ -254,11 +254,16 @@ def _solve_compiled(run: Run, checks: _Checks, reach: float) -> np.ndarray | Non
     return raw
 
 
+def _default_range(robot) -> float:
+    """RRT-Connect's default range [rad]: `POINT_MOTION_RANGE` of expected point motion."""
+    return POINT_MOTION_RANGE / expected_point_motion(robot)
+
+
 def _default_settings(run: Run) -> PlannerSettings | None:
     """RRT-Connect's range scaled to the robot's reach (`RRTConnectSettings`); else None."""
     if run.settings.planner != "RRTConnect":
         return None
-    return RRTConnectSettings(range=POINT_MOTION_RANGE / expected_point_motion(run.problem.robot))
+    return RRTConnectSettings(range=_default_range(run.problem.robot))
 
 
 def _unsolved(run: Run, sampler: GoalSampler | None) -> PlanResult:

@@ -20,6 +20,7 @@ import weakref
 from collections.abc import Callable
 from functools import lru_cache
 
+import numba
 import numpy as np
 
 from planner.model.robot import Robot
@@ -159,34 +160,43 @@ def pair_motion_weights(robot: Robot, pairs) -> np.ndarray:
     return np.where(ca & ~cb, ra, 0.0) + np.where(cb & ~ca, rb, 0.0)
 
 
-@lru_cache(maxsize=4096)
-def bisection_order(n: int) -> np.ndarray:
-    """Fractions k/n, k = 1..n-1, in bisection (breadth-first midpoint) order."""
-    if n <= 1:
-        return np.zeros(0)
-    order: list[int] = []
-    queue = [(0, n)]
-    while queue:
-        nxt = []
-        for lo, hi in queue:
-            if hi - lo < 2:
-                continue
-            mid = (lo + hi) // 2
-            order.append(mid)
-            nxt.append((lo, mid))
-            nxt.append((mid, hi))
-        queue = nxt
-    out = np.array(order, dtype=float) / n
-    out.flags.writeable = False
-    return out
+@numba.njit(cache=True)
+def fill_end_then_bisection(n, out, lo, hi):  # pragma: no cover - compiled
+    """out[:n] = 1 (the end state), then k/n for k = 1..n-1 in bisection order; returns n.
+
+    Breadth-first midpoints: `lo` and `hi` (int, at least 2 n entries) hold the queue
+    of intervals. Compiled, so that compiled planners (`planner.planning.rrt_connect`)
+    order their states exactly as `SegmentValidator` does.
+    """
+    out[0] = 1.0
+    m, head, tail = 1, 0, 1
+    lo[0], hi[0] = 0, n
+    while head < tail:
+        a, b = lo[head], hi[head]
+        head += 1
+        if b - a < 2:
+            continue
+        mid = (a + b) // 2
+        out[m] = mid / n
+        m += 1
+        lo[tail], hi[tail], lo[tail + 1], hi[tail + 1] = a, mid, mid, b
+        tail += 2
+    return m
 
 
 @lru_cache(maxsize=4096)
 def _end_then_bisection(n: int) -> np.ndarray:
-    """1 (the end state), then the interior fractions in bisection order."""
-    out = np.concatenate([[1.0], bisection_order(n)])
+    """1 (the end state), then the interior fractions k/n in bisection order."""
+    n = max(int(n), 1)
+    out = np.empty(n)
+    fill_end_then_bisection(n, out, np.empty(2 * n, np.int64), np.empty(2 * n, np.int64))
     out.flags.writeable = False
     return out
+
+
+def bisection_order(n: int) -> np.ndarray:
+    """Fractions k/n, k = 1..n-1, in bisection (breadth-first midpoint) order."""
+    return _end_then_bisection(n)[1:]
 
 
 class SegmentValidator:
@@ -409,6 +419,7 @@ __all__ = [
     "geometry_joint_radii",
     "pair_motion_weights",
     "bisection_order",
+    "fill_end_then_bisection",
     "interpolate_path",
     "path_length",
     "point_speed_bounds",

@@ -33,6 +33,7 @@ import numpy as np
 from planner.collision import callback
 from planner.collision import kernels as K
 from planner.collision.hierarchy import HierarchicalChecker
+from planner.planning.motion import fill_end_then_bisection
 
 TRAPPED, ADVANCED, REACHED = 0, 1, 2
 FOUND, STOPPED = 1, 0
@@ -43,25 +44,6 @@ CHECKS, FREE, COLLIDING = 0, 1, 2
 
 def _now() -> float:
     return time.perf_counter()
-
-
-@numba.njit(cache=True)
-def _end_then_bisection(n, out, lo, hi):  # pragma: no cover - compiled
-    """out[:m] = 1, then k/n for k = 1..n-1 in bisection order; returns m (= n)."""
-    out[0] = 1.0
-    m, head, tail = 1, 0, 1
-    lo[0], hi[0] = 0, n
-    while head < tail:
-        a, b = lo[head], hi[head]
-        head += 1
-        if b - a < 2:
-            continue
-        mid = (a + b) // 2
-        out[m] = mid / n
-        m += 1
-        lo[tail], hi[tail], lo[tail + 1], hi[tail + 1] = a, mid, mid, b
-        tail += 2
-    return m
 
 
 @numba.njit(cache=True, inline="always")
@@ -94,7 +76,7 @@ def _motion(qa, qb, cfg, work):  # pragma: no cover - compiled
     n = max(1, int(np.ceil(s / step)))
     N = buf.shape[0]
     ts = buf[:n]
-    _end_then_bisection(n, ts, ibuf[N : 3 * N], ibuf[3 * N : 5 * N])
+    fill_end_then_bisection(n, ts, ibuf[N : 3 * N], ibuf[3 * N : 5 * N])
     und = ibuf[:N]
     done, m = K.decide_motion(qa, d, ts, need, jf, ji, sp, ix, of, ot, og, pr, wf, wb, bound, und)
     counters[CHECKS] += done

@@ -72,13 +72,18 @@ def plan_segment(
     qa: np.ndarray,
     qb: np.ndarray,
     time_limit: float,
+    *,
+    range: float | None = None,  # noqa: A002 - RRT-Connect's name for it
 ) -> np.ndarray | None:
-    """A path qa -> qb (N, dof) by RRT-Connect with motions checked by `segments`, or None."""
+    """A path qa -> qb (N, dof) by RRT-Connect with motions checked by `segments`, or None.
+
+    `range` [rad] the longest extension (None: OMPL's default).
+    """
     setup = JointSpaceSetup(js, is_valid, segments)
     try:
         setup.set_start(qa)
         setup.set_goal_configuration(qb)
-        setup.set_planner("RRTConnect", RRTConnectSettings(range=None))  # OMPL's range
+        setup.set_planner("RRTConnect", RRTConnectSettings(range=range))
         setup.setup()
         if not setup.solve(time_limit):
             return None
