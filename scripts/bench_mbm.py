@@ -23,7 +23,7 @@ from planner.collision import make_checker  # noqa: E402
 from planner.io.mbm import MbmSuite  # noqa: E402
 from planner.planning import plan  # noqa: E402
 from planner.planning.planners import RRTConnectSettings  # noqa: E402
-from planner.planning.settings import MotionCheckSettings, PlanSettings
+from planner.planning.settings import Exploration, MotionCheckSettings, PlanSettings  # noqa: E402
 from planner.planning.verify import recheck_path  # noqa: E402
 
 
@@ -75,6 +75,17 @@ def main() -> int:
     )
     ap.add_argument("--ompl", action="store_true", help="OMPL's RRT-Connect, not the compiled one")
     ap.add_argument(
+        "--tree-ratio",
+        type=float,
+        default=Exploration.tree_ratio,
+        help="the compiled RRT-Connect's tree balance (0: alternate, as OMPL's)",
+    )
+    ap.add_argument("--direct", action="store_true", help="try the straight motion first")
+    ap.add_argument(
+        "--grow-connect", action="store_true", help="VAMP's connect step (compiled RRT-Connect)"
+    )
+
+    ap.add_argument(
         "--discrete-verify", action="store_true", help="verify at --verify-step, no certificate"
     )
     ap.add_argument("--json", default=None, help="write the summary here")
@@ -89,6 +100,7 @@ def main() -> int:
         simplify=not args.no_simplify,
         planner_settings=None if args.range is None else RRTConnectSettings(range=args.range),
         compiled=not args.ompl,
+        exploration=Exploration(args.tree_ratio, args.direct, args.grow_connect),
         motion=MotionCheckSettings(
             hierarchy=not args.no_hierarchy,
             planning_step=args.planning_step,
@@ -173,6 +185,12 @@ def summarise(rows: list[Row], args, wall: float) -> dict:
         s: _stats([r for r in rows if r.scene == s]) for s in dict.fromkeys(r.scene for r in rows)
     }
     out["planner"] = args.planner
+    out["compiled"] = not args.ompl
+    out["exploration"] = {
+        "tree_ratio": args.tree_ratio,
+        "direct": args.direct,
+        "grow_connect": args.grow_connect,
+    }
     out["time_limit"] = args.time_limit
     out["recheck_step"] = args.recheck_step
     out["wall_time"] = wall

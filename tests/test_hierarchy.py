@@ -161,6 +161,34 @@ def test_every_sphere_verdict_agrees_with_the_exact_check(panda, rng):
     assert counts[kernels.FREE] > 100 and counts[kernels.COLLIDES] > 20  # both levels decide
 
 
+def test_the_exact_check_of_the_open_pairs_agrees_with_the_whole_check(shelf, baxter):
+    """States near the shelf, where the spheres leave pairs open: checking only those pairs
+    (hulls, then meshes) answers as python-fcl's whole check, state by state and motion
+    by motion."""
+    for spec in (shelf, baxter):
+        robot, world, problem = spec.robot, spec.world, spec.problem
+        h = HierarchicalChecker(robot, world)
+        fcl = make_checker(robot, world, "python-fcl")
+        rng = np.random.default_rng(11)
+        undecided = colliding = 0
+        for k in range(1000):
+            q0 = problem.goal.q if k % 2 else problem.start
+            q = np.clip(q0 + rng.normal(0, 0.2, robot.dof), robot.lower, robot.upper)
+            if h.decide_states(q[None])[0] != kernels.UNDECIDED:
+                continue
+            undecided += 1
+            expected = fcl.is_valid(q)
+            colliding += not expected
+            assert h.is_valid(q) == expected
+            assert h.exact.pairs_valid(q, np.arange(len(h.pairs))) == expected
+            d = rng.normal(0, 0.05, robot.dof)
+            ts = np.linspace(0.0, 1.0, 9)[1:]
+            moved = [np.clip(q + t * d, robot.lower, robot.upper) for t in ts]
+            if all(np.array_equal(m, q + t * d) for m, t in zip(moved, ts, strict=True)):
+                assert h.motion_valid(q, d, ts) == all(fcl.is_valid(m) for m in moved)
+        assert undecided >= 40 and 0 < colliding < undecided, (undecided, colliding)
+
+
 def test_bounds_are_lower_bounds_of_the_exact_pair_distances(panda, rng):
     world = _random_world(rng)
     h = HierarchicalChecker(panda, world)

@@ -19,7 +19,7 @@ from planner.io.scene import load_scene
 from planner.planning import PlanSettings, plan
 from planner.planning.ompl import seed as seed_module
 from planner.planning.ompl.seed import OMPL_SEED_STREAMS, seed_ompl
-from planner.planning.settings import MAX_SEED, MAX_TIME_LIMIT
+from planner.planning.settings import MAX_SEED, MAX_TIME_LIMIT, Exploration
 from tests.conftest import MBM, SCENES, needs_mbm
 
 SHELF = os.path.join(SCENES, "panda_shelf.yaml")
@@ -111,6 +111,23 @@ def test_an_infinite_time_limit_means_until_found_without_a_warning():
 def test_bad_time_limits_are_refused(value):
     with pytest.raises(InvalidValue, match="time_limit: expected a positive number of seconds"):
         PlanSettings(time_limit=value)
+
+
+@pytest.mark.parametrize(
+    "kwargs, message",
+    [
+        ({"tree_ratio": -1.0}, "tree_ratio': must be >= 0 and finite"),
+        ({"tree_ratio": float("inf")}, "tree_ratio': must be >= 0 and finite"),
+        ({"tree_ratio": True}, "tree_ratio': must be >= 0 and finite"),
+        ({"direct": "yes"}, "direct': expected true or false"),
+        ({"grow_connect": 1}, "grow_connect': expected true or false"),
+    ],
+)
+def test_bad_exploration_settings_are_refused(kwargs, message):
+    with pytest.raises(InvalidValue, match=message):
+        Exploration(**kwargs)
+    with pytest.raises(InvalidValue, match="exploration: expected an Exploration"):
+        PlanSettings(exploration={"tree_ratio": 1.0})
 
 
 @pytest.mark.parametrize(

@@ -47,3 +47,36 @@ def test_the_benchmark_script_runs_the_fetch_problems(tmp_path):
     assert proc.returncode == 0, proc.stderr
     assert "ALL" in proc.stdout and "ERROR" not in proc.stdout
     assert json.loads(out.read_text())["errors"] == 0
+
+
+def test_balanced_trees_grow_the_goal_tree_out_of_its_pocket():
+    """bookshelf_small 2: the hand between two boards, where no motion of the range is
+    free. Alternating, the start tree grows by thousands of states around a goal tree of
+    one; balanced, the goal tree gets the extensions and the trees stay alike."""
+    import numpy as np
+
+    from planner.collision import make_checker
+    from planner.planning import rrt_connect
+    from planner.planning.joint_space import _default_range
+    from planner.planning.motion import point_speed_bounds
+    from planner.planning.settings import OMPL_EXPLORATION, Exploration, PlanSettings
+
+    problem = MbmSuite(FETCH).problem("bookshelf_small_fetch", 2)
+    checker = make_checker(problem.robot, problem.world, hierarchy=True)
+    step = PlanSettings().motion.resolved_planning_step(problem)
+    ratio = {}
+    for name, exploration in (("alternate", OMPL_EXPLORATION), ("balanced", Exploration())):
+        sol = rrt_connect.solve(
+            checker,
+            problem.start,
+            problem.goal.q,
+            speed_bounds=point_speed_bounds(problem.robot),
+            step=step,
+            reach=_default_range(problem.robot),
+            seed=2,
+            deadline=np.inf,
+            budget=20_000,
+            exploration=exploration,
+        )
+        ratio[name] = sol.start_tree / sol.goal_tree
+    assert ratio["balanced"] <= 3.0 and ratio["alternate"] >= 50.0, ratio

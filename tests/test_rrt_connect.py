@@ -14,7 +14,7 @@ from planner.planning.motion import SegmentValidator, expected_point_motion, poi
 from planner.planning.ompl import JointSpace, plan_segment, seed_ompl
 from planner.planning.planners import POINT_MOTION_RANGE
 from planner.planning.result import PlanStatus
-from planner.planning.settings import PlanSettings
+from planner.planning.settings import OMPL_EXPLORATION, Exploration, PlanSettings
 from planner.planning.verify import recheck_path
 from tests.conftest import SCENES
 
@@ -46,11 +46,19 @@ def _solve(problem, checker, seed, **kw):
     )
 
 
-def test_every_motion_of_the_tree_path_passes_the_exact_check_alone(shelf, checker):
+EXPLORATIONS = [
+    OMPL_EXPLORATION,
+    Exploration(),
+    Exploration(tree_ratio=0.5, direct=True, grow_connect=True),
+]
+
+
+@pytest.mark.parametrize("exploration", EXPLORATIONS)
+def test_every_motion_of_the_tree_path_passes_the_exact_check_alone(shelf, checker, exploration):
     exact = CoalChecker(shelf.robot, shelf.world)
     segments = SegmentValidator(shelf.robot, exact.is_valid, STEP)
     checker.exact_checks = 0
-    sol = _solve(shelf.problem, checker, seed=3)
+    sol = _solve(shelf.problem, checker, seed=3, exploration=exploration)
     assert sol.path is not None and len(sol.path) >= 2
     assert np.array_equal(sol.path[0], shelf.problem.start)
     assert np.allclose(sol.path[-1], shelf.problem.goal.q)
@@ -98,6 +106,27 @@ def test_it_explores_as_omples_rrt_connect_does(shelf, checker):
         ompl.append(checker.checks)
     ratio = np.median(compiled) / np.median(ompl)
     assert 0.5 < ratio < 2.0, (compiled, ompl)
+
+
+def test_the_direct_motion_is_tried_first(shelf, checker):
+    q = shelf.problem.start
+    goal = q.copy()
+    goal[0] += 0.05  # a short free motion
+    exact = CoalChecker(shelf.robot, shelf.world)
+    assert SegmentValidator(shelf.robot, exact.is_valid, STEP).check(q, goal)
+    direct = rrt_connect.solve(
+        checker,
+        q,
+        goal,
+        speed_bounds=point_speed_bounds(shelf.robot),
+        step=STEP,
+        reach=0.01,  # shorter than the motion: a tree would need several extensions
+        seed=0,
+        deadline=np.inf,
+        exploration=Exploration(direct=True),
+    )
+    assert direct.iterations == 0 and len(direct.path) == 2
+    assert np.array_equal(direct.path[0], q) and np.array_equal(direct.path[1], goal)
 
 
 def test_plan_uses_it_by_default_and_ompl_when_asked(shelf):

@@ -6,6 +6,9 @@ compiled code (`numba.objmode`, about 1 us on top of the query) and asks the che
 registered under `token`:
 
 - VALID: the exact check of state q (`CoalChecker.is_valid`);
+- OPEN_VALID: the exact check of only the pairs k with margins[k] > 0 at q, the pairs
+  the spheres left open, in the order of `HierarchicalChecker.decide_arrays`
+  (`HierarchicalChecker.open_valid`);
 - MARGINS, EXACT_MARGINS: is every pair k with margins[k] > 0 at least that far apart
   (`HierarchicalChecker.open_margins`, on the hulls or the exact geometry)?
 
@@ -21,7 +24,7 @@ from contextlib import contextmanager
 import numba
 import numpy as np
 
-VALID, MARGINS, EXACT_MARGINS = 0, 1, 2
+VALID, MARGINS, EXACT_MARGINS, OPEN_VALID = 0, 1, 2, 3
 
 _CHECKERS: dict[int, object] = {}
 _TOKENS = itertools.count(1)
@@ -43,6 +46,8 @@ def _answer(token: int, kind: int, q: np.ndarray, margins: np.ndarray) -> int:
     if kind == VALID:
         checker.exact_checks += 1
         return int(checker.exact.is_valid(q))
+    if kind == OPEN_VALID:
+        return int(checker.open_valid(q, margins))
     return int(checker.open_margins(q, margins, exact=kind == EXACT_MARGINS))
 
 
@@ -60,7 +65,8 @@ def warm_up(checker) -> None:
     counts = checker.checks, checker.exact_checks
     with registered(checker) as token:
         call(token, VALID, q, np.zeros(len(checker.pairs)))
+        call(token, OPEN_VALID, q, np.ones(len(checker.pairs)))
     checker.checks, checker.exact_checks = counts
 
 
-__all__ = ["EXACT_MARGINS", "MARGINS", "VALID", "call", "registered", "warm_up"]
+__all__ = ["EXACT_MARGINS", "MARGINS", "OPEN_VALID", "VALID", "call", "registered", "warm_up"]

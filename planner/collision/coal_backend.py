@@ -17,6 +17,11 @@ from planner.collision.shapes import geometry_model
 from planner.model.robot import Robot
 from planner.world.world import World
 
+# [m] a hull pair this close counts as touching in `pairs_valid`: coal's GJK answers
+# penetrations of a few micrometres either way, depending on its starting guess
+# (measured: 2 of 5090 near-contact Fetch states, hull said apart at -3.7 um)
+HULL_TOLERANCE = 1e-4
+
 
 class CoalChecker(CollisionChecker):
     """coal broad-phase collision checking (the default backend).
@@ -87,6 +92,14 @@ class CoalChecker(CollisionChecker):
         )
         return data, manager
 
+    @cached_property
+    def _pair_hull_data(self) -> pin.GeometryData:
+        """Hull data whose pairs count as touching within `HULL_TOLERANCE` (`pairs_valid`)."""
+        data = pin.GeometryData(self._hull_model)
+        self._margins.flat[self._margin_flat] = self.padding + HULL_TOLERANCE
+        data.setSecurityMargins(self._hull_model, self._margins, True, False)
+        return data
+
     def _set_padding(self, model: pin.GeometryModel, data: pin.GeometryData) -> None:
         """Security margins of the padding on `data` (nothing to do without padding)."""
         if self._padded:
@@ -121,6 +134,29 @@ class CoalChecker(CollisionChecker):
             (data, manager), model = self._margin_query, self._hull_model
         data.setSecurityMargins(model, self._margins, True, False)
         return not pin.computeCollisions(self._model, self._data, manager, self._q_pin(q), True)
+
+    def pairs_valid(self, q: np.ndarray, pairs: np.ndarray) -> bool:
+        """True if none of the pairs `pairs` collides at `q`; the other pairs are not looked at.
+
+        For a caller that has proven the others apart (the sphere hierarchy): the hulls
+        of the listed pairs first (`HULL_TOLERANCE` apart proves a pair apart), the exact
+        geometry of those whose hulls touch. About half the cost of `is_valid` when a
+        tenth of the pairs are listed.
+        """
+        self.checks += 1
+        if not len(pairs):
+            return True
+        qp = self._q_pin(q)
+        hm, hd = self._hull_model, self._pair_hull_data
+        pin.updateGeometryPlacements(self._model, self._data, hm, hd, qp)
+        touching = [k for k in pairs.tolist() if pin.computeCollision(hm, hd, k)]
+        if not touching:
+            return True
+        if self.convex_hulls:
+            return False
+        gm, gd = self.geometry_model, self.geometry_data
+        pin.updateGeometryPlacements(self._model, self._data, gm, gd, qp)
+        return not any(pin.computeCollision(gm, gd, k) for k in touching)
 
     def pairs_valid_with_margins(
         self, q: np.ndarray, pairs: np.ndarray, margins: np.ndarray, *, exact: bool = False

@@ -356,6 +356,7 @@ class HierarchicalChecker(CollisionChecker):
         # decisions try the robot-obstacle pairs first: most collisions are there
         order = np.argsort(~pr[:, 2].astype(bool), kind="stable")
         self._pr_decide = np.ascontiguousarray(pr[order])
+        self._decide_order = order  # pair index of each row of _pr_decide
         self._sp, self._ix = s.packed
         nf, nb = K.scratch_sizes(len(s.jf), len(s.so), len(s.go), len(s.gb))
         self._wf = np.zeros(nf)
@@ -363,6 +364,7 @@ class HierarchicalChecker(CollisionChecker):
         self._zero = np.zeros(len(self.pairs))
         self._scratch = np.empty(len(self.pairs))
         self._undecided = np.zeros(64, dtype=np.int64)
+        self._opened = np.zeros((64, len(self.pairs)))
         self._one = np.zeros((1, robot.dof))
         self._one_out = np.zeros(1, dtype=np.int64)
         self.decided_free = 0
@@ -427,7 +429,20 @@ class HierarchicalChecker(CollisionChecker):
             self.decided_colliding += 1
             return False
         self.exact_checks += 1
-        return self.exact.is_valid(q)
+        return self.exact.pairs_valid(q, self._open_pairs(self._scratch))
+
+    def _open_pairs(self, bound: np.ndarray) -> np.ndarray:
+        """Pair indices an undecided state's bounds (in decision order) leave open."""
+        return self._decide_order[bound < K.PROVEN]
+
+    def open_valid(self, q: np.ndarray, opened: np.ndarray) -> bool:
+        """The exact check of only the pairs `opened` marks (decision order).
+
+        `opened` comes from `kernels.open_pairs`: the pairs the spheres left open at q;
+        the others are proven apart.
+        """
+        self.exact_checks += 1
+        return self.exact.pairs_valid(q, self._decide_order[opened > 0.0])
 
     def all_valid(self, Q: np.ndarray) -> bool:
         """True if every state of Q (N, dof) is collision-free; one kernel call for all.
@@ -461,6 +476,7 @@ class HierarchicalChecker(CollisionChecker):
         n = len(ts)
         if len(self._undecided) < n:
             self._undecided = np.zeros(2 * n, dtype=np.int64)
+            self._opened = np.zeros((2 * n, len(self.pairs)))
         done, m = K.decide_motion(
             np.asarray(qa, dtype=float),
             np.asarray(d, dtype=float),
@@ -472,6 +488,7 @@ class HierarchicalChecker(CollisionChecker):
             self._wb,
             self._scratch,
             self._undecided,
+            self._opened,
         )
         self.checks += done
         if m < 0:
@@ -479,9 +496,8 @@ class HierarchicalChecker(CollisionChecker):
             self.decided_free += done - 1
             return False
         self.decided_free += done - m
-        for k in self._undecided[:m]:
-            self.exact_checks += 1
-            if not self.exact.is_valid(qa + ts[k] * d):
+        for i, k in enumerate(self._undecided[:m]):
+            if not self.open_valid(qa + ts[k] * d, self._opened[i]):
                 return False
         return True
 
@@ -530,7 +546,7 @@ class HierarchicalChecker(CollisionChecker):
         """The exact check alone, for a state the spheres left undecided."""
         self.checks += 1
         self.exact_checks += 1
-        return self.exact.is_valid(q)
+        return self.exact.pairs_valid(q, self._open_pairs(self._scratch))
 
     def exact_margins(self, q: np.ndarray, margins: np.ndarray, *, exact: bool = False) -> bool:
         """The exact level's margin query (hulls, or meshes with `exact=True`) alone."""

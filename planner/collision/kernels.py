@@ -354,14 +354,18 @@ def decide_many(Q, need, jf, ji, sp, ix, of, ot, og, pr, wf, wb, bound, out):  #
 
 
 @numba.njit(cache=True)
-def decide_motion(qa, d, ts, need, jf, ji, sp, ix, of, ot, og, pr, wf, wb, bound, undecided):
+def decide_motion(  # pragma: no cover - compiled
+    qa, d, ts, need, jf, ji, sp, ix, of, ot, og, pr, wf, wb, bound, undecided, opened
+):
     """Verdicts on the states qa + t d for t in ts (in that order); stops at a collision.
 
     Returns (n, m): n the number of states decided (the last one COLLIDES if n is short
     of len(ts), or if it is and that state was proven colliding: see the sign of m),
     m the number of undecided states, whose indices into ts are undecided[:m]; m is -1
-    when a state was proven colliding.
-    """  # pragma: no cover - compiled
+    when a state was proven colliding. Row i of `opened` (rows >= len(ts), one column per
+    pair of `pr`) marks with 1.0 the pairs the spheres left open at the i-th undecided
+    state: only those can collide there (`open_pairs`).
+    """
     q = np.empty(qa.shape[0])
     m = 0
     for n in range(ts.shape[0]):
@@ -372,8 +376,20 @@ def decide_motion(qa, d, ts, need, jf, ji, sp, ix, of, ot, og, pr, wf, wb, bound
             return n + 1, -1
         if v == UNDECIDED:
             undecided[m] = n
+            open_pairs(bound, opened[m])
             m += 1
     return ts.shape[0], m
+
+
+@numba.njit(cache=True)
+def open_pairs(bound, out):  # pragma: no cover - compiled
+    """out[p] = 1.0 for the pairs an undecided state's bounds (`_state`) leave open, else 0.
+
+    A pair is open unless its bound proves it apart; with a stopped refinement (`_state`
+    with `stop`) some open pairs may be apart: the set is a superset, never missing one.
+    """
+    for p in range(bound.shape[0]):
+        out[p] = 1.0 if bound[p] < PROVEN else 0.0
 
 
 @numba.njit(cache=True)
@@ -555,6 +571,7 @@ __all__ = [
     "certify_motion",
     "decide_many",
     "decide_motion",
+    "open_pairs",
     "forward_kinematics",
     "place",
     "point_obstacle",

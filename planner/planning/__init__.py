@@ -5,6 +5,7 @@ from planner.planning.problem import JointGoal, Problem
 from planner.planning.result import PlanResult, PlanStatus
 from planner.planning.settings import (
     ConstrainedSettings,
+    Exploration,
     MotionCheckSettings,
     PlanSettings,
     Projection,
@@ -14,6 +15,7 @@ from planner.planning.verify import PathCheck, recheck_path
 
 __all__ = [
     "ConstrainedSettings",
+    "Exploration",
     "JointGoal",
     "MotionCheckSettings",
     "PathCheck",

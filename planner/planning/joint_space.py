@@ -74,6 +74,7 @@ class _Checks:
             and isinstance(checker, HierarchicalChecker)
             and not robot.continuous.any()
         )
+        self.exploration = settings.exploration  # of the compiled RRT-Connect
         self.certified = bool(margins and m.certify)
         if self.certified:
             self.fine = CertifiedSegmentValidator(
@@ -244,6 +245,7 @@ def _solve_compiled(run: Run, checks: _Checks, reach: float) -> np.ndarray | Non
             seed=settings.seed,
             deadline=run.deadline,
             budget=None if budget is None else budget - run.checks(),
+            exploration=checks.exploration,
         )
     n = sol.start_tree + sol.goal_tree
     run.graph = GraphSize(n, n - 2)
@@ -378,6 +380,7 @@ def _compiled_segment(
         reach=max(length, 0.05),
         seed=0,
         deadline=max(deadline, time.perf_counter() + 0.05),
+        exploration=checks.exploration,
     )
     if sol.path is None:
         return None

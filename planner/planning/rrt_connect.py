@@ -34,12 +34,14 @@ from planner.collision import callback
 from planner.collision import kernels as K
 from planner.collision.hierarchy import HierarchicalChecker
 from planner.planning.motion import fill_end_then_bisection
+from planner.planning.settings import OMPL_EXPLORATION, Exploration
 
 TRAPPED, ADVANCED, REACHED = 0, 1, 2
 FOUND, STOPPED = 1, 0
 # counters (int64 array) the compiled loop keeps: states checked, decided free by the
 # spheres, decided colliding by the spheres (the exact checks count themselves)
 CHECKS, FREE, COLLIDING = 0, 1, 2
+CLOCK_EVERY = 32  # checks or iterations between two readings of the clock
 
 
 def _now() -> float:
@@ -59,11 +61,12 @@ def _motion(qa, qb, cfg, work):  # pragma: no cover - compiled
     `cfg` = (cont, r, step, token, ka, counters, sd): continuous joints, point-speed
     bounds, step, exact-check token, the kernels' arrays (`decide_arrays`), counters, the
     joints the kd-trees split on. `work` =
-    (buf, ibuf, d, q, y): scratch; `buf` (float) and `ibuf` (int, five runs) hold at
-    least the number of states of the longest motion tried.
+    (buf, ibuf, d, q, y, opened): scratch; `buf` (float), `ibuf` (int, five runs) and the
+    rows of `opened` (one column per pair) hold at least the number of states of the
+    longest motion tried. The exact check looks only at the pairs the spheres left open.
     """
     cont, r, step, token, ka, counters, _ = cfg
-    buf, ibuf, d, q, _ = work
+    buf, ibuf, d, q, _, opened = work
     jf, ji, sp, ix, of, ot, og, pr, wf, wb, need, bound = ka
     dof = qa.shape[0]
     s = 0.0
@@ -78,7 +81,9 @@ def _motion(qa, qb, cfg, work):  # pragma: no cover - compiled
     ts = buf[:n]
     fill_end_then_bisection(n, ts, ibuf[N : 3 * N], ibuf[3 * N : 5 * N])
     und = ibuf[:N]
-    done, m = K.decide_motion(qa, d, ts, need, jf, ji, sp, ix, of, ot, og, pr, wf, wb, bound, und)
+    done, m = K.decide_motion(
+        qa, d, ts, need, jf, ji, sp, ix, of, ot, og, pr, wf, wb, bound, und, opened
+    )
     counters[CHECKS] += done
     if m < 0:
         counters[COLLIDING] += 1
@@ -89,7 +94,7 @@ def _motion(qa, qb, cfg, work):  # pragma: no cover - compiled
         t = ts[und[k]]
         for i in range(dof):
             q[i] = qa[i] + t * d[i]
-        if callback.call(token, callback.VALID, q, q) == 0:  # (no margins for VALID)
+        if callback.call(token, callback.OPEN_VALID, q, opened[k]) == 0:
             return False
     return True
 
@@ -226,12 +231,63 @@ def _chain(T, P, t, k):  # pragma: no cover - compiled
 
 
 @numba.njit(cache=True)
-def plan(start, goal, lower, upper, reach, seed, deadline, budget, cfg):  # pragma: no cover
+def _along(T, P, L, ns, a, ia, target, m, cfg, work):  # pragma: no cover - compiled
+    """Grow tree a from node ia towards `target` in m equal motions (VAMP's connect).
+
+    Each valid piece's end joins tree a; returns the node from which `target` itself was
+    reached (the last piece ends exactly on it, not added), or -1 once a piece collides.
+    Needs room for m more states.
+    """
+    cont, sd = cfg[0], cfg[6]
+    y = work[4]
+    dof = target.shape[0]
+    prior = ia
+    for j in range(1, m + 1):
+        f = j / m
+        for i in range(dof):
+            e = target[i] - T[a, ia, i]
+            if cont[i]:
+                y[i] = _wrapped(T[a, ia, i] + f * _wrapped(e))
+            else:
+                y[i] = T[a, ia, i] + f * e
+        if j == m:
+            y[:] = target
+        if not _motion(T[a, prior], y, cfg, work):
+            return -1
+        if j == m:
+            return prior
+        k = ns[a]
+        T[a, k] = y
+        P[a, k] = prior
+        _insert(T[a], L[a], k, sd)
+        ns[a] += 1
+        prior = k
+    return -1
+
+
+@numba.njit(cache=True)
+def _joined(T, P, ks, kg, shared):  # pragma: no cover - compiled
+    """The path start -> goal through node ks of the start tree and kg of the goal tree.
+
+    `shared`: the two are the same state, kept once.
+    """
+    head = _chain(T, P, 0, ks)[::-1]
+    tail = _chain(T, P, 1, kg)
+    o = 1 if shared else 0
+    path = np.empty((head.shape[0] + tail.shape[0] - o, T.shape[2]))
+    path[: head.shape[0]] = head
+    path[head.shape[0] :] = tail[o:]
+    return path
+
+
+@numba.njit(cache=True)
+def plan(start, goal, lower, upper, reach, seed, deadline, budget, cfg, opts):  # pragma: no cover
     """RRT-Connect from start to goal (see the module docstring), sampling in [lower, upper].
 
     Returns (status, path (N, dof) start to goal, states in the start tree, in the goal
     tree, iterations). Stops (STOPPED, empty path) at `deadline` (a `time.perf_counter`
-    value) or once the checks counted reach `budget`. `cfg` as for `_motion`.
+    value) or once the checks counted reach `budget`. `cfg` as for `_motion`; `opts` the
+    `Exploration` as (tree_ratio, direct, grow_connect).
     """
     r, step, counters = cfg[1], cfg[2], cfg[5]
     dof = start.shape[0]
@@ -248,16 +304,35 @@ def plan(start, goal, lower, upper, reach, seed, deadline, budget, cfg):  # prag
     nn = (np.empty(cap + 1, dtype=np.int64), np.empty(cap + 1))  # `_nearest`'s scratch
     nb = int(np.ceil(np.sum(r) * reach / step)) + 2  # states of the longest motion tried
     d, q, y = np.empty(dof), np.empty(dof), np.empty(dof)
-    work = (np.empty(nb), np.empty(5 * nb, dtype=np.int64), d, q, y)
+    npairs = cfg[4][7].shape[0]
+    work = (np.empty(nb), np.empty(5 * nb, dtype=np.int64), d, q, y, np.empty((nb, npairs)))
     x, xc = np.empty(dof), np.empty(dof)
+    ratio = opts[0]
+    empty = np.empty((0, dof))
+    if opts[1]:
+        s = 0.0
+        for i in range(dof):
+            e = goal[i] - start[i]
+            s += r[i] * abs(_wrapped(e) if cfg[0][i] else e)
+        nd = int(np.ceil(s / step)) + 2  # the direct motion may be longer than the range
+        wd = (np.empty(nd), np.empty(5 * nd, dtype=np.int64), d, q, y, np.empty((nd, npairs)))
+        if _motion(start, goal, cfg, wd):
+            path = np.empty((2, dof))
+            path[0], path[1] = start, goal
+            return FOUND, path, ns[0], ns[1], 0
     a = 0
     it = 0
-    empty = np.empty((0, dof))
+    seen = (-CLOCK_EVERY, 0)  # (checks, iterations) when the clock was last read
     while True:
-        with numba.objmode(now="float64"):  # every iteration, as OMPL's (about 1 us)
-            now = _now()
-        if now > deadline:
-            return STOPPED, empty, ns[0], ns[1], it
+        # the clock costs about 1 us (a way out of compiled code), as much as a sphere
+        # check, and most iterations in a narrow passage are one check: read it every
+        # CLOCK_EVERY checks or iterations, at most that many checks late
+        if counters[CHECKS] - seen[0] >= CLOCK_EVERY or it - seen[1] >= CLOCK_EVERY:
+            seen = (counters[CHECKS], it)
+            with numba.objmode(now="float64"):
+                now = _now()
+            if now > deadline:
+                return STOPPED, empty, ns[0], ns[1], it
         if counters[CHECKS] >= budget:
             return STOPPED, empty, ns[0], ns[1], it
         it += 1
@@ -268,9 +343,22 @@ def plan(start, goal, lower, upper, reach, seed, deadline, budget, cfg):  # prag
             T, P, L = _grown(T, P, L, cap)
             nn = (np.empty(cap + 1, dtype=np.int64), np.empty(cap + 1))
         st, ia = _extend(T, P, L, ns, a, x, reach, cfg, work, nn)
-        if st != TRAPPED:
+        b = 1 - a
+        if (st == ADVANCED or st == REACHED) and opts[2]:
+            # connect from the new state: tree a grows along the straight line to the
+            # state of tree b nearest to it, in equal pieces of at most the range
+            kb, dist = _nearest(T[b], L[b], ns[b], T[a, ia], cfg[0], cfg[6], nn[0], nn[1])
+            m = max(1, int(np.ceil(dist / reach)))
+            while ns[a] + m + 2 > cap:
+                cap *= 2
+                T, P, L = _grown(T, P, L, cap)
+                nn = (np.empty(cap + 1, dtype=np.int64), np.empty(cap + 1))
+            ja = _along(T, P, L, ns, a, ia, T[b, kb], m, cfg, work)
+            if ja >= 0:
+                ks, kg = (ja, kb) if a == 0 else (kb, ja)
+                return FOUND, _joined(T, P, ks, kg, False), ns[0], ns[1], it
+        elif st == ADVANCED or st == REACHED:
             xc[:] = T[a, ia]
-            b = 1 - a
             while True:
                 if ns[b] + 2 > cap:
                     cap *= 2
@@ -281,13 +369,11 @@ def plan(start, goal, lower, upper, reach, seed, deadline, budget, cfg):  # prag
                     break
             if sb == REACHED:
                 ks, kg = (ia, ib) if a == 0 else (ib, ia)
-                head = _chain(T, P, 0, ks)[::-1]
-                tail = _chain(T, P, 1, kg)
-                path = np.empty((head.shape[0] + tail.shape[0] - 1, dof))
-                path[: head.shape[0]] = head
-                path[head.shape[0] :] = tail[1:]
-                return FOUND, path, ns[0], ns[1], it
-        a = 1 - a
+                return FOUND, _joined(T, P, ks, kg, True), ns[0], ns[1], it
+        # balanced trees: keep growing this tree while the other holds more than
+        # (1 + ratio) times its states; else (and without balancing) alternate
+        if ratio <= 0.0 or ns[b] < (1.0 + ratio) * ns[a]:
+            a = b
 
 
 @dataclass(frozen=True)
@@ -315,12 +401,14 @@ def solve(
     seed: int,
     deadline: float,
     budget: int | None = None,
+    exploration: Exploration = OMPL_EXPLORATION,
 ) -> Solution:
     """RRT-Connect start -> goal with `checker`'s spheres and exact check (see the module).
 
     `step` [m] of point motion between checked states (`speed_bounds` r: a motion dq
     moves no robot point more than r @ |dq|), `reach` [rad] the longest
-    extension, `deadline` a `time.perf_counter()` value, `budget` a cap on checks. The
+    extension, `deadline` a `time.perf_counter()` value, `budget` a cap on checks,
+    `exploration` the departures from OMPL's algorithm (`Exploration`). The
     checker's counters count this run's checks as `motion_valid` counts them.
     """
     robot = checker.robot
@@ -347,6 +435,9 @@ def solve(
             float(deadline),
             np.iinfo(np.int64).max if budget is None else int(budget),
             cfg,
+            np.array(
+                [exploration.tree_ratio, float(exploration.direct), float(exploration.grow_connect)]
+            ),
         )
     checker.checks += int(counters[CHECKS])
     checker.decided_free += int(counters[FREE])
