@@ -125,6 +125,19 @@ def test_convex_hulls_are_conservative(panda, rng):
             assert exact.is_valid(q)
 
 
+def test_the_pair_check_of_every_pair_is_the_whole_check(panda, rng):
+    """`pairs_valid` with all pairs listed answers as `is_valid`, on meshes and on hulls."""
+    world = _box_world()
+    for chk in (make_checker(panda, world), make_checker(panda, world, convex_hulls=True)):
+        every = np.arange(len(chk.pairs))
+        answers = []
+        for _ in range(300):
+            q = panda.random_configuration(rng)
+            answers.append(chk.is_valid(q))
+            assert chk.pairs_valid(q, every) == answers[-1]
+        assert 0 < sum(answers) < len(answers)
+
+
 def test_unknown_backend():
     with pytest.raises(BackendNotFound, match="coal"):
         make_checker(None, World(), "bullet")  # type: ignore[arg-type]

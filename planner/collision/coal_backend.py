@@ -141,20 +141,21 @@ class CoalChecker(CollisionChecker):
         For a caller that has proven the others apart (the sphere hierarchy): the hulls
         of the listed pairs first (`HULL_TOLERANCE` apart proves a pair apart), the exact
         geometry of those whose hulls touch. About half the cost of `is_valid` when a
-        tenth of the pairs are listed.
+        tenth of the pairs are listed (`scripts/bench_checker.py`).
         """
         self.checks += 1
         if not len(pairs):
             return True
         qp = self._q_pin(q)
+        gm, gd = self.geometry_model, self.geometry_data
+        if self.convex_hulls:  # the hulls are the geometry
+            pin.updateGeometryPlacements(self._model, self._data, gm, gd, qp)
+            return not any(pin.computeCollision(gm, gd, k) for k in pairs.tolist())
         hm, hd = self._hull_model, self._pair_hull_data
         pin.updateGeometryPlacements(self._model, self._data, hm, hd, qp)
         touching = [k for k in pairs.tolist() if pin.computeCollision(hm, hd, k)]
         if not touching:
             return True
-        if self.convex_hulls:
-            return False
-        gm, gd = self.geometry_model, self.geometry_data
         pin.updateGeometryPlacements(self._model, self._data, gm, gd, qp)
         return not any(pin.computeCollision(gm, gd, k) for k in touching)
 
