@@ -68,6 +68,11 @@ class Row:
     certified_us_per_motion: float
     mismatches: int
     coarse_differences: int = 0  # certified at the planning step vs discrete at it
+    # the states the spheres leave open: the whole exact check against the exact check of
+    # only the pairs they leave open (`CoalChecker.pairs_valid`), and how many those are
+    undecided_whole_us: float = 0.0
+    undecided_open_us: float = 0.0
+    open_pairs: float = 0.0
 
 
 class _Recorder(HierarchicalChecker):
@@ -127,6 +132,12 @@ def measure(robot_name: str, scene: str, problem: Problem, limit: int) -> Row:
     batched = SegmentValidator(problem.robot, hier.is_valid, step, motion_valid=hier.motion_valid)
     W = pair_motion_weights(problem.robot, hier.pairs)
     certified = CertifiedSegmentValidator(problem.robot, hier, W, step)
+    undecided = [
+        (q, hier.open_pairs(q)[1])
+        for q, v in zip(states, verdicts, strict=True)
+        if v == kernels.UNDECIDED
+    ]
+    mismatches += sum(exact.is_valid(q) != exact.pairs_valid(q, p) for q, p in undecided)
     coarse = 0
     for qa, qb in motions[:50]:
         truth = discrete.check(qa, qb)
@@ -150,6 +161,9 @@ def measure(robot_name: str, scene: str, problem: Problem, limit: int) -> Row:
         certified_us_per_motion=_time(lambda m: certified.check(*m), motions, reps=1),
         mismatches=int(mismatches),
         coarse_differences=int(coarse),
+        undecided_whole_us=_time(lambda u: exact.is_valid(u[0]), undecided),
+        undecided_open_us=_time(lambda u: exact.pairs_valid(*u), undecided),
+        open_pairs=float(np.mean([len(p) for _, p in undecided])) if undecided else 0.0,
     )
 
 
@@ -190,14 +204,16 @@ def _print_row(r: Row, *, header: bool) -> None:
         print(
             f"{'robot':16s}{'scene':32s}{'pairs':>6s}{'exact us':>10s}{'hier us':>9s}"
             f"{'free%':>7s}{'coll%':>7s}{'exact%':>7s}{'exact us/mot':>13s}{'batch us/mot':>13s}"
-            f"{'cert us/mot':>12s}{'bad':>5s}{'coarse':>7s}"
+            f"{'cert us/mot':>12s}{'bad':>5s}{'coarse':>7s}{'open':>6s}{'whole us':>9s}"
+            f"{'open us':>8s}"
         )
     print(
         f"{r.robot:16s}{r.scene:32s}{r.pairs:>6d}{r.exact_us_per_state:>10.1f}"
         f"{r.hierarchy_us_per_state:>9.1f}{100 * r.free_by_spheres:>7.0f}"
         f"{100 * r.colliding_by_spheres:>7.0f}{100 * r.to_exact:>7.0f}"
         f"{r.exact_us_per_motion:>13.0f}{r.batched_us_per_motion:>13.0f}"
-        f"{r.certified_us_per_motion:>12.0f}{r.mismatches:>5d}{r.coarse_differences:>7d}",
+        f"{r.certified_us_per_motion:>12.0f}{r.mismatches:>5d}{r.coarse_differences:>7d}"
+        f"{r.open_pairs:>6.1f}{r.undecided_whole_us:>9.1f}{r.undecided_open_us:>8.1f}",
         flush=True,
     )
 
@@ -207,6 +223,7 @@ def _print_summary(rows: list[Row]) -> None:
     print(
         f"{'robot':16s}{'exact us/state':>15s}{'hier us/state':>14s}"
         f"{'exact us/motion':>16s}{'batched us/motion':>18s}{'certified us/motion':>20s}"
+        f"{'undecided: whole us':>20s}{'open pairs us':>14s}"
     )
     for robot in dict.fromkeys(r.robot for r in rows):
         rs = [r for r in rows if r.robot == robot]
@@ -218,6 +235,7 @@ def _print_summary(rows: list[Row]) -> None:
             f"{robot:16s}{med('exact_us_per_state'):>15.1f}{med('hierarchy_us_per_state'):>14.1f}"
             f"{med('exact_us_per_motion'):>16.0f}{med('batched_us_per_motion'):>18.0f}"
             f"{med('certified_us_per_motion'):>20.0f}"
+            f"{med('undecided_whole_us'):>20.1f}{med('undecided_open_us'):>14.1f}"
         )
 
 

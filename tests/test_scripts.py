@@ -55,3 +55,17 @@ def test_bench_step_runs_every_factor(tmp_path):
     )
     assert [r["factor"] for r in rows] == [1.0, 2.0]
     assert all(r["solved"] == r["runs"] == 1 for r in rows)
+
+
+def test_bench_checker_compares_the_whole_and_the_open_pair_exact_checks(tmp_path):
+    """Baxter alone (no MBM folders): every verdict agrees, open pairs are few."""
+    out = str(tmp_path / "k.json")
+    none = str(tmp_path / "absent")
+    cmd = [sys.executable, os.path.join(ROOT, "scripts", "bench_checker.py")]
+    cmd += ["--panda", none, "--fetch", none, "--states", "60", "--json", out]
+    done = subprocess.run(cmd, capture_output=True, text=True, timeout=600, check=False)
+    assert done.returncode == 0, done.stderr[-2000:]
+    with open(out) as f:
+        (row,) = json.load(f)
+    assert row["mismatches"] == 0 and row["states"] > 0
+    assert row["undecided_whole_us"] >= 0.0 and 0.0 <= row["open_pairs"] < row["pairs"]

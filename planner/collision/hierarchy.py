@@ -431,6 +431,13 @@ class HierarchicalChecker(CollisionChecker):
         self.exact_checks += 1
         return self.exact.pairs_valid(q, self._open_pairs(self._scratch))
 
+    def open_pairs(self, q: np.ndarray) -> tuple[int, np.ndarray]:
+        """The spheres' verdict at q and the pairs they leave open (empty unless UNDECIDED)."""
+        v = int(self.decide_states(q[None])[0])
+        if v != K.UNDECIDED:
+            return v, np.zeros(0, dtype=np.int64)
+        return v, self._open_pairs(self._scratch)
+
     def _open_pairs(self, bound: np.ndarray) -> np.ndarray:
         """Pair indices an undecided state's bounds (in decision order) leave open."""
         return self._decide_order[bound < K.PROVEN]
