@@ -297,3 +297,56 @@ def test_distance_grid_bounds_the_distance_to_every_voxel(rng):
         if truth > 3 * res:  # a useful bound: the slack is at most 3 half diagonals
             assert bound > 0.0, (p, bound, truth)
     assert np.median(slack) < 2.5 * res
+
+
+def _vertex_distance(robot, g, placement: pin.SE3, o) -> float:
+    """The smallest distance from geometry g's mesh vertices (world) to box obstacle o.
+
+    The vertices lie on the mesh: an upper bound on the mesh's distance to the box.
+    """
+    V, _ = mesh_triangles(g.geometry)
+    W = V @ placement.rotation.T + placement.translation
+    L = (W - o.pose[:3, 3]) @ o.pose[:3, :3]  # into the box frame
+    q = np.abs(L) - 0.5 * np.asarray(o.shape.size)
+    outside = np.linalg.norm(np.maximum(q, 0.0), axis=1)
+    return float(np.min(outside + np.minimum(q.max(axis=1), 0.0)))
+
+
+def test_distance_bounds_lie_below_the_mesh_distances(shelf):
+    """The certificate's distance queries (hulls, meshes) never exceed a pair's distance.
+
+    Independent truth: the distance of the mesh's own vertices, placed by Pinocchio's
+    forward kinematics, to the box (numpy): the mesh is no farther than its vertices.
+    """
+    robot, world = shelf.robot, shelf.world
+    h = HierarchicalChecker(robot, world)
+    chk = h.exact
+    pairs = np.array(
+        [
+            k
+            for k, p in enumerate(chk.pairs)
+            if p.b_is_obstacle
+            and isinstance(world.obstacles[p.b].shape, Box)
+            and isinstance(robot.collision_model.geometryObjects[p.a].geometry, coal.BVHModelBase)
+        ]
+    )
+    data, cdata = robot.model.createData(), pin.GeometryData(robot.collision_model)
+    rng = np.random.default_rng(11)
+    near, compared = 0, 0
+    for _ in range(60):
+        q = np.clip(shelf.problem.goal.q + rng.normal(0, 0.2, robot.dof), robot.lower, robot.upper)
+        if not chk.is_valid(q):
+            continue
+        hull = chk.pairs_distance_bounds(q, pairs)
+        mesh = chk.pairs_distance_bounds(q, pairs, exact=True)
+        qp = robot.q_pin(q)
+        pin.updateGeometryPlacements(robot.model, data, robot.collision_model, cdata, qp)
+        for k, bh, bm in zip(pairs.tolist(), hull, mesh, strict=True):
+            p = chk.pairs[k]
+            g = robot.collision_model.geometryObjects[p.a]
+            truth = _vertex_distance(robot, g, cdata.oMg[p.a], world.obstacles[p.b])
+            assert bh <= truth + 1e-9 and bm <= truth + 1e-9, p.names
+            assert bh <= bm + 1e-5, p.names  # the hull holds the mesh (to GJK's precision)
+            compared += 1
+            near += truth < 0.05
+    assert compared >= 200 and near >= 5

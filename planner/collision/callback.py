@@ -9,8 +9,10 @@ registered under `token`:
 - OPEN_VALID: the exact check of only the pairs k with margins[k] > 0 at q, the pairs
   the spheres left open, in the order of `HierarchicalChecker.decide_arrays`
   (`HierarchicalChecker.open_valid`);
-- MARGINS, EXACT_MARGINS: is every pair k with margins[k] > 0 at least that far apart
-  (`HierarchicalChecker.open_margins`, on the hulls or the exact geometry)?
+- DISTANCES, EXACT_DISTANCES: lower bounds on the distances of the pairs k with
+  margins[k] > 0, written into margins (`HierarchicalChecker.open_distances`);
+- PAIRS_VALID: the exact check of only the pairs k with margins[k] > 0, in pair order
+  (`HierarchicalChecker.pairs_open_valid`).
 
 Tokens, not objects, cross into compiled code: numba cannot hold a Python object, and a
 token per run keeps concurrent runs apart.
@@ -24,7 +26,9 @@ from contextlib import contextmanager
 import numba
 import numpy as np
 
-VALID, MARGINS, EXACT_MARGINS, OPEN_VALID = 0, 1, 2, 3
+# The kinds are compiled into the callers' on-disk caches, which numba keys by the caller's
+# own file: a kind keeps its number for good (1 and 2 were margin queries, now unused).
+VALID, OPEN_VALID, DISTANCES, EXACT_DISTANCES, PAIRS_VALID = 0, 3, 4, 5, 6
 
 _CHECKERS: dict[int, object] = {}
 _TOKENS = itertools.count(1)
@@ -48,7 +52,10 @@ def _answer(token: int, kind: int, q: np.ndarray, margins: np.ndarray) -> int:
         return int(checker.exact.is_valid(q))
     if kind == OPEN_VALID:
         return int(checker.open_valid(q, margins))
-    return int(checker.open_margins(q, margins, exact=kind == EXACT_MARGINS))
+    if kind == PAIRS_VALID:
+        return int(checker.pairs_open_valid(q, margins))
+    checker.open_distances(q, margins, exact=kind == EXACT_DISTANCES)
+    return 1
 
 
 @numba.njit(cache=True)
@@ -69,4 +76,13 @@ def warm_up(checker) -> None:
     checker.checks, checker.exact_checks = counts
 
 
-__all__ = ["EXACT_MARGINS", "MARGINS", "OPEN_VALID", "VALID", "call", "registered", "warm_up"]
+__all__ = [
+    "DISTANCES",
+    "EXACT_DISTANCES",
+    "OPEN_VALID",
+    "PAIRS_VALID",
+    "VALID",
+    "call",
+    "registered",
+    "warm_up",
+]

@@ -183,6 +183,30 @@ class CoalChecker(CollisionChecker):
                 return False
         return True
 
+    def pairs_distance_bounds(
+        self, q: np.ndarray, pairs: np.ndarray, *, exact: bool = False
+    ) -> np.ndarray:
+        """Lower bounds [m] on the distances of the pairs `pairs` at `q` (<= 0: touching).
+
+        One placement update, then one distance query per listed pair, on the hulls
+        (solids that contain the meshes: their distance bounds the meshes') or, with
+        `exact=True`, the exact geometry, less `HULL_TOLERANCE` for GJK's and the pair's
+        padding. A distance says more than a margin query for about its cost: a
+        certificate that falls short still gains the clearance the pair has.
+        """
+        self.checks += 1
+        if exact or self.convex_hulls:
+            model, data = self.geometry_model, self.geometry_data
+        else:
+            model, data = self._hull_model, self._pair_hull_data
+        pin.updateGeometryPlacements(self._model, self._data, model, data, self._q_pin(q))
+        ks = pairs.tolist()
+        out = np.array([pin.computeDistance(model, data, k).min_distance for k in ks])
+        out -= HULL_TOLERANCE
+        if self._padded:
+            out -= self.padding[pairs]
+        return out
+
     def colliding_pairs(self, q: np.ndarray) -> list[tuple[str, str]]:
         """Names of every colliding pair at `q`."""
         pin.computeCollisions(

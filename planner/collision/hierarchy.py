@@ -574,6 +574,23 @@ class HierarchicalChecker(CollisionChecker):
         self.exact_checks += 1
         return self.exact.pairs_valid_with_margins(q, pairs, margins[pairs], exact=exact)
 
+    def open_distances(self, q: np.ndarray, asked: np.ndarray, *, exact: bool = False) -> None:
+        """Lower bounds on the distances of the pairs k with `asked[k] > 0`, written there.
+
+        The hulls' distances, or the exact geometry's with `exact=True`
+        (`CoalChecker.pairs_distance_bounds`): for the certification kernel, which raises
+        its clearances to them.
+        """
+        pairs = np.flatnonzero(asked > 0.0)
+        self.checks += 1
+        self.exact_checks += 1
+        asked[pairs] = self.exact.pairs_distance_bounds(q, pairs, exact=exact)
+
+    def pairs_open_valid(self, q: np.ndarray, asked: np.ndarray) -> bool:
+        """The exact check of only the pairs k with `asked[k] > 0` (pair order)."""
+        self.exact_checks += 1
+        return self.exact.pairs_valid(q, np.flatnonzero(asked > 0.0))
+
     def clearance_bounds(
         self, q: np.ndarray, need: np.ndarray | None = None, cap: float = np.inf
     ) -> np.ndarray:

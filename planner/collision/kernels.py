@@ -412,36 +412,53 @@ def _grow(a, n):  # pragma: no cover - compiled
     return out
 
 
+@numba.njit(cache=True, inline="always")
+def _asked(need, c):  # pragma: no cover - compiled
+    """A pair the midpoint asks of the exact level: short of its need, or left open."""
+    return (need > 0.0 and c < need) or (need >= 0.0 and c < PROVEN)
+
+
 @numba.njit(cache=True)
-def _finish(qm, need, c, margins, v, token, exact_margin):  # pragma: no cover - compiled
+def _finish(qm, need, c, asked, token, exact_margin):  # pragma: no cover - compiled
     """Give midpoint qm the clearances `need` the sphere bounds c lack, from the exact level.
 
-    Pairs whose bound c[k] reaches need[k] (or that need nothing, need[k] <= 0) are
-    proven; the others are asked of the hulls as margins, where those fail the state is
-    checked exactly, and margins up to `exact_margin` are asked of the exact geometry.
-    A margin granted raises c[k] to it. Returns COLLIDES if the exact check says so.
+    The pairs short of their need or left open by the spheres are asked their hull
+    distances; those the hulls leave touching get the exact check (COLLIDES if it
+    fails); those still short of a need up to `exact_margin` are asked their exact
+    distances. c is raised to every bound gained: a distance that falls short of the
+    need still helps the halves, where a yes/no margin query would give nothing.
     """
-    lacking, largest = False, 0.0
-    for k in range(need.shape[0]):
-        margins[k] = 0.0
-        if need[k] > 0.0 and c[k] < need[k]:
-            margins[k] = need[k]
-            lacking = True
-            largest = max(largest, need[k])
-    if lacking:
-        granted = callback.call(token, callback.MARGINS, qm, margins) == 1
-        if not granted:
-            if callback.call(token, callback.VALID, qm, margins) == 0:
-                return COLLIDES
-            granted = (
-                largest <= exact_margin
-                and callback.call(token, callback.EXACT_MARGINS, qm, margins) == 1
-            )
-        if granted:
-            for k in range(need.shape[0]):
-                c[k] = max(c[k], margins[k])
-    elif v == UNDECIDED and callback.call(token, callback.VALID, qm, margins) == 0:
-        return COLLIDES
+    P = need.shape[0]
+    ask = False
+    for k in range(P):
+        asked[k] = 0.0
+        if _asked(need[k], c[k]):
+            asked[k] = 1.0
+            ask = True
+    if not ask:
+        return FREE
+    callback.call(token, callback.DISTANCES, qm, asked)
+    touching = False
+    for k in range(P):
+        if _asked(need[k], c[k]):
+            c[k] = max(c[k], asked[k])
+            touching = touching or (need[k] >= 0.0 and c[k] < PROVEN)
+    if touching:
+        for k in range(P):
+            asked[k] = 1.0 if need[k] >= 0.0 and c[k] < PROVEN else 0.0
+        if callback.call(token, callback.PAIRS_VALID, qm, asked) == 0:
+            return COLLIDES
+    short = False
+    for k in range(P):
+        asked[k] = 0.0
+        if need[k] > 0.0 and c[k] < need[k] and need[k] <= exact_margin:
+            asked[k] = 1.0
+            short = True
+    if short:
+        callback.call(token, callback.EXACT_DISTANCES, qm, asked)
+        for k in range(P):
+            if need[k] > 0.0 and c[k] < need[k] and need[k] <= exact_margin:
+                c[k] = max(c[k], asked[k])
     return FREE
 
 
@@ -456,9 +473,10 @@ def certify_motion(  # noqa: C901
     one whose motion bound is at most `tol` is accepted (its ends are checked states);
     one the spheres cannot certify before its bound falls to `handoff` is handed back,
     or, with a `token` (`callback`), finished here: its midpoints ask the exact level
-    for the margins the spheres lack (hulls, then the exact geometry for margins up to
-    `exact_margin` [m], `CertifiedSegmentValidator`'s rule), and an exact check where
-    the hulls fail. A state the spheres cannot decide is recorded for the exact check.
+    the distances of the pairs the spheres leave short (hulls, then the exact geometry
+    for needs up to `exact_margin` [m], `CertifiedSegmentValidator`'s rule), and an
+    exact check of the pairs whose hulls touch (`_finish`). A state the spheres cannot
+    decide is recorded for the exact check.
 
     Returns (status, ts, hard, C): status COLLIDES if an inner sphere or the exact check
     proved a collision (at the end state or a midpoint), else FREE; ts (n,) the
@@ -534,7 +552,7 @@ def certify_motion(  # noqa: C901
         v = _state(qm, need, cap, False, jf, ji, sp, ix, of, ot, og, pr, wf, wb, C[rm])
         if v == COLLIDES:
             return COLLIDES, ts[:0], hard[:0], C[:nrows]
-        if finish and _finish(qm, need, C[rm], margins, v, token, exact_margin) == COLLIDES:
+        if finish and _finish(qm, need, C[rm], margins, token, exact_margin) == COLLIDES:
             return COLLIDES, ts[:0], hard[:0], C[:nrows]
         if v == UNDECIDED and not finish:
             if nts == ts.shape[0]:
