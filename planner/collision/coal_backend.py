@@ -138,9 +138,10 @@ class CoalChecker(CollisionChecker):
     def pairs_valid(self, q: np.ndarray, pairs: np.ndarray) -> bool:
         """True if none of the pairs `pairs` collides at `q`; the other pairs are not looked at.
 
-        For a caller that has proven the others apart (the sphere hierarchy): the hulls
-        of the listed pairs first (`HULL_TOLERANCE` apart proves a pair apart), the exact
-        geometry of those whose hulls touch. About half the cost of `is_valid` when a
+        For a caller that has proven the others apart (the sphere hierarchy): pair by
+        pair in the order given, the hulls (`HULL_TOLERANCE` apart proves a pair apart),
+        then the exact geometry where they touch; the first collision ends the check, so
+        a caller lists the likeliest first. About half the cost of `is_valid` when a
         tenth of the pairs are listed (`scripts/bench_checker.py`).
         """
         self.checks += 1
@@ -153,11 +154,15 @@ class CoalChecker(CollisionChecker):
             return not any(pin.computeCollision(gm, gd, k) for k in pairs.tolist())
         hm, hd = self._hull_model, self._pair_hull_data
         pin.updateGeometryPlacements(self._model, self._data, hm, hd, qp)
-        touching = [k for k in pairs.tolist() if pin.computeCollision(hm, hd, k)]
-        if not touching:
-            return True
-        pin.updateGeometryPlacements(self._model, self._data, gm, gd, qp)
-        return not any(pin.computeCollision(gm, gd, k) for k in touching)
+        placed = False
+        for k in pairs.tolist():
+            if pin.computeCollision(hm, hd, k):
+                if not placed:
+                    pin.updateGeometryPlacements(self._model, self._data, gm, gd, qp)
+                    placed = True
+                if pin.computeCollision(gm, gd, k):
+                    return False
+        return True
 
     def pairs_valid_with_margins(
         self, q: np.ndarray, pairs: np.ndarray, margins: np.ndarray, *, exact: bool = False

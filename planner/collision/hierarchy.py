@@ -439,17 +439,25 @@ class HierarchicalChecker(CollisionChecker):
         return v, self._open_pairs(self._scratch)
 
     def _open_pairs(self, bound: np.ndarray) -> np.ndarray:
-        """Pair indices an undecided state's bounds (in decision order) leave open."""
-        return self._decide_order[bound < K.PROVEN]
+        """Pair indices an undecided state's bounds (in decision order) leave open.
+
+        Deepest sphere overlap first: a colliding state is told by its first pairs.
+        """
+        i = np.flatnonzero(bound < K.PROVEN)
+        return self._decide_order[i[np.argsort(bound[i], kind="stable")]]
 
     def open_valid(self, q: np.ndarray, opened: np.ndarray) -> bool:
         """The exact check of only the pairs `opened` marks (decision order).
 
-        `opened` comes from `kernels.open_pairs`: the pairs the spheres left open at q;
-        the others are proven apart.
+        `opened` comes from `kernels.open_pairs`: the pairs the spheres left open at q
+        (the others are proven apart), with how far their spheres overlap; the deepest
+        are asked first.
         """
         self.exact_checks += 1
-        return self.exact.pairs_valid(q, self._decide_order[opened > 0.0])
+        i = np.flatnonzero(opened > 0.0)
+        return self.exact.pairs_valid(
+            q, self._decide_order[i[np.argsort(-opened[i], kind="stable")]]
+        )
 
     def all_valid(self, Q: np.ndarray) -> bool:
         """True if every state of Q (N, dof) is collision-free; one kernel call for all.

@@ -363,8 +363,8 @@ def decide_motion(  # pragma: no cover - compiled
     of len(ts), or if it is and that state was proven colliding: see the sign of m),
     m the number of undecided states, whose indices into ts are undecided[:m]; m is -1
     when a state was proven colliding. Row i of `opened` (rows >= len(ts), one column per
-    pair of `pr`) marks with 1.0 the pairs the spheres left open at the i-th undecided
-    state: only those can collide there (`open_pairs`).
+    pair of `pr`) marks with a positive value the pairs the spheres left open at the i-th
+    undecided state: only those can collide there (`open_pairs`).
     """
     q = np.empty(qa.shape[0])
     m = 0
@@ -383,13 +383,15 @@ def decide_motion(  # pragma: no cover - compiled
 
 @numba.njit(cache=True)
 def open_pairs(bound, out):  # pragma: no cover - compiled
-    """out[p] = 1.0 for the pairs an undecided state's bounds (`_state`) leave open, else 0.
+    """out[p] > 0 for the pairs an undecided state's bounds (`_state`) leave open, else 0.
 
     A pair is open unless its bound proves it apart; with a stopped refinement (`_state`
     with `stop`) some open pairs may be apart: the set is a superset, never missing one.
+    An open pair's value is how far its spheres overlap (PROVEN - bound): the exact check
+    asks the deepest first, the likeliest to collide.
     """
     for p in range(bound.shape[0]):
-        out[p] = 1.0 if bound[p] < PROVEN else 0.0
+        out[p] = PROVEN - bound[p] if bound[p] < PROVEN else 0.0
 
 
 @numba.njit(cache=True)

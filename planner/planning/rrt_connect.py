@@ -63,7 +63,8 @@ def _motion(qa, qb, cfg, work):  # pragma: no cover - compiled
     joints the kd-trees split on. `work` =
     (buf, ibuf, d, q, y, opened): scratch; `buf` (float), `ibuf` (int, five runs) and the
     rows of `opened` (one column per pair) hold at least the number of states of the
-    longest motion tried. The exact check looks only at the pairs the spheres left open.
+    longest motion tried. The exact check looks only at the pairs the spheres left open,
+    the deepest overlap first (`kernels.open_pairs`).
     """
     cont, r, step, token, ka, counters, _ = cfg
     buf, ibuf, d, q, _, opened = work
