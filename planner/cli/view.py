@@ -154,8 +154,9 @@ def run(args: argparse.Namespace) -> int:
             print_url=False,
         )
     try:
-        print(viewer.url, flush=True)
+        # the hint first: whoever reads the URL and then stops the server has it too
         print("press Ctrl-C to stop", file=sys.stderr, flush=True)
+        print(viewer.url, flush=True)
         if args.open:
             viewer.open()
         while viewer.server.running:
