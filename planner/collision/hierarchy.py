@@ -441,10 +441,18 @@ class HierarchicalChecker(CollisionChecker):
     def _open_pairs(self, bound: np.ndarray) -> np.ndarray:
         """Pair indices an undecided state's bounds (in decision order) leave open.
 
-        Deepest sphere overlap first: a colliding state is told by its first pairs.
+        Deepest sphere overlap first, as `kernels.open_pairs` values them (PROVEN - bound
+        is positive exactly where bound < PROVEN).
         """
-        i = np.flatnonzero(bound < K.PROVEN)
-        return self._decide_order[i[np.argsort(bound[i], kind="stable")]]
+        return self._deepest_first(K.PROVEN - bound)
+
+    def _deepest_first(self, overlap: np.ndarray) -> np.ndarray:
+        """Pair indices of the pairs with overlap > 0 (decision order), deepest first.
+
+        A colliding state is told by its first pairs.
+        """
+        i = np.flatnonzero(overlap > 0.0)
+        return self._decide_order[i[np.argsort(-overlap[i], kind="stable")]]
 
     def open_valid(self, q: np.ndarray, opened: np.ndarray) -> bool:
         """The exact check of only the pairs `opened` marks (decision order).
@@ -454,10 +462,7 @@ class HierarchicalChecker(CollisionChecker):
         are asked first.
         """
         self.exact_checks += 1
-        i = np.flatnonzero(opened > 0.0)
-        return self.exact.pairs_valid(
-            q, self._decide_order[i[np.argsort(-opened[i], kind="stable")]]
-        )
+        return self.exact.pairs_valid(q, self._deepest_first(opened))
 
     def all_valid(self, Q: np.ndarray) -> bool:
         """True if every state of Q (N, dof) is collision-free; one kernel call for all.

@@ -415,9 +415,21 @@ def _grow(a, n):  # pragma: no cover - compiled
 
 
 @numba.njit(cache=True, inline="always")
+def _open(need, c):  # pragma: no cover - compiled
+    """A pair not proven apart at the midpoint (need < 0: inherited, proven)."""
+    return need >= 0.0 and c < PROVEN
+
+
+@numba.njit(cache=True, inline="always")
 def _asked(need, c):  # pragma: no cover - compiled
     """A pair the midpoint asks of the exact level: short of its need, or left open."""
-    return (need > 0.0 and c < need) or (need >= 0.0 and c < PROVEN)
+    return (need > 0.0 and c < need) or _open(need, c)
+
+
+@numba.njit(cache=True, inline="always")
+def _exact_short(need, c, exact_margin):  # pragma: no cover - compiled
+    """A pair still short of a need small enough to ask of the exact geometry."""
+    return need > 0.0 and c < need and need <= exact_margin
 
 
 @numba.njit(cache=True)
@@ -444,22 +456,22 @@ def _finish(qm, need, c, asked, token, exact_margin):  # pragma: no cover - comp
     for k in range(P):
         if _asked(need[k], c[k]):
             c[k] = max(c[k], asked[k])
-            touching = touching or (need[k] >= 0.0 and c[k] < PROVEN)
+            touching = touching or _open(need[k], c[k])
     if touching:
         for k in range(P):
-            asked[k] = 1.0 if need[k] >= 0.0 and c[k] < PROVEN else 0.0
+            asked[k] = 1.0 if _open(need[k], c[k]) else 0.0
         if callback.call(token, callback.PAIRS_VALID, qm, asked) == 0:
             return COLLIDES
     short = False
     for k in range(P):
         asked[k] = 0.0
-        if need[k] > 0.0 and c[k] < need[k] and need[k] <= exact_margin:
+        if _exact_short(need[k], c[k], exact_margin):
             asked[k] = 1.0
             short = True
     if short:
         callback.call(token, callback.EXACT_DISTANCES, qm, asked)
         for k in range(P):
-            if need[k] > 0.0 and c[k] < need[k] and need[k] <= exact_margin:
+            if _exact_short(need[k], c[k], exact_margin):
                 c[k] = max(c[k], asked[k])
     return FREE
 
