@@ -1,63 +1,121 @@
-"""planner: motion planning for redundant robot arms (OMPL, FCL/coal, Pinocchio, meshcat)."""
+"""planner: motion planning for redundant robot arms (OMPL, FCL/coal, Pinocchio, meshcat).
+
+What a user needs, by task (everything else lives in the subpackages):
+
+- plan: `Robot`, `World`, `Obstacle` and shapes, `Problem` with a `JointGoal`, `PoseGoal`,
+  `TSRGoal` or `GoalSet`, `PlanSettings` (and `MotionCheckSettings`,
+  `RRTConnectSettings`, `Exploration`), `plan` -> `PlanResult`; files: `load_scene`,
+  `plan_settings`, `read_problem`; many queries in one scene: `PlanningSession`;
+- task-space constraints: `OrientationConstraint`, `AxisConstraint`, `PointConstraint`
+  and the others of `planner.constraints`, `ConstrainedSettings`;
+- attached bodies and padding: `AttachedBody`, `CollisionPadding`;
+- trajectories and straight-line moves: `time_parameterize`, `robot_limits`,
+  `Trajectory`, `plan_cartesian`;
+- audits: `certify_path` (`planner verify`), `CertificateRule`, `recheck_path`;
+- kinematics: `Kinematics`, `IkSolver`, `IkSettings`, `solve_ik`, `ik_families`;
+- extension: `register_planner` with a `PlannerSpec`, `register_format` with a
+  `ProblemFormat`, `make_checker` and the collision tiers of `planner.collision`.
+"""
 
 from __future__ import annotations
 
-from planner.collision import CollisionChecker, make_checker
+from planner.collision import CertificateRule, CollisionChecker, make_checker
+from planner.constraints import (
+    AxisConstraint,
+    Constraint,
+    LineConstraint,
+    OrientationConstraint,
+    PlaneConstraint,
+    PointConstraint,
+    RelativePoseConstraint,
+    StackedConstraint,
+    TsrConstraint,
+)
 from planner.errors import InputError, PlannerError
+from planner.io.problems import ProblemFormat, read_problem, register_format
 from planner.io.scene import SceneSpec, load_scene, plan_settings
-from planner.kinematics.families import FamilySampler, ik_families
+from planner.kinematics.families import ik_families
 from planner.kinematics.ik import IkSettings, IkSolver, solve_ik
 from planner.kinematics.kinematics import Kinematics
-from planner.model.dh import DhTable, robot_from_dh
+from planner.model.dh import robot_from_dh
 from planner.model.robot import Robot
 from planner.planning import plan
 from planner.planning.goals import GoalSet, PoseGoal, TSRGoal
+from planner.planning.planners import (
+    Exploration,
+    PlannerSpec,
+    RRTConnectSettings,
+    register_planner,
+)
 from planner.planning.problem import JointGoal, Problem
 from planner.planning.result import PlanResult, PlanStatus
+from planner.planning.session import PlanningSession
 from planner.planning.settings import ConstrainedSettings, MotionCheckSettings, PlanSettings
-from planner.planning.verify import recheck_path
-from planner.trajectory import Trajectory, plan_cartesian, time_parameterize
+from planner.planning.verify import PathCertificate, certify_path, recheck_path
+from planner.trajectory import Trajectory, plan_cartesian, robot_limits, time_parameterize
+from planner.world import AttachedBody, CollisionPadding
 from planner.world.shapes import Box, Cylinder, Mesh, Sphere
 from planner.world.world import Obstacle, World
 
 __version__ = "0.1.0"
 
 __all__ = [
+    "AttachedBody",
+    "AxisConstraint",
     "Box",
+    "CertificateRule",
     "CollisionChecker",
+    "CollisionPadding",
     "ConstrainedSettings",
+    "Constraint",
     "Cylinder",
-    "DhTable",
-    "FamilySampler",
+    "Exploration",
     "GoalSet",
     "IkSettings",
     "IkSolver",
     "InputError",
     "JointGoal",
     "Kinematics",
+    "LineConstraint",
     "Mesh",
     "MotionCheckSettings",
     "Obstacle",
+    "OrientationConstraint",
+    "PathCertificate",
     "PlanResult",
     "PlanSettings",
     "PlanStatus",
+    "PlaneConstraint",
     "PlannerError",
+    "PlannerSpec",
+    "PlanningSession",
     "PoseGoal",
+    "PointConstraint",
     "Problem",
+    "ProblemFormat",
+    "RRTConnectSettings",
+    "RelativePoseConstraint",
     "Robot",
     "SceneSpec",
     "Sphere",
+    "StackedConstraint",
     "TSRGoal",
     "Trajectory",
+    "TsrConstraint",
     "World",
+    "certify_path",
     "ik_families",
     "load_scene",
     "make_checker",
     "plan",
     "plan_cartesian",
     "plan_settings",
+    "read_problem",
     "recheck_path",
+    "register_format",
+    "register_planner",
     "robot_from_dh",
+    "robot_limits",
     "solve_ik",
     "time_parameterize",
 ]

@@ -286,15 +286,24 @@ class IkMethodNotFound(UnknownName):
 
 
 class NoIkSolution(PlannerError):
-    """No configuration reaches the target within the tolerance and the time budget."""
+    """No configuration reaches the target within the tolerance and the budgets.
 
-    def __init__(self, frame: str, error: float, tolerance: float, time: float):
+    `time` [s] is the time budget; `iterations`, if given, the iteration budget.
+    """
+
+    def __init__(
+        self, frame: str, error: float, tolerance: float, time: float, iterations: int | None = None
+    ):
         self.frame = frame
         self.error = error
         self.tolerance = tolerance
         self.time = time
+        self.iterations = iterations
+        within = f"{time * 1e3:.1f} ms" + (
+            "" if iterations is None else f" or {iterations} iterations"
+        )
         super().__init__(
-            f"no IK solution for frame '{frame}' within {time * 1e3:.1f} ms "
+            f"no IK solution for frame '{frame}' within {within} "
             f"(best error {error:.3g} > tolerance {tolerance:.3g})"
         )
 

@@ -35,16 +35,13 @@ from dataclasses import asdict, dataclass
 
 import numpy as np
 
-from planner.collision import CoalChecker, HierarchicalChecker, kernels
+from planner.collision import CertificateRule, CoalChecker, HierarchicalChecker, kernels
 from planner.io.mbm import MbmSuite
 from planner.io.scene import load_scene
+from planner.model.reach import point_speed_bounds
 from planner.planning import MotionCheckSettings, PlanSettings, Problem, plan
-from planner.planning.motion import (
-    CertifiedSegmentValidator,
-    SegmentValidator,
-    pair_motion_weights,
-    point_speed_bounds,
-)
+from planner.planning.motion import CertifiedSegmentValidator, SegmentValidator
+from planner.planning.planners import RRTConnectSettings
 
 HERE = os.path.dirname(os.path.abspath(__file__))
 ROOT = os.path.dirname(HERE)
@@ -90,15 +87,10 @@ class _Recorder(HierarchicalChecker):
             self.states.append(np.array(q))
         return super().is_valid(q)
 
-    def all_valid(self, Q):
-        if self.recording:
-            self.states.extend(np.array(Q))
-        return super().all_valid(Q)
-
-    def motion_valid(self, qa, d, ts):
+    def motion_states_valid(self, qa, d, ts):
         if self.recording:  # the planner's batched discrete motion checks
             self.motions.append((np.array(qa), np.array(qa) + np.array(d)))
-        return super().motion_valid(qa, d, ts)
+        return super().motion_states_valid(qa, d, ts)
 
 
 def _time(fn, items, reps: int = 3) -> float:
@@ -115,7 +107,16 @@ def _time(fn, items, reps: int = 3) -> float:
 def measure(robot_name: str, scene: str, problem: Problem, limit: int) -> Row:
     rec = _Recorder(problem.robot, problem.world)
     # OMPL's RRT-Connect: its queries come through Python, where they are recorded
-    plan(problem, PlanSettings(seed=0, simplify=False, time_limit=10, compiled=False), checker=rec)
+    plan(
+        problem,
+        PlanSettings(
+            seed=0,
+            simplify=False,
+            time_limit=10,
+            planner_settings=RRTConnectSettings(compiled=False),
+        ),
+        checker=rec,
+    )
     rng = np.random.default_rng(0)
     states = [rec.states[i] for i in rng.permutation(len(rec.states))[:limit]]
     motions = [rec.motions[i] for i in rng.permutation(len(rec.motions))[:limit]]
@@ -129,9 +130,10 @@ def measure(robot_name: str, scene: str, problem: Problem, limit: int) -> Row:
     discrete = SegmentValidator(
         problem.robot, exact.is_valid, step, speed_bounds=point_speed_bounds(problem.robot)
     )
-    batched = SegmentValidator(problem.robot, hier.is_valid, step, motion_valid=hier.motion_valid)
-    W = pair_motion_weights(problem.robot, hier.pairs)
-    certified = CertifiedSegmentValidator(problem.robot, hier, W, step)
+    batched = SegmentValidator(
+        problem.robot, hier.is_valid, step, states_valid=hier.motion_states_valid
+    )
+    certified = CertifiedSegmentValidator(problem.robot, hier, CertificateRule(step))
     undecided = [
         (q, hier.open_pairs(q)[1])
         for q, v in zip(states, verdicts, strict=True)

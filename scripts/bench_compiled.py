@@ -28,12 +28,9 @@ sys.path.insert(0, os.path.join(os.path.dirname(__file__), ".."))
 
 from planner.collision import make_checker  # noqa: E402
 from planner.io.mbm import MbmSuite  # noqa: E402
+from planner.model.reach import expected_point_motion, point_speed_bounds  # noqa: E402
 from planner.planning import rrt_connect  # noqa: E402
-from planner.planning.motion import (  # noqa: E402
-    SegmentValidator,
-    expected_point_motion,
-    point_speed_bounds,
-)
+from planner.planning.motion import SegmentValidator  # noqa: E402
 from planner.planning.ompl import JointSpace, JointSpaceSetup, seed_ompl  # noqa: E402
 from planner.planning.planners import POINT_MOTION_RANGE, RRTConnectSettings  # noqa: E402
 from planner.planning.settings import MotionCheckSettings  # noqa: E402
@@ -67,7 +64,7 @@ def explore(problem, seeds: int, limit: float) -> dict:
         checker.checks = 0
         seed_ompl(seed)
         segments = SegmentValidator(
-            robot, checker.is_valid, step, speed_bounds=r, motion_valid=checker.motion_valid
+            robot, checker.is_valid, step, speed_bounds=r, states_valid=checker.motion_states_valid
         )
         setup = JointSpaceSetup(JointSpace(robot), checker.is_valid, segments)
         try:
@@ -96,7 +93,13 @@ def explore(problem, seeds: int, limit: float) -> dict:
 
 
 def margin_queries(problem, n: int, margin: float = 0.02) -> dict:
-    """Broad phase over all pairs vs one narrow phase per open pair, on random states."""
+    """Broad-phase margin query over all pairs vs hull distances of the open pairs only.
+
+    On random states, the pairs whose sphere bound is short of `margin` are asked their
+    hull distances (what certificates ask). Distances are lower bounds (less coal's GJK
+    tolerance): where they prove the margin, the broad phase must grant it too
+    (`consistent` counts those states and the ones where the distances do not prove it).
+    """
     robot = problem.robot
     h = make_checker(robot, problem.world, hierarchy=True)
     exact = h.exact
@@ -112,12 +115,12 @@ def margin_queries(problem, n: int, margin: float = 0.02) -> dict:
         full = exact.is_valid_with_margins(q, m)
         t_broad += time.perf_counter() - t
         t = time.perf_counter()
-        each = exact.pairs_valid_with_margins(q, short, m[short])
+        each = bool(np.all(exact.pairs_distance_bounds(q, short) >= margin)) if len(short) else True
         t_pairs += time.perf_counter() - t
-        agree += full == each
+        agree += full or not each
     return {
         "states": n,
-        "agree": agree,
+        "consistent": agree,
         "broad_phase_us": t_broad / n * 1e6,
         "open_pairs_us": t_pairs / n * 1e6,
         "mean_open_pairs": open_pairs / n,
@@ -151,7 +154,7 @@ def main() -> int:
             )
         report["margins"][spec] = m = margin_queries(problem, args.states)
         print(
-            f"{spec:<28}margins: {m['agree']}/{m['states']} agree, broad phase "
+            f"{spec:<28}margins: {m['consistent']}/{m['states']} consistent, broad phase "
             f"{m['broad_phase_us']:.1f} us, open pairs only {m['open_pairs_us']:.1f} us "
             f"({m['mean_open_pairs']:.1f} open pairs)"
         )

@@ -19,12 +19,13 @@ import numpy as np
 
 sys.path.insert(0, os.path.join(os.path.dirname(__file__), ".."))
 
-from planner.collision import make_checker  # noqa: E402
+from planner.collision import CertificateRule, make_checker  # noqa: E402
 from planner.io.mbm import MbmSuite  # noqa: E402
 from planner.planning import plan  # noqa: E402
-from planner.planning.planners import RRTConnectSettings  # noqa: E402
+from planner.planning.joint_runners import rrt_connect_defaults  # noqa: E402
+from planner.planning.planners import RRTConnectSettings, planner_spec  # noqa: E402
 from planner.planning.settings import Exploration, MotionCheckSettings, PlanSettings  # noqa: E402
-from planner.planning.verify import recheck_path  # noqa: E402
+from planner.planning.verify import certify_path, recheck_path  # noqa: E402
 
 
 @dataclass
@@ -40,6 +41,7 @@ class Row:
     checks: int
     repaired: int
     error: str = ""
+    certified: bool | None = None  # `planner verify`'s certificate of the path (--certify)
 
 
 def main() -> int:
@@ -88,19 +90,31 @@ def main() -> int:
     ap.add_argument(
         "--discrete-verify", action="store_true", help="verify at --verify-step, no certificate"
     )
+    ap.add_argument(
+        "--certify",
+        action="store_true",
+        help="also certify every returned path as `planner verify` does (a fresh checker)",
+    )
     ap.add_argument("--json", default=None, help="write the summary here")
     ap.add_argument("--quiet", action="store_true", help="no per-problem lines")
     args = ap.parse_args()
 
     suite = MbmSuite(args.mbm)
+    planner_settings = None
+    if planner_spec(args.planner).settings_type is RRTConnectSettings:
+        rrt = rrt_connect_defaults(suite.robot)
+        planner_settings = replace(
+            rrt,
+            range=rrt.range if args.range is None else args.range,
+            compiled=not args.ompl,
+            exploration=Exploration(args.tree_ratio, args.direct, args.grow_connect),
+        )
     settings = PlanSettings(
         planner=args.planner,
         time_limit=args.time_limit,
         seed=args.seed,
         simplify=not args.no_simplify,
-        planner_settings=None if args.range is None else RRTConnectSettings(range=args.range),
-        compiled=not args.ompl,
-        exploration=Exploration(args.tree_ratio, args.direct, args.grow_connect),
+        planner_settings=planner_settings,
         motion=MotionCheckSettings(
             hierarchy=not args.no_hierarchy,
             planning_step=args.planning_step,
@@ -123,12 +137,14 @@ def main() -> int:
                 rows.append(Row(scene, index, False, False, nan, nan, nan, nan, 0, 0, repr(e)))
                 print(f"{scene} {index:04d} ERROR {e}", flush=True)
                 continue
-            valid = False
+            valid, certified = False, None
             if res.solved:
                 chk = make_checker(problem.robot, problem.world, "python-fcl")
                 valid = recheck_path(
                     problem.robot, problem.world, res.path, step=args.recheck_step, checker=chk
                 ).valid
+                if args.certify:
+                    certified = _certified(problem, res.path, settings.motion)
             rows.append(
                 Row(
                     scene,
@@ -141,6 +157,7 @@ def main() -> int:
                     res.path_length,
                     res.validity_checks,
                     res.repaired_segments,
+                    certified=certified,
                 )
             )
             if not args.quiet:
@@ -159,6 +176,13 @@ def main() -> int:
     return 0
 
 
+def _certified(problem, path, motion: MotionCheckSettings) -> bool:
+    """`planner verify`'s verdict on `path`: a fresh checker, the planning certificate."""
+    checker = make_checker(problem.robot, problem.world, hierarchy=True)
+    rule = CertificateRule(motion.certify_tolerance, exact_margin=motion.exact_margin)
+    return certify_path(problem.robot, path, checker, rule).certified
+
+
 def _stats(rows: list[Row]) -> dict:
     solved = [r for r in rows if r.solved]
     times = np.array([r.planning_time for r in solved]) if solved else np.array([np.nan])
@@ -168,6 +192,7 @@ def _stats(rows: list[Row]) -> dict:
         "total": len(rows),
         "solved": len(solved),
         "valid": sum(r.valid for r in rows),
+        "certified": sum(bool(r.certified) for r in rows),
         "errors": sum(bool(r.error) for r in rows),
         "median_planning_time": float(np.median(times)),
         "p95_planning_time": float(np.percentile(times, 95)),
@@ -195,9 +220,16 @@ def summarise(rows: list[Row], args, wall: float) -> dict:
     out["recheck_step"] = args.recheck_step
     out["wall_time"] = wall
     out["failures"] = [
-        {"scene": r.scene, "index": r.index, "solved": r.solved, "valid": r.valid, "error": r.error}
+        {
+            "scene": r.scene,
+            "index": r.index,
+            "solved": r.solved,
+            "valid": r.valid,
+            "certified": r.certified,
+            "error": r.error,
+        }
         for r in rows
-        if not (r.solved and r.valid)
+        if not (r.solved and r.valid) or r.certified is False
     ]
     # every problem's outcome, so that runs split by scene can be merged exactly
     out["runs"] = [
@@ -206,6 +238,7 @@ def summarise(rows: list[Row], args, wall: float) -> dict:
             "index": r.index,
             "solved": r.solved,
             "valid": r.valid,
+            "certified": r.certified,
             "planning_time": None if np.isnan(r.planning_time) else r.planning_time,
             "solve_time": None if np.isnan(r.solve_time) else r.solve_time,
             "checks": r.checks,
@@ -217,14 +250,14 @@ def summarise(rows: list[Row], args, wall: float) -> dict:
 
 def print_table(s: dict) -> None:
     head = (
-        f"{'scene':<24}{'total':>6}{'solved':>8}{'valid':>7}{'median ms':>11}{'p95 ms':>10}"
-        f"{'simp ms':>9}{'length':>8}"
+        f"{'scene':<24}{'total':>6}{'solved':>8}{'valid':>7}{'cert':>6}{'median ms':>11}"
+        f"{'p95 ms':>10}{'simp ms':>9}{'length':>8}"
     )
     print(head)
     print("-" * len(head))
     for name, st in list(s["per_scene"].items()) + [("ALL", s)]:
         print(
-            f"{name:<24}{st['total']:>6}{st['solved']:>8}{st['valid']:>7}"
+            f"{name:<24}{st['total']:>6}{st['solved']:>8}{st['valid']:>7}{st['certified']:>6}"
             f"{st['median_planning_time'] * 1e3:>11.1f}{st['p95_planning_time'] * 1e3:>10.1f}"
             f"{st['median_simplify_time'] * 1e3:>9.1f}{st['median_path_length']:>8.2f}"
         )

@@ -6,7 +6,13 @@ Each problem's joint goal is replaced by its flange pose (FK of the goal, tolera
 - single: one IK solution from the default seed (mid-range), planned to as a joint goal;
 - restarts: IK with random restarts until the first collision-free solution;
 - families: IK solutions sampled across families, handed to the planner as several
-  goals, more sampled while it runs (`plan()` with a `PoseGoal`).
+  goals, more sampled while it runs (`plan()` with a `PoseGoal`);
+- families-python-ik: the same with the IK loop in Python (`IkSettings(compiled=False)`),
+  the sampler's IK before it was compiled (not run unless asked for);
+- families-ompl: the Python IK loop and OMPL's RRT-Connect with a sampled goal region
+  (`RRTConnectSettings(compiled=False)`), how pose goals were planned before the compiled
+  planner took several goal roots (its segment repairs are OMPL's too; not run unless
+  asked for).
 
 Times are planning times with IK included (simplification excluded), with the
 original joint goal ("joint") as the reference. Every solved path is checked: its end
@@ -29,16 +35,19 @@ import numpy as np
 sys.path.insert(0, os.path.join(os.path.dirname(__file__), ".."))
 
 from planner.collision import make_checker  # noqa: E402
+from planner.errors import InputError  # noqa: E402
 from planner.io.mbm import MbmSuite  # noqa: E402
 from planner.kinematics.ik import IkSettings, IkSolver  # noqa: E402
 from planner.kinematics.kinematics import Kinematics
 from planner.planning import plan  # noqa: E402
 from planner.planning.goals import PoseGoal  # noqa: E402
+from planner.planning.planners import RRTConnectSettings  # noqa: E402
 from planner.planning.problem import Problem  # noqa: E402
 from planner.planning.settings import PlanSettings
 from planner.planning.verify import recheck_path  # noqa: E402
 
-STRATEGIES = ("joint", "single", "restarts", "families")
+STRATEGIES = ("joint", "single", "restarts", "families", "families-python-ik", "families-ompl")
+DEFAULT_STRATEGIES = STRATEGIES[:4]
 
 
 def ik_then_plan(problem, goal: PoseGoal, settings: PlanSettings, *, restarts: bool):
@@ -71,23 +80,55 @@ def ik_then_plan(problem, goal: PoseGoal, settings: PlanSettings, *, restarts: b
     return r, ik_time + r.planning_time
 
 
+def run_strategy(strategy: str, problem, goal: PoseGoal, settings, variants: dict):
+    """One strategy on one problem: (result or None, planning time with IK [s])."""
+    robot = problem.robot
+    if strategy == "joint":  # the reference: the original joint goal
+        r = plan(problem, settings)
+        return r, r.planning_time
+    if strategy.startswith("families"):  # planning_time includes the goal sampling
+        r = plan(
+            Problem(robot, problem.world, problem.start, goal), variants.get(strategy, settings)
+        )
+        return r, r.planning_time
+    return ik_then_plan(problem, goal, settings, restarts=strategy == "restarts")
+
+
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--mbm", default="../shared/mbm/panda", help="MBM Panda folder")
+    ap.add_argument("--mbm", default="../shared/mbm/panda", help="MBM folder (Panda or Fetch)")
     ap.add_argument(
         "--per-scene", type=int, default=100, help="problems per scene family (max 100)"
     )
     ap.add_argument("--planner", default="RRTConnect")
     ap.add_argument("--time-limit", type=float, default=10.0, help="[s] per problem, IK included")
-    ap.add_argument("--frame", default="panda_link8", help="the flange frame of the pose goals")
-    ap.add_argument("--strategies", nargs="*", default=list(STRATEGIES), choices=STRATEGIES)
+    ap.add_argument(
+        "--frame",
+        default=None,
+        help="the frame of the pose goals (default: panda_link8, Fetch's gripper_link)",
+    )
+    ap.add_argument("--strategies", nargs="*", default=list(DEFAULT_STRATEGIES), choices=STRATEGIES)
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--json", default=None, help="write the summary here")
     ap.add_argument("--quiet", action="store_true")
     args = ap.parse_args()
 
     suite = MbmSuite(args.mbm)
+    if args.frame is None:
+        args.frame = (
+            "gripper_link"
+            if "fetch" in os.path.basename(os.path.abspath(args.mbm))
+            else "panda_link8"
+        )
     settings = PlanSettings(planner=args.planner, time_limit=args.time_limit, seed=args.seed)
+    sampling = settings.goal_sampling
+    python_ik = replace(
+        settings, goal_sampling=replace(sampling, ik=replace(sampling.ik, compiled=False))
+    )
+    variants = {
+        "families-python-ik": python_ik,
+        "families-ompl": replace(python_ik, planner_settings=RRTConnectSettings(compiled=False)),
+    }
     rows: dict[str, list[dict]] = {s: [] for s in args.strategies}
     wall = time.perf_counter()
     for family in suite.scene_names():
@@ -98,14 +139,11 @@ def main() -> int:
                 args.frame, Kinematics(robot).frame_pose(problem.goal.q, args.frame), 1e-3, 1e-2
             )
             for strategy in args.strategies:
-                if strategy == "joint":  # the reference: the original joint goal
-                    r = plan(problem, settings)
-                    t = r.planning_time
-                elif strategy == "families":  # planning_time includes the goal sampling
-                    r = plan(Problem(robot, problem.world, problem.start, goal), settings)
-                    t = r.planning_time
-                else:
-                    r, t = ik_then_plan(problem, goal, settings, restarts=strategy == "restarts")
+                try:
+                    r, t = run_strategy(strategy, problem, goal, settings, variants)
+                    invalid = None
+                except InputError as e:  # the start (or a joint goal) is invalid input
+                    r, t, invalid = None, float("nan"), str(e)
                 solved = r is not None and r.solved
                 valid = False
                 if solved:
@@ -115,24 +153,40 @@ def main() -> int:
                         and recheck_path(robot, problem.world, r.path, step=0.005).valid
                     )
                 row = {"scene": family, "index": index, "solved": solved, "valid": valid, "time": t}
-                if strategy == "families" and r is not None:
+                if invalid is not None:
+                    row["invalid_input"] = invalid
+                if strategy.startswith("families") and r is not None:
                     row["families"] = len(r.goal.goals_per_family) if r.goal is not None else 0
                 rows[strategy].append(row)
                 if not args.quiet:
                     print(
-                        f"{family} {index:04d} {strategy:9s} solved={solved} valid={valid} "
-                        f"t={t * 1e3:.1f}ms",
+                        f"{family} {index:04d} {strategy:18s} solved={solved} valid={valid} "
+                        f"t={t * 1e3:.1f}ms" + (f" invalid input: {invalid}" if invalid else ""),
                         flush=True,
                     )
     summary = {s: _stats(v) for s, v in rows.items()}
+    if "joint" in rows:  # per problem: strategy time / joint-goal time, where both are valid
+        for s in args.strategies:
+            ratios = [
+                r["time"] / j["time"]
+                for r, j in zip(rows[s], rows["joint"], strict=True)
+                if r["valid"] and j["valid"]
+            ]
+            summary[s]["paired"] = len(ratios)
+            summary[s]["median_ratio_to_joint"] = float(np.median(ratios)) if ratios else None
     summary["wall_time"] = time.perf_counter() - wall
     summary["time_limit"] = args.time_limit
-    print(f"{'strategy':<10}{'total':>7}{'solved':>8}{'valid':>7}{'median ms':>11}{'p95 ms':>10}")
+    print(
+        f"{'strategy':<19}{'total':>7}{'invalid':>8}{'solved':>8}{'valid':>7}{'median ms':>11}"
+        f"{'p95 ms':>10}{'x joint (median, paired)':>26}"
+    )
     for s in args.strategies:
         st = summary[s]
+        ratio = st.get("median_ratio_to_joint")
+        paired = "" if ratio is None else f"{ratio:.2f} ({st['paired']})"
         print(
-            f"{s:<10}{st['total']:>7}{st['solved']:>8}{st['valid']:>7}"
-            f"{st['median_time'] * 1e3:>11.1f}{st['p95_time'] * 1e3:>10.1f}"
+            f"{s:<19}{st['total']:>7}{st['invalid_input']:>8}{st['solved']:>8}{st['valid']:>7}"
+            f"{st['median_time'] * 1e3:>11.1f}{st['p95_time'] * 1e3:>10.1f}{paired:>26}"
         )
     if args.json:
         with open(args.json, "w") as f:
@@ -144,6 +198,7 @@ def _stats(rows: list[dict]) -> dict:
     times = np.array([r["time"] for r in rows if r["solved"]] or [np.nan])
     return {
         "total": len(rows),
+        "invalid_input": sum("invalid_input" in r for r in rows),
         "solved": sum(r["solved"] for r in rows),
         "valid": sum(r["valid"] for r in rows),
         "median_time": float(np.median(times)),

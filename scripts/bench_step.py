@@ -37,6 +37,9 @@ def main() -> int:
     ap.add_argument("--seeds", type=int, default=3, help="seeds per problem")
     ap.add_argument("--scenes", nargs="*", default=None, help="scene families (default: all)")
     ap.add_argument("--time-limit", type=float, default=10.0, help="[s] per problem")
+    ap.add_argument(
+        "--check-budget", type=int, default=None, help="checks per problem (default: none)"
+    )
     ap.add_argument("--json", default=None, help="write the table here")
     args = ap.parse_args()
     warnings.simplefilter("ignore")  # MBM's values a few microradians past a limit
@@ -56,6 +59,7 @@ def main() -> int:
                         seed=100 * k + seed,
                         simplify=False,
                         time_limit=args.time_limit,
+                        check_budget=args.check_budget,
                         motion=motion,
                     )
                     r = plan(problem, settings)

@@ -8,6 +8,7 @@ accelerations), whether it starts and ends at rest, and whether its sampled posi
 pass the independent re-check (python-fcl, exact meshes, 0.005 rad steps). The same
 waypoints go through TOPP-RA as mplib does it (`SplineInterpolator` over uniform `ss`,
 `ParametrizeConstAccel`): its duration, time, ratios, and whether its curve clips.
+TOPP-RA is in the `bench` extra (`pip install -e '.[bench]'`; the `test` extra has it).
 
     python scripts/bench_trajectory.py --mbm ../shared/mbm/panda --per-scene 15 --json traj.json
 """
@@ -26,9 +27,12 @@ import numpy as np
 
 sys.path.insert(0, os.path.join(os.path.dirname(__file__), ".."))
 
-import toppra  # noqa: E402
-import toppra.algorithm  # noqa: E402
-import toppra.constraint  # noqa: E402
+try:
+    import toppra
+    import toppra.algorithm
+    import toppra.constraint
+except ModuleNotFoundError:
+    sys.exit("bench_trajectory.py compares against TOPP-RA: pip install -e '.[bench]'")
 
 from planner.collision import make_checker  # noqa: E402
 from planner.io.joint_limits import read_joint_limits  # noqa: E402

@@ -45,7 +45,6 @@ import coal
 import numpy as np
 import pinocchio as pin
 import trimesh
-import yaml
 
 ROOT = os.path.abspath(os.path.join(os.path.dirname(__file__), ".."))
 sys.path.insert(0, ROOT)
@@ -57,6 +56,7 @@ from planner.io.pointcloud import read_points, write_ply  # noqa: E402
 from planner.io.poses import read_pose  # noqa: E402
 from planner.io.scene import SceneSpec, load_scene  # noqa: E402
 from planner.io.world_spec import read_obstacle  # noqa: E402
+from planner.io.yamlio import dump_yaml, load_yaml  # noqa: E402
 from planner.model.robot import Robot  # noqa: E402
 from planner.model.spatial import quat_xyzw_from_matrix  # noqa: E402
 from planner.planning.problem import JointGoal  # noqa: E402
@@ -531,8 +531,7 @@ def _arguments() -> argparse.Namespace:
 def main() -> int:
     args = _arguments()
     spec = load_scene(args.source)
-    with open(args.source) as f:
-        source = yaml.safe_load(f)
+    source = load_yaml(args.source)
     goal = None if args.goal is None else spec.robot.check_configuration(args.goal, "--goal")
     out_dir = os.path.dirname(os.path.abspath(args.out))
     name = os.path.splitext(os.path.basename(args.out))[0]
@@ -573,7 +572,7 @@ def main() -> int:
         doc["goal"] = [round(float(x), 6) for x in goal]
     with open(args.out, "w") as f:
         f.write(_header(args, spec, goal))
-        yaml.safe_dump(doc, f, sort_keys=False, default_flow_style=None, width=100)
+        dump_yaml(doc, f, sort_keys=False, default_flow_style=None, width=100)
     return _summary(args, spec, surfaces, labels, ply, T_world_camera, obstacle, out_dir)
 
 

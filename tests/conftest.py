@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import dataclasses
+import math
 import os
 import signal
 
@@ -12,6 +14,31 @@ HERE = os.path.dirname(os.path.abspath(__file__))
 ROOT = os.path.dirname(HERE)
 SCENES = os.path.join(ROOT, "scenes")
 MBM = os.environ.get("PLANNER_MBM", os.path.join(ROOT, "..", "shared", "mbm", "panda"))
+
+
+# Planning in tests is bounded by work, never by the clock: a check budget that no test
+# problem needs (a run that would need more fails the same way on every machine).
+CHECK_BUDGET = 200_000
+# The same on the command line.
+BOUNDED_ARGS = ["--time-limit", "inf", "--check-budget", str(CHECK_BUDGET)]
+
+
+def bounded(settings=None, *, checks: int = CHECK_BUDGET, **changes):
+    """`settings` (default `PlanSettings()`) with `changes`, bounded by work, not by time.
+
+    No time limit, simplification bounded by its attempt counts, goal sampling's IK
+    attempts by their iteration counts, at most `checks` collision checks: the outcome is
+    the same on a loaded machine as on an idle one.
+    """
+    from planner.planning.settings import PlanSettings
+
+    settings = PlanSettings() if settings is None else settings
+    settings = dataclasses.replace(
+        settings, time_limit=math.inf, simplify_time=math.inf, check_budget=checks, **changes
+    )
+    sampling = settings.goal_sampling
+    ik = dataclasses.replace(sampling.ik, time_budget=60.0)
+    return dataclasses.replace(settings, goal_sampling=dataclasses.replace(sampling, ik=ik))
 
 
 def mbm_available() -> bool:

@@ -19,7 +19,7 @@ from planner.planning.problem import JointGoal, Problem
 from planner.planning.settings import PlanSettings
 from planner.planning.verify import recheck_path
 from planner.world import AttachedBody, Box, CollisionPadding, Cylinder, Obstacle, World
-from tests.conftest import SCENES
+from tests.conftest import SCENES, bounded
 
 GLASS = os.path.join(SCENES, "panda_glass_upright.yaml")
 CARRY = os.path.join(SCENES, "panda_box_carry.yaml")
@@ -99,7 +99,7 @@ def test_padding_grows_links_and_bodies(carry, rng):
 
 
 def test_box_carry_path_is_verified_with_the_box(carry):
-    r = plan(carry, PlanSettings(seed=0))
+    r = plan(carry, bounded(seed=0))
     assert r.solved, r.message
     check = recheck_path(carry.robot, carry.world, r.path, step=0.005, backend="python-fcl")
     assert check.valid, check.pairs
@@ -108,7 +108,7 @@ def test_box_carry_path_is_verified_with_the_box(carry):
 def test_path_planned_without_the_box_collides_with_it_attached(carry, tmp_path):
     bare = load_scene(_scene_without(CARRY, tmp_path)).problem
     assert not bare.robot.attached
-    r = plan(bare, PlanSettings(seed=0))
+    r = plan(bare, bounded(seed=0))
     assert r.solved, r.message
     assert recheck_path(bare.robot, bare.world, r.path, step=0.005).valid
     check = recheck_path(carry.robot, carry.world, r.path, step=0.005)
@@ -173,6 +173,6 @@ def test_attached_robot_plans_in_a_world_of_its_own(panda):
     q0 = np.array([0.0, -0.3, 0.0, -2.2, 0.0, 2.0, 0.8])
     q1 = np.array([1.0, 0.2, 0.3, -1.8, 0.2, 2.2, 0.3])
     problem = Problem(robot, world, q0, JointGoal(q1), name="open")
-    r = plan(problem, PlanSettings(seed=1))
+    r = plan(problem, bounded(seed=1))
     assert r.solved, r.message
     assert recheck_path(robot, world, r.path, step=0.005).valid

@@ -18,7 +18,7 @@ import pytest
 
 from planner.bench import EXECUTORS, load_spec, make_executor, read_results, run_experiment
 from planner.errors import ExecutorUnavailable, InvalidValue, UnknownName
-from tests.conftest import ROOT, default_sigint
+from tests.conftest import CHECK_BUDGET, ROOT, default_sigint
 
 DATA = os.path.join(ROOT, "tests", "data")
 SHELF = os.path.join(ROOT, "scenes", "panda_shelf.yaml")
@@ -30,9 +30,9 @@ def make_spec(folder, text: str, name: str = "spec.yaml"):
     return load_spec(str(path))
 
 
-# Both planners stop at their first solution and simplification is bounded by its attempt
-# counts: the time budgets are far out of reach, so no run is cut short by machine load and
-# the same seeds give the same paths.
+# Both planners stop at their first solution within a check budget, and simplification is
+# bounded by its attempt counts: the time budgets (the workers' kill timers) are far out of
+# reach, so no run is cut short by machine load and the same seeds give the same paths.
 BASELINE = f"""\
     name: baseline
     problems:
@@ -42,6 +42,7 @@ BASELINE = f"""\
     seeds: [0, 1]
     time_limit: 60
     simplify_time: 60
+    check_budget: {CHECK_BUDGET}
     """
 
 
@@ -106,15 +107,18 @@ def test_ray_cluster_gives_the_pool_results(baseline, tmp_path):
 
 
 def test_killed_crashed_and_hung_runs_are_recorded_and_the_rest_goes_on(tmp_path):
-    # RRT* plans until its time limit even after a solution (no cost threshold): an attempt
-    # lives for at least a second, so it is still running when `on_started` signals it.
+    # RRT* plans on after a solution (no cost threshold) until its check budget is spent: an
+    # attempt lives for a few tenths of a second, so it is still running when `on_started`
+    # signals it, and ends on its budget (solved: 2,000 checks are enough here), not on the
+    # time limit, which only sets the hard limit a hung run is killed at.
     spec = make_spec(
         tmp_path,
         f"""\
         problems: [{{scenes: {DATA}/bench_table.yaml}}]
         planners: [RRTstar]
         repeats: 6
-        time_limit: 1
+        time_limit: 5
+        check_budget: 5000
         simplify_time: 0.5
         grace: 2
         """,
@@ -141,7 +145,7 @@ def test_killed_crashed_and_hung_runs_are_recorded_and_the_rest_goes_on(tmp_path
     assert rows[victims["attempt"]].outcome == "crashed"
     assert "killed by SIGKILL" in rows[victims["attempt"]].message
     assert rows[victims["hang"]].outcome == "killed"
-    assert "hard time limit of 3.5 s" in rows[victims["hang"]].message
+    assert "hard time limit of 7.5 s" in rows[victims["hang"]].message
     assert rows[victims["worker"]].outcome == "crashed"
     assert "worker process was killed by SIGKILL" in rows[victims["worker"]].message
     others = [r for k, r in rows.items() if k not in victims.values()]

@@ -15,7 +15,7 @@ from planner.bench.runs import execute_run
 from planner.errors import InvalidValue, SceneFileError
 from planner.kinematics.kinematics import Kinematics
 from planner.planning.goals import PoseGoal
-from tests.conftest import MBM, ROOT, needs_mbm
+from tests.conftest import CHECK_BUDGET, MBM, ROOT, needs_mbm
 
 SHELF = os.path.join(ROOT, "scenes", "panda_shelf.yaml")
 
@@ -82,11 +82,12 @@ def test_relative_paths_and_native_scene_sets(tmp_path):
     [
         (
             {"planers": "[RRT]"},
-            "unknown key 'planers' in spec; known keys: clearance, description, goal",
+            "unknown key 'planers' in spec; known keys: check_budget, clearance, description",
         ),
         (
             {"planners": "[{planner: RRTConnect, settings: {rnage: 1}}]"},
-            "unknown key 'rnage' in settings of planner RRTConnect; known keys: range",
+            "unknown key 'rnage' in settings of planner RRTConnect; "
+            "known keys: compiled, exploration, range",
         ),
         (
             {"planners": "[{planner: RRTConnect, setting: {}}]"},
@@ -136,8 +137,17 @@ def test_missing_sections_and_bad_files(tmp_path):
 def test_pose_goal_kind_plans_to_the_goal_configurations_tip_pose(tmp_path):
     table = os.path.join(ROOT, "tests", "data", "bench_table.yaml")
     spec = load_spec(
-        write(tmp_path, spec_text(problems=f"[{{scenes: {table}}}]", goal="pose", time_limit="30"))
+        write(
+            tmp_path,
+            spec_text(
+                problems=f"[{{scenes: {table}}}]",
+                goal="pose",
+                time_limit="30",
+                check_budget=str(CHECK_BUDGET),
+            ),
+        )
     )
+    assert spec.check_budget == CHECK_BUDGET
     [task] = run_tasks(spec, expand_sources(spec))
     loader = ProblemLoader()
     problem = loader.problem(task.problem, "pose")

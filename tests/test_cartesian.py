@@ -43,7 +43,8 @@ def above_can(pick):
     """A configuration with the TCP 10 cm above the grasp point of the can, pointing down."""
     T = np.eye(4)
     T[:3, :3], T[:3, 3] = DOWN, [0.55, 0.0, 0.19]
-    sol = IkSolver(pick.robot, "panda_hand_tcp").solve(T)
+    counted = IkSettings(time_budget=60.0, iteration_budget=500)  # iterations end it, not time
+    sol = IkSolver(pick.robot, "panda_hand_tcp", counted).solve(T)
     assert sol.solved
     return sol.q, T
 
@@ -51,7 +52,7 @@ def above_can(pick):
 def free_directions(robot, world, q0, frame, rng, count, length=0.2):
     """Unit directions whose straight 20 cm move of `frame` is free at its end pose."""
     checker = make_checker(robot, world)
-    solver = IkSolver(robot, frame, IkSettings(restarts=False))
+    solver = IkSolver(robot, frame, IkSettings(restarts=False, time_budget=60.0))
     T0 = Kinematics(robot).frame_pose(q0, frame)
     found = []
     while len(found) < count:
@@ -121,7 +122,9 @@ def test_a_blocked_move_reports_the_fraction_where_it_is_blocked(pick, above_can
     assert tcp[2, 3] == pytest.approx(T[2, 3] - 0.2 * res.fraction, abs=1e-5)
     further = T.copy()
     further[2, 3] -= 0.2 * res.fraction + 0.002
-    sol = IkSolver(robot, "panda_hand_tcp", IkSettings(restarts=False)).solve(further, res.path[-1])
+    sol = IkSolver(robot, "panda_hand_tcp", IkSettings(restarts=False, time_budget=60.0)).solve(
+        further, res.path[-1]
+    )
     assert sol.solved
     fcl = make_checker(robot, world, "python-fcl")
     assert not recheck_path(robot, world, np.vstack([res.path[-1], sol.q]), checker=fcl).valid

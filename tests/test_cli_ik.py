@@ -1,4 +1,4 @@
-"""`planner ik`: the JSON the issue names, families, exit codes 1 and 2 with one-line errors."""
+"""`planner ik`: its JSON, families, exit codes 1 and 2 with one-line errors."""
 
 from __future__ import annotations
 
@@ -15,7 +15,9 @@ from planner.model.spatial import pose_from_xyz_quat
 from tests.conftest import MBM, needs_mbm
 
 POSE = ["--xyz", "0.45", "0.1", "0.45", "--quat", "1", "0", "0", "0"]  # hand pointing down
-PANDA_IK = ["ik", "--robot", "panda", "--frame", "panda_link8", *POSE]
+# solves bounded by iterations, not by the clock
+COUNTED = ["--time-budget", "60", "--iteration-budget", "500"]
+PANDA_IK = ["ik", "--robot", "panda", "--frame", "panda_link8", *POSE, *COUNTED]
 
 
 def _check_on_target(panda, q, frame="panda_link8"):
@@ -86,6 +88,7 @@ def test_position_only(panda, tmp_path):
         "0",
         "1",
         "--position-only",
+        *COUNTED,
         "--json",
         str(out),
     ]
@@ -96,7 +99,7 @@ def test_position_only(panda, tmp_path):
     )
 
 
-def test_exit_code_1_when_no_solution_in_time(tmp_path, capsys):
+def test_exit_code_1_when_no_solution_within_the_budget(tmp_path, capsys):
     # Inside the workspace ball, but no solver reaches a tolerance of 1e-300 (a pose out of
     # reach is refused up front: tests/test_inputs_cli.py).
     out = tmp_path / "ik.json"
@@ -117,8 +120,8 @@ def test_exit_code_1_when_no_solution_in_time(tmp_path, capsys):
         "0",
         "0",
         "1",
-        "--time-budget",
-        "0.01",
+        "--iteration-budget",
+        "200",
         "--json",
         str(out),
     ]
@@ -176,6 +179,7 @@ def test_urdf_and_srdf_input(tmp_path):
         "--frame",
         "panda_link8",
         *POSE,
+        *COUNTED,
         "--json",
         str(out),
     ]
@@ -184,3 +188,65 @@ def test_urdf_and_srdf_input(tmp_path):
     robot = Robot(urdf, srdf, group="panda_arm")
     assert d["joint_names"] == robot.joint_names
     _check_on_target(robot, d["solutions"][0]["q"])
+
+
+def _targets_file(path, panda, n, seed=0, frame="panda_link8"):
+    from planner.model.spatial import quat_xyzw_from_matrix
+
+    kin = Kinematics(panda)
+    rng = np.random.default_rng(seed)
+    poses = [kin.frame_pose(panda.random_configuration(rng), frame) for _ in range(n)]
+    items = [
+        {"xyz": T[:3, 3].tolist(), "quat": quat_xyzw_from_matrix(T[:3, :3]).tolist()} for T in poses
+    ]
+    path.write_text(json.dumps({"targets": items}))
+    return poses
+
+
+def test_targets_file_one_result_per_target_in_order(panda, tmp_path, capsys):
+    targets, out = tmp_path / "targets.json", tmp_path / "out" / "ik.json"
+    poses = _targets_file(targets, panda, 12)
+    argv = ["ik", "--robot", "panda", "--frame", "panda_link8", "--targets", str(targets)]
+    assert main([*argv, "--time-budget", "1", "--json", str(out)]) == 0
+    d = json.loads(out.read_text())
+    assert d["joint_names"] == panda.joint_names
+    assert len(d["results"]) == 12
+    for T, r in zip(poses, d["results"], strict=True):
+        assert set(r) == {"solved", "q", "time", "iterations", "error"}
+        assert r["solved"] and r["error"] <= 1e-5 and r["iterations"] >= 1 and r["time"] > 0
+        M = Kinematics(panda).frame_pose(np.array(r["q"]), "panda_link8")
+        np.testing.assert_allclose(M, T, atol=2e-5)  # in order: result i is target i's
+        assert panda.within_limits(np.array(r["q"]))
+    assert "12/12 solved" in capsys.readouterr().out
+
+
+@pytest.mark.parametrize(
+    "content, message",
+    [
+        ('{"targets": [{"xyz": [0.4, 0, 0.4]}]}', r"missing key 'quat' in targets\[0\]"),
+        ('{"targets": [{"xyz": [0.4, 0], "quat": [0, 0, 0, 1]}]}', r"targets\[0\]\.xyz"),
+        ('{"poses": []}', "unknown key 'poses'"),
+        ('{"targets": [{"xyz": [0.4, 0, 0.4], "quat": [0, 0, 0, 1], "rpy": [0, 0, 0]}]}', "rpy"),
+        ('{"targets": [', "malformed JSON at line 1"),
+    ],
+)
+def test_a_bad_targets_file_is_named_in_one_line(tmp_path, capsys, content, message):
+    import re
+
+    targets = tmp_path / "targets.json"
+    targets.write_text(content)
+    argv = ["ik", "--robot", "panda", "--frame", "panda_link8", "--targets", str(targets)]
+    assert main([*argv, "--json", str(tmp_path / "o.json")]) == 2
+    err = capsys.readouterr().err.strip()
+    assert len(err.splitlines()) == 1 and str(targets) in err
+    assert re.search(message, err), err
+
+
+def test_targets_goes_without_a_single_pose_and_needs_json(tmp_path, capsys):
+    targets = tmp_path / "t.json"
+    targets.write_text('{"targets": []}')
+    base = ["ik", "--robot", "panda", "--frame", "panda_link8", "--targets", str(targets)]
+    assert main([*base, *POSE, "--json", str(tmp_path / "o.json")]) == 2
+    assert main(base) == 2
+    assert main(["ik", "--robot", "panda", "--frame", "panda_link8"]) == 2
+    assert "--xyz and --quat, or --targets" in capsys.readouterr().err

@@ -10,14 +10,14 @@ import sys
 import pytest
 
 from planner.cli import main
-from tests.conftest import MBM, ROOT, SCENES, needs_mbm
+from tests.conftest import BOUNDED_ARGS, MBM, ROOT, SCENES, needs_mbm
 
 SHELF = os.path.join(SCENES, "panda_shelf.yaml")
 
 
-def test_plan_writes_the_json_the_issue_names(tmp_path, capsys):
+def test_plan_writes_the_result_as_json(tmp_path, capsys):
     out = tmp_path / "r.json"
-    assert main(["plan", SHELF, "--seed", "3", "--json", str(out)]) == 0
+    assert main(["plan", SHELF, "--seed", "3", *BOUNDED_ARGS, "--json", str(out)]) == 0
     assert "solved in" in capsys.readouterr().out
     d = json.loads(out.read_text())
     assert d["solved"] is True and d["planner"] == "RRTConnect"
@@ -26,8 +26,10 @@ def test_plan_writes_the_json_the_issue_names(tmp_path, capsys):
         assert isinstance(d[key], int | float)
 
 
-def test_exit_code_1_when_no_path_in_time(tmp_path):
-    assert main(["plan", SHELF, "--time-limit", "0.0001"]) == 1
+@pytest.mark.parametrize("limit", [["--time-limit", "0.0001"], ["--check-budget", "20"]])
+def test_exit_code_1_when_no_path_within_the_limit(limit, capsys):
+    assert main(["plan", SHELF, *limit]) == 1
+    assert "no path: no path found within" in capsys.readouterr().out
 
 
 @pytest.mark.parametrize(
@@ -95,6 +97,7 @@ def test_moveit_form_on_an_mbm_problem(tmp_path):
             os.path.join(folder, "scene0003.yaml"),
             "--moveit-request",
             os.path.join(folder, "request0003.yaml"),
+            *BOUNDED_ARGS,
             "--json",
             str(out),
         ]

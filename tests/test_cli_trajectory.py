@@ -10,7 +10,7 @@ import pytest
 import yaml
 
 from planner.cli import main
-from tests.conftest import MBM, SCENES, needs_mbm
+from tests.conftest import BOUNDED_ARGS, MBM, SCENES, needs_mbm
 from tests.test_viz import animation_clips, keys, page_commands
 
 PICK = os.path.join(SCENES, "panda_pick.yaml")
@@ -22,7 +22,7 @@ GRASP = ["0.55", "0.0", "0.09", "1", "0", "0", "0"]  # TCP at the can's grasp po
 def above(tmp_path_factory):
     """`planner plan scenes/panda_pick.yaml --trajectory --json above.json` (the README)."""
     out = tmp_path_factory.mktemp("pick") / "above.json"
-    assert main(["plan", PICK, "--trajectory", "--json", str(out)]) == 0
+    assert main(["plan", PICK, *BOUNDED_ARGS, "--trajectory", "--json", str(out)]) == 0
     return out
 
 
@@ -42,7 +42,8 @@ def test_plan_trajectory_json(above):
 
 def test_plan_moveit_trajectory_scaling_and_the_default_warning(tmp_path, capsys):
     out = tmp_path / "traj.yaml"
-    argv = ["plan", BOX, "--moveit-trajectory", str(out), "--velocity-scaling", "0.5"]
+    argv = ["plan", BOX, *BOUNDED_ARGS, "--moveit-trajectory", str(out)]
+    argv += ["--velocity-scaling", "0.5"]
     assert main(argv + ["--sample-dt", "0.05", "--jerk-limited"]) == 0
     err = capsys.readouterr().err
     assert "warning: no acceleration limit for panda_joint1" in err  # the box scene gives none
@@ -58,7 +59,19 @@ def test_joint_limits_file_on_the_command_line(tmp_path):
     limits.write_text("joint_limits: {panda_joint1: {max_velocity: 0.3, max_acceleration: 1.0}}\n")
     out = tmp_path / "r.json"
     assert (
-        main(["plan", BOX, "--trajectory", "--joint-limits", str(limits), "--json", str(out)]) == 0
+        main(
+            [
+                "plan",
+                BOX,
+                *BOUNDED_ARGS,
+                "--trajectory",
+                "--joint-limits",
+                str(limits),
+                "--json",
+                str(out),
+            ]
+        )
+        == 0
     )
     t = json.loads(out.read_text())["trajectory"]
     assert t["limits"]["max_velocity"][0] == 0.3 and t["limits"]["max_acceleration"][0] == 1.0
@@ -164,6 +177,7 @@ def test_moveit_request_scaling_factors_are_used(tmp_path):
     argv += [os.path.join(MBM, "panda.srdf"), "--moveit-scene"]
     argv += [os.path.join(folder, "scene0001.yaml"), "--moveit-request", str(req)]
     argv += [
+        *BOUNDED_ARGS,
         "--trajectory",
         "--joint-limits",
         os.path.join(SCENES, "limits", "panda_joint_limits.yaml"),

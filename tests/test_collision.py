@@ -41,7 +41,11 @@ def test_backends_agree_on_2100_random_states_of_the_mbm_scenes(mbm_suite):
 
 @needs_mbm
 def test_broad_phase_matches_all_pairs_check_including_repeated_queries(mbm_suite):
-    """Regression: Pinocchio's DynamicAABBTreeArray broad phase missed 20 % of collisions."""
+    """The broad phase finds what the all-pairs check finds, query after query.
+
+    Pinocchio's DynamicAABBTreeArray broad phase misses about 20 % of these collisions
+    (docs/architecture.md): the checker must not be built on it.
+    """
     problem = mbm_suite.problem("bookshelf_tall_panda", 1)
     chk = make_checker(problem.robot, problem.world)
     gm, gd = chk.geometry_model, pin.GeometryData(chk.geometry_model)

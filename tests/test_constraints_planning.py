@@ -32,7 +32,7 @@ from planner.planning.settings import ConstrainedSettings, PlanSettings, Project
 from planner.planning.verify import recheck_path
 from planner.world.shapes import Box
 from planner.world.world import Obstacle, World
-from tests.conftest import SCENES
+from tests.conftest import BOUNDED_ARGS, SCENES, bounded
 
 GLASS = os.path.join(SCENES, "panda_glass_upright.yaml")
 SLIDE = os.path.join(SCENES, "panda_table_slide.yaml")
@@ -61,7 +61,7 @@ def assert_path_on_manifold_and_free(problem, path, step=0.005):
 
 
 def test_bundled_glass_scene_default_settings_keep_the_glass_upright(glass, glass_checker):
-    r = plan(glass.problem, plan_settings(glass, seed=1), checker=glass_checker)
+    r = plan(glass.problem, bounded(plan_settings(glass, seed=1)), checker=glass_checker)
     assert r.solved, r.message
     assert r.constrained.space == "TangentBundle" and r.constrained.projection == "nullspace"
     np.testing.assert_allclose(r.path[0], glass.problem.start, atol=1e-9)  # inside the cone: kept
@@ -80,7 +80,7 @@ def test_every_space_returns_paths_within_tolerance(glass, glass_checker, space)
     cset = ConstrainedSettings(space=space, projection="plain")
     r = plan(
         glass.problem,
-        replace(plan_settings(glass, seed=2), constrained=cset),
+        bounded(plan_settings(glass, seed=2), constrained=cset),
         checker=glass_checker,
     )
     assert r.solved, r.message
@@ -91,7 +91,7 @@ def test_every_space_returns_paths_within_tolerance(glass, glass_checker, space)
 def test_two_constraints_orientation_and_plane():
     spec = load_scene(WIPE)
     checker = make_checker(spec.robot, spec.world)
-    r = plan(spec.problem, plan_settings(spec, seed=0), checker=checker)
+    r = plan(spec.problem, bounded(plan_settings(spec, seed=0)), checker=checker)
     assert r.solved, r.message
     assert [c.name for c in r.constrained.constraint_residuals] == ["tool_locked", "on_table"]
     assert_path_on_manifold_and_free(spec.problem, r.path)
@@ -103,7 +103,7 @@ def test_slack_formulation_plans_too(glass, glass_checker):
     cset = ConstrainedSettings(space="Projected", projection="plain", slack=True)
     r = plan(
         glass.problem,
-        replace(plan_settings(glass, seed=3), constrained=cset),
+        bounded(plan_settings(glass, seed=3), constrained=cset),
         checker=glass_checker,
     )
     assert r.solved, r.message
@@ -160,7 +160,11 @@ def test_start_off_by_less_than_the_tolerance_is_projected_first(glass, glass_ch
             q = q2
             break
     assert cone.residual(q) > 0
-    r = plan(replace_start(glass.problem, q), plan_settings(glass, seed=4), checker=glass_checker)
+    r = plan(
+        replace_start(glass.problem, q),
+        bounded(plan_settings(glass, seed=4)),
+        checker=glass_checker,
+    )
     assert r.solved
     assert cone.residual(r.path[0]) < 1e-4 < cone.residual(q)
     assert np.linalg.norm(r.path[0] - q) < 0.01
@@ -190,7 +194,7 @@ def test_bad_settings_and_unsupported_goals_are_clear_errors(glass, glass_checke
 def test_cli_plans_the_constrained_scenes_and_reports_max_residual(tmp_path, capsys):
     for scene in (GLASS, SLIDE):
         out = tmp_path / "r.json"
-        assert main(["plan", scene, "--seed", "5", "--json", str(out)]) == 0
+        assert main(["plan", scene, "--seed", "5", *BOUNDED_ARGS, "--json", str(out)]) == 0
         d = json.loads(out.read_text())
         assert d["solved"] is True
         assert 0.0 <= d["max_residual"] <= 1e-3
@@ -296,6 +300,7 @@ def test_moveit_request_with_path_constraints_is_planned_under_them(tmp_path):
         str(rp),
         "--seed",
         "1",
+        *BOUNDED_ARGS,
         "--json",
         str(out),
     ]
@@ -335,7 +340,7 @@ def test_plane_slide_every_projection_variant(panda):
     for projection in Projection:
         cset = ConstrainedSettings(projection=projection)
         r = plan(
-            spec.problem, replace(plan_settings(spec, seed=6), constrained=cset), checker=checker
+            spec.problem, bounded(plan_settings(spec, seed=6), constrained=cset), checker=checker
         )
         assert r.solved, (projection, r.message)
         assert_path_on_manifold_and_free(spec.problem, r.path)
@@ -347,8 +352,8 @@ def test_plane_slide_every_projection_variant(panda):
 
 
 def test_same_seed_same_path(glass, glass_checker):
-    a = plan(glass.problem, plan_settings(glass, seed=7), checker=glass_checker)
-    b = plan(glass.problem, plan_settings(glass, seed=7), checker=glass_checker)
+    a = plan(glass.problem, bounded(plan_settings(glass, seed=7)), checker=glass_checker)
+    b = plan(glass.problem, bounded(plan_settings(glass, seed=7)), checker=glass_checker)
     assert a.solved and b.solved
     np.testing.assert_array_equal(a.path, b.path)
 
@@ -373,6 +378,6 @@ def test_an_error_inside_a_constraint_callback_surfaces_after_solve(panda):
         with pytest.raises(ValueError, match="deliberate"):
             plan(
                 problem,
-                PlanSettings(time_limit=5, constrained=ConstrainedSettings(space=space)),
+                bounded(constrained=ConstrainedSettings(space=space)),
                 checker=checker,
             )

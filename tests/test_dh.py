@@ -87,7 +87,7 @@ def test_planar_3r_matches_its_closed_form(convention):
     L = (0.5, 0.35, 0.2)
     if convention == "standard":
         rows = tuple(DhRow(a=length) for length in L)
-    else:  # notes 002, "Example RRR-Arm": (alpha, a) = (0, 0), (0, L1), (0, L2), then L3
+    else:  # Craig's convention: (alpha, a) = (0, 0), (0, L1), (0, L2), then a fixed row for L3
         rows = (DhRow(), DhRow(a=L[0]), DhRow(a=L[1]), DhRow(a=L[2], kind="fixed"))
     robot = robot_from_dh(DhTable(rows, convention), "planar3r")
     rng = np.random.default_rng(2)

@@ -8,8 +8,8 @@ import numpy as np
 import pytest
 
 from planner.errors import InvalidValue
-from planner.kinematics.families import FamilySampler, FamilySettings, ik_families
-from planner.kinematics.ik import IkSettings
+from planner.kinematics.families import FamilyIndex, FamilySampler, FamilySettings, ik_families
+from planner.kinematics.ik import IkSettings, as_target
 from planner.kinematics.kinematics import Kinematics
 from planner.kinematics.nullspace import limit_margin
 from planner.model.spatial import pose_from_xyz_rpy
@@ -17,7 +17,9 @@ from planner.world.shapes import Sphere
 from planner.world.world import Obstacle, World
 
 FLANGE = "panda_link8"
-SETTINGS = FamilySettings(samples=16, seed=3)
+# one IK attempt per seed, ended by its iteration count, not by the clock
+UNTIMED = IkSettings(restarts=False, time_budget=60.0)
+SETTINGS = FamilySettings(samples=16, seed=3, ik=UNTIMED)
 
 
 @pytest.fixture(scope="module")
@@ -103,7 +105,9 @@ def test_clearance_push_with_obstacles(panda):
     world = World(
         (Obstacle("ball", Sphere(0.06), pose_from_xyz_rpy(elbow + [0.0, 0.15, 0.0], [0, 0, 0])),)
     )
-    sampler = FamilySampler(panda, FLANGE, FamilySettings(samples=8, seed=1), world=world)
+    sampler = FamilySampler(
+        panda, FLANGE, FamilySettings(samples=8, seed=1, ik=UNTIMED), world=world
+    )
     res = sampler.sample(T)
     assert res.solved
     from planner.collision.distance import ClearanceQuery
@@ -120,7 +124,7 @@ def test_clearance_push_with_obstacles(panda):
 
 
 def test_more_redundancy_uses_null_space_walks(panda):
-    settings = FamilySettings(samples=6, seed=2, ik=IkSettings(restarts=False, position_only=True))
+    settings = FamilySettings(samples=6, seed=2, ik=replace(UNTIMED, position_only=True))
     sampler = FamilySampler(panda, FLANGE, settings)
     assert sampler.redundancy == 4
     p = Kinematics(panda).frame_pose(panda.neutral(), FLANGE)[:3, 3]
@@ -137,8 +141,8 @@ def test_more_redundancy_uses_null_space_walks(panda):
 
 def test_same_seed_same_families(panda):
     T = Kinematics(panda).frame_placement(np.array([0.2, 0.3, -0.4, -2.0, 0.3, 1.9, 0.4]), FLANGE)
-    a = ik_families(panda, T, FLANGE, FamilySettings(samples=6, seed=9, push=False))
-    b = ik_families(panda, T, FLANGE, FamilySettings(samples=6, seed=9, push=False))
+    a = ik_families(panda, T, FLANGE, FamilySettings(samples=6, seed=9, push=False, ik=UNTIMED))
+    b = ik_families(panda, T, FLANGE, FamilySettings(samples=6, seed=9, push=False, ik=UNTIMED))
     np.testing.assert_array_equal(a.representatives(), b.representatives())
 
 
@@ -147,3 +151,24 @@ def test_bad_settings_raise():
         FamilySettings(samples=0)
     with pytest.raises(InvalidValue):
         FamilySettings(trace_step=0.0)
+
+
+def test_a_lazy_index_gives_the_same_labels_and_traces_only_when_asked(panda):
+    rng = np.random.default_rng(11)
+    T = as_target(
+        Kinematics(panda).frame_pose(panda.random_configuration(rng), FLANGE), position_only=False
+    )
+    fs = FamilySampler(panda, FLANGE, FamilySettings(samples=1, push=False))
+    solutions = []
+    while len(solutions) < 6:
+        res = fs.solver.solve(T, panda.random_configuration(rng))
+        if res.solved and panda.within_limits(res.q, tol=0.0):
+            solutions.append(res.q)
+    eager, lazy = FamilyIndex(fs, T), FamilyIndex(fs, T, lazy=True)
+    assert lazy.assign(solutions[0]) == 0 and not lazy.arcs[0].traced  # nothing traced yet
+    assert eager.assign(solutions[0]) == 0 and eager.arcs[0].traced
+    labels = [eager.assign(q) for q in solutions[1:]]
+    assert [lazy.assign(q) for q in solutions[1:]] == labels
+    for a, b in zip(eager.arcs, lazy.traced(), strict=True):
+        np.testing.assert_array_equal(a.arc, b.arc)
+        assert a.closed == b.closed and a.ends == b.ends

@@ -15,17 +15,24 @@ import pinocchio as pin
 import pytest
 import trimesh
 
-from planner.collision import CoalChecker, HierarchicalChecker, kernels, make_checker
+from planner.collision import (
+    CertificateRule,
+    CoalChecker,
+    HierarchicalChecker,
+    kernels,
+    make_checker,
+)
+from planner.collision.certificate import advance, segment
 from planner.collision.hierarchy import RobotSpheres, obstacle_table, world_sphere_centres
 from planner.collision.sphere_cover import split_triangles
 from planner.collision.spheres import SphereSettings, cached_spheres, geometry_key, mesh_triangles
 from planner.io.scene import load_scene
 from planner.model.robot import Robot
 from planner.model.spatial import pose_from_xyz_rpy
-from planner.planning import PlanSettings, plan, recheck_path
-from planner.planning.motion import CertifiedSegmentValidator, pair_motion_weights
+from planner.planning import plan, recheck_path
+from planner.planning.motion import CertifiedSegmentValidator
 from planner.world import Box, Cylinder, Obstacle, Sphere, World
-from tests.conftest import SCENES
+from tests.conftest import SCENES, bounded
 
 
 @pytest.fixture(scope="module")
@@ -185,7 +192,7 @@ def test_the_exact_check_of_the_open_pairs_agrees_with_the_whole_check(shelf, ba
             ts = np.linspace(0.0, 1.0, 9)[1:]
             moved = [np.clip(q + t * d, robot.lower, robot.upper) for t in ts]
             if all(np.array_equal(m, q + t * d) for m, t in zip(moved, ts, strict=True)):
-                assert h.motion_valid(q, d, ts) == all(fcl.is_valid(m) for m in moved)
+                assert h.motion_states_valid(q, d, ts) == all(fcl.is_valid(m) for m in moved)
         assert undecided >= 40 and 0 < colliding < undecided, (undecided, colliding)
 
 
@@ -206,7 +213,7 @@ def test_bounds_are_lower_bounds_of_the_exact_pair_distances(panda, rng):
 def test_certified_motions_pass_a_dense_recheck(shelf):
     robot, world = shelf.robot, shelf.world
     h = HierarchicalChecker(robot, world)
-    v = CertifiedSegmentValidator(robot, h, pair_motion_weights(robot, h.pairs), 1e-4)
+    v = CertifiedSegmentValidator(robot, h, CertificateRule(1e-4))
     rng = np.random.default_rng(3)
     free = 0
     fcl = make_checker(robot, world, "python-fcl")
@@ -221,19 +228,24 @@ def test_certified_motions_pass_a_dense_recheck(shelf):
     assert free >= 5
 
 
-def test_kernel_finished_certificates_agree_with_the_python_hand_off(shelf):
-    """Near the shelf the spheres leave intervals open: the kernel finishes them by calling
-    back into the exact level; the same intervals handed back to Python get the same
-    answers, and every motion either certifies passes a dense python-fcl re-check."""
+def _python_certificate(h, qa, qb, rule):
+    """The rule of `certificate.advance` on the hierarchy's Python clearances."""
+    d = h.robot.difference(qa, qb)
+    rate = h.motion_weights @ np.abs(d)
+    return advance(segment(qa, d), 1.0, rate, h.clearances, rule, trace=True)
+
+
+def test_the_compiled_certificate_agrees_with_the_rule_interval_by_interval(shelf):
+    """Near the shelf the spheres leave intervals open and the exact level is called back:
+    the compiled certificate bounds the same states, in the same order, to the same
+    clearances as the Python rule on the same checker, and every motion either certifies
+    passes a dense python-fcl re-check."""
     robot, world = shelf.robot, shelf.world
     h = HierarchicalChecker(robot, world)
-    W = pair_motion_weights(robot, h.pairs)
-    kernel = CertifiedSegmentValidator(robot, h, W, 1e-4)
-    python = CertifiedSegmentValidator(robot, h, W, 1e-4)
-    python._kernel = lambda *a, exact_margin=None: h.certify_motion(*a)  # hand back
+    rule = CertificateRule(1e-4)
     fcl = make_checker(robot, world, "python-fcl")
     rng = np.random.default_rng(5)
-    answers, calls = [], 0
+    compared = certified = called = 0
     for _ in range(60):
         qa = shelf.problem.goal.q + rng.normal(0, 0.15, robot.dof)
         qb = qa + rng.normal(0, 0.3, robot.dof)
@@ -241,15 +253,45 @@ def test_kernel_finished_certificates_agree_with_the_python_hand_off(shelf):
         if not h.is_valid(qa):
             continue
         before = h.exact_checks
-        a = kernel.check(qa, qb)
-        calls += h.exact_checks - before
-        b = python.check(qa, qb)
-        answers.append((a, b))
-        if a or b:
+        compiled = h.certify_motion(qa, qb, rule, trace=True)
+        called += h.exact_checks > before
+        python = _python_certificate(h, qa, qb, rule)
+        assert compiled.certified == python.certified
+        assert compiled.t == python.t
+        np.testing.assert_array_equal(compiled.trace_t, python.trace_t)
+        rows = len(compiled.trace_t) - compiled.collides  # a colliding state's bounds are partial
+        np.testing.assert_allclose(
+            compiled.trace_c[:rows], python.trace_c[:rows], rtol=0, atol=1e-12
+        )
+        compared += 1
+        certified += compiled.certified
+        if compiled.certified:
             assert recheck_path(robot, world, np.array([qa, qb]), step=0.002, checker=fcl).valid
-    answers = np.array(answers)
-    assert len(answers) >= 20 and calls > 0
-    assert answers[:, 0].sum() >= 5 and (answers[:, 0] == answers[:, 1]).mean() >= 0.9
+    assert compared >= 20 and certified >= 5 and called >= 5
+
+
+def test_an_exact_check_after_another_state_answers_for_its_own_state(shelf):
+    """States the spheres leave undecided and that collide on the meshes: the exact check
+    of such a state, and the certificate of a motion ending there, find the collision
+    whatever state was checked just before (no pair set is carried over)."""
+    robot, world, problem = shelf.robot, shelf.world, shelf.problem
+    h = HierarchicalChecker(robot, world)
+    fcl = make_checker(robot, world, "python-fcl")
+    rng = np.random.default_rng(0)
+    states = []
+    while len(states) < 50:
+        q = robot.random_configuration(rng)
+        if h.decide_states(q[None])[0] == kernels.UNDECIDED and not fcl.is_valid(q):
+            states.append(q)
+    rule = CertificateRule(1e-4)
+    for q in states:
+        h.is_valid(problem.start)
+        assert not h.exact_is_valid(q)
+        h.is_valid(problem.start)
+        assert not h.is_valid(q)
+        verdict = h.certify_motion(problem.start, q, rule)
+        assert verdict.collides and not verdict.certified
+        assert not fcl.is_valid(verdict.state)
 
 
 def test_obstacle_table_boxes_contain_their_obstacles(rng):
@@ -268,7 +310,7 @@ def test_obstacle_table_boxes_contain_their_obstacles(rng):
 
 
 def test_the_bundled_two_arm_scene_plans_a_verified_path(baxter):
-    r = plan(baxter.problem, PlanSettings(seed=0, check_budget=200_000))
+    r = plan(baxter.problem, bounded(seed=0))
     assert r.solved, r.message
     assert baxter.robot.dof == 14
     assert recheck_path(baxter.robot, baxter.world, r.path, step=0.005).valid

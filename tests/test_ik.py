@@ -71,7 +71,7 @@ def test_weighted_pinv_minimises_the_weighted_norm(panda, jacobian_and_error):
     W_inv = np.diag(method.W_inv)
     expected = (
         W_inv @ J.T @ np.linalg.solve(J @ W_inv @ J.T, e)
-    )  # notes 000: W^-1 J^T (J W^-1 J^T)^-1
+    )  # the least-norm step in the metric W: W^-1 J^T (J W^-1 J^T)^-1
     dq = method.step(J, e)
     np.testing.assert_allclose(dq, expected, atol=1e-10)
     # W from the joint ranges: a joint of larger range moves more per unit of weight
@@ -149,10 +149,14 @@ def test_method_registry_and_unknown_names(panda):
 
 # -- solving --------------------------------------------------------------------------------
 
+# Solves bounded by iterations (restarts included), not by the clock: 500 iterations are
+# about 50 ms on an idle machine, and the same on a loaded one.
+COUNTED = {"time_budget": 60.0, "iteration_budget": 500}
+
 
 @pytest.mark.parametrize("method", sorted(METHODS))
 def test_every_method_solves_full_pose_targets_checked_by_fk(panda, method):
-    solver = IkSolver(panda, FLANGE, IkSettings(method=method, time_budget=0.05, tolerance=1e-6))
+    solver = IkSolver(panda, FLANGE, IkSettings(method=method, tolerance=1e-6, **COUNTED))
     solved = 0
     for T in targets(panda, FLANGE, 12, seed=1):
         res = solver.solve(T)
@@ -167,9 +171,7 @@ def test_every_method_solves_full_pose_targets_checked_by_fk(panda, method):
 
 @pytest.mark.parametrize("method", sorted(METHODS))
 def test_every_method_solves_position_targets(panda, method):
-    solver = IkSolver(
-        panda, FLANGE, IkSettings(method=method, position_only=True, time_budget=0.05)
-    )
+    solver = IkSolver(panda, FLANGE, IkSettings(method=method, position_only=True, **COUNTED))
     for T in targets(panda, FLANGE, 8, seed=2):
         res = solver.solve(T.translation)
         assert res.solved and res.rotation_error == 0.0
@@ -183,8 +185,8 @@ def test_every_method_solves_position_targets(panda, method):
 
 def test_tolerance_is_an_argument(panda):
     T = targets(panda, FLANGE, 1, seed=3)[0]
-    loose = solve_ik(panda, T, FLANGE, tolerance=1e-2, time_budget=0.05)
-    tight = solve_ik(panda, T, FLANGE, tolerance=1e-10, time_budget=0.05)
+    loose = solve_ik(panda, T, FLANGE, tolerance=1e-2, **COUNTED)
+    tight = solve_ik(panda, T, FLANGE, tolerance=1e-10, **COUNTED)
     assert loose.solved and tight.solved
     assert 1e-10 < loose.error <= 1e-2
     assert tight.error <= 1e-10
@@ -199,14 +201,14 @@ def test_joint_limits_hold_and_restarts_use_the_budget(panda):
     assert res.restarts > 0
     assert res.iterations == 300
     assert panda.within_limits(res.q)
-    single = IkSolver(panda, FLANGE, IkSettings(time_budget=0.01, restarts=False)).solve(T)
+    single = IkSolver(panda, FLANGE, IkSettings(restarts=False, **COUNTED)).solve(T)
     assert single.restarts == 0 and single.iterations <= IkSettings().max_iterations + 1
 
 
 def test_restarts_solve_what_one_attempt_cannot(panda):
     batch = targets(panda, FLANGE, 40, seed=5)
-    one = IkSolver(panda, FLANGE, IkSettings(restarts=False))
-    many = IkSolver(panda, FLANGE, IkSettings(time_budget=0.05))
+    one = IkSolver(panda, FLANGE, IkSettings(restarts=False, time_budget=60.0))
+    many = IkSolver(panda, FLANGE, IkSettings(**COUNTED))
     n_one = sum(one.solve(T).solved for T in batch)
     results = [many.solve(T) for T in batch]
     assert sum(r.solved for r in results) > n_one
@@ -217,9 +219,8 @@ def test_seed_near_the_solution_converges_in_a_few_iterations(panda):
     rng = np.random.default_rng(6)
     q_star = panda.random_configuration(rng)
     T = Kinematics(panda).frame_placement(q_star, FLANGE)
-    res = solve_ik(
-        panda, T, FLANGE, q_seed=np.clip(q_star + 0.05, panda.lower, panda.upper), restarts=False
-    )
+    seed = np.clip(q_star + 0.05, panda.lower, panda.upper)
+    res = solve_ik(panda, T, FLANGE, q_seed=seed, restarts=False, time_budget=60.0)
     assert res.solved and res.iterations <= 6 and res.restarts == 0
 
 
@@ -227,7 +228,7 @@ def test_continuous_joints_and_a_dh_robot(panda):
     pr2 = Robot.from_name("pr2")  # right arm: forearm and wrist roll are continuous
     assert pr2.continuous.any()
     for T in targets(pr2, pr2.tip_frame, 5, seed=8):
-        res = solve_ik(pr2, T, time_budget=0.05)
+        res = solve_ik(pr2, T, **COUNTED)
         assert res.solved
         assert np.hypot(*pose_error(pr2, res.q, pr2.tip_frame, T)) <= 1e-5
         assert np.all(np.abs(res.q[pr2.continuous]) <= np.pi)
@@ -247,14 +248,14 @@ def test_continuous_joints_and_a_dh_robot(panda):
         "stanford",
     )
     for T in targets(stanford, "tool", 5, seed=9):
-        res = solve_ik(stanford, T, "tool", time_budget=0.05)
+        res = solve_ik(stanford, T, "tool", **COUNTED)
         assert res.solved and stanford.within_limits(res.q)
         assert np.hypot(*pose_error(stanford, res.q, "tool", T)) <= 1e-5
 
 
 def test_solver_results_are_reproducible_without_restarts(panda):
     T = targets(panda, FLANGE, 1, seed=10)[0]
-    s = IkSettings(restarts=False)
+    s = IkSettings(restarts=False, time_budget=60.0)  # the iteration count ends it
     a = IkSolver(panda, FLANGE, s).solve(T, panda.neutral())
     b = IkSolver(panda, FLANGE, s).solve(T, panda.neutral())
     np.testing.assert_array_equal(a.q, b.q)

@@ -1,6 +1,6 @@
 """Every command answers: exit codes 0/1/2/3, one-line errors and warnings, outputs checked first.
 
-One test per command-line case of issue 15 (the file cases are in tests/test_inputs_files.py,
+One test per kind of bad command line (what a file may hold is in tests/test_inputs_files.py,
 the property test over mutated files in tests/test_inputs_property.py).
 """
 
@@ -17,7 +17,7 @@ import pytest
 import planner.cli.plan as plan_command
 from planner import __version__
 from planner.cli import main
-from tests.conftest import MBM, ROOT, SCENES, needs_mbm
+from tests.conftest import BOUNDED_ARGS, MBM, ROOT, SCENES, needs_mbm
 
 SHELF = os.path.join(SCENES, "panda_shelf.yaml")
 FETCH = os.path.join(ROOT, "..", "shared", "mbm", "fetch")
@@ -73,7 +73,7 @@ def test_an_output_under_a_file_is_refused(tmp_path, capsys):
 
 def test_missing_output_folders_are_made(tmp_path):
     out = tmp_path / "a" / "b" / "r.json"
-    assert main(["plan", SHELF, "--json", str(out)]) == 0
+    assert main(["plan", SHELF, *BOUNDED_ARGS, "--json", str(out)]) == 0
     assert out.is_file()
 
 
@@ -176,7 +176,8 @@ def test_version_and_usage_errors():
     )
     assert proc.returncode == 2
     assert proc.stderr == (
-        "planner plan: error: argument --seed: invalid int value: 'x' (see planner plan --help)\n"
+        "planner plan: error: argument --seed: expected an integer, got 'x' "
+        "(see planner plan --help)\n"
     )
 
 
@@ -199,7 +200,7 @@ def test_moveit_input_without_an_srdf_says_where_groups_come_from(capsys):
 def test_real_fetch_data_plans_as_it_comes_with_one_line_per_warning(tmp_path):
     folder = os.path.join(FETCH, "problems", "table_under_pick_fetch")
     argv = ["plan", "--urdf", os.path.join(FETCH, "fetch.urdf")]
-    argv += ["--srdf", os.path.join(FETCH, "fetch.srdf"), "--time-limit", "2"]
+    argv += ["--srdf", os.path.join(FETCH, "fetch.srdf"), "--check-budget", "20000"]
     argv += ["--moveit-scene", os.path.join(folder, "scene0001.yaml")]
     argv += ["--moveit-request", os.path.join(folder, "request0001.yaml")]
     proc = subprocess.run(

@@ -1,7 +1,7 @@
 """Input files read strictly and boundedly: duplicate keys, aliases, sizes, types, quoted values.
 
-One test per case of issue 15 that concerns what a file may hold (the command-line
-cases are in tests/test_inputs_cli.py).
+One test per kind of bad file content (bad command lines are in
+tests/test_inputs_cli.py).
 """
 
 from __future__ import annotations
@@ -122,7 +122,7 @@ def test_an_unreadable_file_is_named(tmp_path, monkeypatch):
         (b"\x00\x01\x02binary", "malformed YAML"),
         (b"\xff\xfe\xfa", "not a UTF-8 text file"),
         (b"a: " + b"9" * 5000 + b"\n", "cannot read a value"),
-        (b"a: 2001-13-45\n", "cannot read a value"),
+        (b"a: 2001-13-45\n", "unknown key 'a'"),  # a string, not a date that cannot be
         (b"", "empty file"),
         (b"- 1\n- 2\n", "top level must be a mapping, got list"),
     ],

@@ -2,7 +2,7 @@
 
 The bundled scenes and MBM Panda MoveIt files are mutated (tests/malformed.py: deleted
 and duplicated keys, wrong types, huge and tiny numbers, NaN, aliases, truncation, random
-bytes). `planner plan` on each must end (the 20 s of issue 15, as a subprocess timeout)
+bytes). `planner plan` on each must end (a 20 s subprocess timeout guards against a hang)
 with exit code 0, 1 or 2, and exit code 2 must come with one error line. A second test
 runs the readers in-process on more examples: they may raise `InputError` only.
 
@@ -33,7 +33,7 @@ SOURCES = sources()
 EXPLORE = os.environ.get("PLANNER_FUZZ_EXAMPLES")
 CLI_EXAMPLES = int(EXPLORE or 8)  # about 3 s each: most of the suite's minute
 READER_EXAMPLES = int(EXPLORE or 30)  # about 0.3 s each
-CLI_TIMEOUT = 20  # [s] issue 15's bound on one run; a guard: a hang fails the test
+CLI_TIMEOUT = 20  # [s] a guard on one run: a hang fails the test
 FUZZ = settings(
     deadline=None,
     database=None,
@@ -58,10 +58,8 @@ def warm_caches():
         robots.add(robot)
         with warnings.catch_warnings():
             warnings.simplefilter("ignore", PlannerWarning)
-            problem, plan_settings = load_problem(
-                build_parser().parse_args(source.argv(source.path))
-            )
-        m = plan_settings.motion
+            loaded = load_problem(build_parser().parse_args(source.argv(source.path)))
+        m, problem = loaded.settings.motion, loaded.problem
         make_checker(problem.robot, problem.world, m.backend, hierarchy=m.hierarchy)
 
 

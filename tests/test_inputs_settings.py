@@ -19,8 +19,9 @@ from planner.io.scene import load_scene
 from planner.planning import PlanSettings, plan
 from planner.planning.ompl import seed as seed_module
 from planner.planning.ompl.seed import OMPL_SEED_STREAMS, seed_ompl
+from planner.planning.planners import RRTConnectSettings
 from planner.planning.settings import MAX_SEED, MAX_TIME_LIMIT, Exploration
-from tests.conftest import MBM, SCENES, needs_mbm
+from tests.conftest import MBM, SCENES, bounded, needs_mbm
 
 SHELF = os.path.join(SCENES, "panda_shelf.yaml")
 
@@ -52,15 +53,15 @@ class _OmplUtil:
 def test_a_big_seed_costs_a_bounded_number_of_draws(monkeypatch):
     rng = _CountingRng(seed_module.ou.RNG)
     monkeypatch.setattr(seed_module, "ou", _OmplUtil(seed_module.ou, rng))
-    seed_ompl(10**23)  # used to hang: one draw per unit of seed
+    seed_ompl(10**23)  # one draw per unit of seed would never end
     assert rng.draws == 10**23 % OMPL_SEED_STREAMS < OMPL_SEED_STREAMS
 
 
 def test_big_seeds_are_reproducible_and_keep_their_numpy_streams():
     spec = load_scene(SHELF)
     big = MAX_SEED
-    a = plan(spec.problem, PlanSettings(seed=big, check_budget=20_000))
-    b = plan(spec.problem, PlanSettings(seed=big, check_budget=20_000))
+    a = plan(spec.problem, bounded(seed=big, checks=20_000))
+    b = plan(spec.problem, bounded(seed=big, checks=20_000))
     assert a.solved and np.array_equal(a.path, b.path)
     assert PlanSettings(seed=big).seed == big  # the full seed, for numpy's generators
 
@@ -86,7 +87,7 @@ goal: [0.8]
 
 
 def test_a_huge_time_limit_plans_that_long(tmp_path):
-    """1e10 s used to overflow OMPL's clock and return at once ("no path within 1e+10 s")."""
+    """1e10 s overflows OMPL's clock, which then stops at once: the limit is capped."""
     path = tmp_path / "blocked.yaml"
     path.write_text(BLOCKED)
     problem = load_scene(path).problem
@@ -126,8 +127,8 @@ def test_bad_time_limits_are_refused(value):
 def test_bad_exploration_settings_are_refused(kwargs, message):
     with pytest.raises(InvalidValue, match=message):
         Exploration(**kwargs)
-    with pytest.raises(InvalidValue, match="exploration: expected an Exploration"):
-        PlanSettings(exploration={"tree_ratio": 1.0})
+    with pytest.raises(InvalidValue, match="exploration': expected an Exploration"):
+        RRTConnectSettings(exploration={"tree_ratio": 1.0})
 
 
 @pytest.mark.parametrize(

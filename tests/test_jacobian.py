@@ -1,4 +1,4 @@
-"""The notes' geometric Jacobian against Pinocchio's and against central differences of FK."""
+"""The geometric Jacobian from the joint axes against Pinocchio's and central differences of FK."""
 
 from __future__ import annotations
 
@@ -69,12 +69,12 @@ def test_geometric_jacobian_matches_pinocchio_and_finite_differences(robots, nam
     rng = np.random.default_rng(7)
     for _ in range(4):
         q = robot.random_configuration(rng)
-        J_notes = geometric_jacobian(Kinematics(robot), q, frame, reference)
+        J_axes = geometric_jacobian(Kinematics(robot), q, frame, reference)
         J_pin = Kinematics(robot).frame_jacobian(q, frame, reference)
         J_fd = finite_difference_jacobian(Kinematics(robot), q, frame, reference)
-        assert J_notes.shape == (6, robot.dof)
-        np.testing.assert_allclose(J_notes, J_pin, atol=1e-12)
-        np.testing.assert_allclose(J_notes, J_fd, atol=1e-7)
+        assert J_axes.shape == (6, robot.dof)
+        np.testing.assert_allclose(J_axes, J_pin, atol=1e-12)
+        np.testing.assert_allclose(J_axes, J_fd, atol=1e-7)
 
 
 def test_prismatic_column_is_pure_translation(robots):
@@ -123,7 +123,7 @@ def test_point_jacobian_matches_finite_differences(robots):
 
 
 def test_manipulability_of_the_planar_2r_arm_is_l1_l2_sin_theta2():
-    # notes 002, "Singularities": det J = l1 l2 s2 for the 2R arm
+    # det J = l1 l2 sin(theta2) for the planar 2R arm (Siciliano et al. 2009, Sec. 3.3)
     l1, l2 = 0.7, 0.4
     robot = robot_from_dh(DhTable((DhRow(a=l1), DhRow(a=l2)), "standard"), "planar2r")
     for theta2 in (0.3, 1.2, -2.0):

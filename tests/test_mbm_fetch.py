@@ -56,9 +56,9 @@ def test_balanced_trees_grow_the_goal_tree_out_of_its_pocket():
     import numpy as np
 
     from planner.collision import make_checker
+    from planner.model.reach import point_speed_bounds
     from planner.planning import rrt_connect
-    from planner.planning.joint_space import _default_range
-    from planner.planning.motion import point_speed_bounds
+    from planner.planning.joint_runners import default_range
     from planner.planning.settings import OMPL_EXPLORATION, Exploration, PlanSettings
 
     problem = MbmSuite(FETCH).problem("bookshelf_small_fetch", 2)
@@ -72,7 +72,7 @@ def test_balanced_trees_grow_the_goal_tree_out_of_its_pocket():
             problem.goal.q,
             speed_bounds=point_speed_bounds(problem.robot),
             step=step,
-            reach=_default_range(problem.robot),
+            reach=default_range(problem.robot),
             seed=2,
             deadline=np.inf,
             budget=20_000,

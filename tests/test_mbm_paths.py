@@ -5,9 +5,8 @@ from __future__ import annotations
 import pytest
 
 from planner.planning import plan
-from planner.planning.settings import PlanSettings
 from planner.planning.verify import recheck_path
-from tests.conftest import needs_mbm
+from tests.conftest import bounded, needs_mbm
 
 FAMILIES = [
     "bookshelf_small_panda",
@@ -24,7 +23,7 @@ FAMILIES = [
 @pytest.mark.parametrize("family", FAMILIES)
 def test_mbm_problem_solved_and_rechecked(mbm_suite, family):
     problem = mbm_suite.problem(family, 2)
-    r = plan(problem, PlanSettings(seed=0))
+    r = plan(problem, bounded(seed=0))
     assert r.solved, r.message
     for path in (r.path, r.raw_path):
         check = recheck_path(problem.robot, problem.world, path, step=0.005, backend="python-fcl")

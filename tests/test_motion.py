@@ -6,16 +6,15 @@ import numpy as np
 import pinocchio as pin
 import pytest
 
-from planner.collision import make_checker
+from planner.collision import CertificateRule, make_checker
 from planner.kinematics.kinematics import Kinematics
+from planner.model.reach import pair_motion_weights, point_speed_bounds
 from planner.model.spatial import pose_from_xyz_rpy
 from planner.planning.motion import (
     CertifiedSegmentValidator,
     SegmentValidator,
     bisection_order,
     interpolate_path,
-    pair_motion_weights,
-    point_speed_bounds,
 )
 from planner.world.shapes import Box
 from planner.world.world import Obstacle, World
@@ -120,8 +119,7 @@ def test_certified_check_catches_what_a_coarse_check_misses(thin_board_case):
     assert not all(chk.is_valid(q) for q in dense)  # the motion does hit the board
     coarse = SegmentValidator(robot, chk.is_valid, 0.15)
     assert coarse.check(qa, qb)  # ... and 15 cm steps miss it
-    W = pair_motion_weights(robot, chk.pairs)
-    assert not CertifiedSegmentValidator(robot, chk, W, 1e-4).check(qa, qb)
+    assert not CertifiedSegmentValidator(robot, chk, CertificateRule(1e-4)).check(qa, qb)
 
 
 def test_certified_check_accepts_a_free_motion_with_few_queries(thin_board_case):
@@ -130,8 +128,7 @@ def test_certified_check_accepts_a_free_motion_with_few_queries(thin_board_case)
         (Obstacle("board", world.obstacles[0].shape, pose_from_xyz_rpy([2, 0, 0], [0, 0, 0])),)
     )
     chk = make_checker(robot, far)
-    W = pair_motion_weights(robot, chk.pairs)
-    cert = CertifiedSegmentValidator(robot, chk, W, 1e-4)
+    cert = CertifiedSegmentValidator(robot, chk, CertificateRule(1e-4))
     assert cert.check(qa, qb)
     certified_queries = chk.checks
     discrete = SegmentValidator(robot, chk.is_valid, 0.002)

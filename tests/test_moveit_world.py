@@ -17,7 +17,7 @@ from planner.kinematics.kinematics import Kinematics
 from planner.planning.verify import recheck_path
 from planner.world.octomap import encode_binary, voxel_centres
 from planner.world.shapes import Box, Octree
-from tests.conftest import MBM, needs_mbm
+from tests.conftest import BOUNDED_ARGS, MBM, needs_mbm
 
 FOLDER = os.path.join(MBM, "problems", "box_panda")
 
@@ -139,7 +139,7 @@ def test_cli_plans_with_the_attached_box_and_reports_it(tmp_path):
     out = tmp_path / "r.json"
     args = ["plan", "--urdf", os.path.join(MBM, "panda.urdf")]
     args += ["--srdf", os.path.join(MBM, "panda.srdf"), "--moveit-scene", scene_path]
-    args += ["--moveit-request", request_path, "--json", str(out)]
+    args += ["--moveit-request", request_path, *BOUNDED_ARGS, "--json", str(out)]
     assert main(args) == 0
     d = json.loads(out.read_text())
     assert d["collision"]["attached"][0]["name"] == "held_box"

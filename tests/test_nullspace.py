@@ -72,7 +72,7 @@ def test_a_null_space_step_changes_the_pose_at_second_order_only(panda, config):
     )
 
 
-def test_recursive_projection_is_the_notes_formula(panda, config):
+def test_recursive_projection_is_the_nested_formula(panda, config):
     q, rng = config
     J_full = Kinematics(panda).frame_jacobian(q, FLANGE)
     tasks = [
@@ -117,7 +117,7 @@ def test_big_task_vector_is_the_weighted_least_squares_step(panda, config):
     ]
     W = np.diag(rng.uniform(0.01, 0.1, 7))
     dq = big_task_vector_step(tasks, W)
-    # notes 002: q+ = q + [sum J_i^T C_i J_i + W]^-1 [sum J_i^T C_i (x_i* - x_i)]
+    # the weighted least-squares step: q+ = q + [sum J_i^T C_i J_i + W]^-1 [sum J_i^T C_i dx_i]
     A = W + sum(t.precision * t.J.T @ t.J for t in tasks)
     b = sum(t.precision * t.J.T @ t.dx for t in tasks)
     np.testing.assert_allclose(dq, np.linalg.solve(A, b), atol=1e-10)

@@ -27,7 +27,7 @@ from planner.planning.settings import PlanSettings
 from planner.planning.verify import recheck_path
 from planner.world.shapes import Box
 from planner.world.world import Obstacle, World
-from tests.conftest import SCENES
+from tests.conftest import CHECK_BUDGET, SCENES, bounded
 
 
 @pytest.fixture(scope="module")
@@ -35,13 +35,9 @@ def shelf():
     return load_scene(os.path.join(SCENES, "panda_shelf.yaml"))
 
 
-# Simplification bounded by its attempt counts, not the clock: the same path on any machine.
-COUNTED = {"simplify_time": float("inf")}
-
-
 @pytest.fixture(scope="module")
 def shelf_result(shelf):
-    return plan(shelf.problem, PlanSettings(seed=1, **COUNTED))
+    return plan(shelf.problem, bounded(seed=1))
 
 
 def test_bundled_scene_is_solved_and_every_path_passes_the_independent_recheck(shelf, shelf_result):
@@ -69,8 +65,8 @@ def test_bundled_scene_is_solved_and_every_path_passes_the_independent_recheck(s
 
 
 def test_same_seed_same_path_whatever_ran_before(shelf, shelf_result):
-    other = plan(shelf.problem, PlanSettings(seed=2, **COUNTED))
-    again = plan(shelf.problem, PlanSettings(seed=1, **COUNTED))
+    other = plan(shelf.problem, bounded(seed=2))
+    again = plan(shelf.problem, bounded(seed=1))
     assert np.array_equal(again.path, shelf_result.path)
     assert np.array_equal(again.raw_path, shelf_result.raw_path)
     assert not np.array_equal(other.raw_path, shelf_result.raw_path)
@@ -83,12 +79,16 @@ def _easy_problem(robot):
     return Problem(robot, World((wall,)), start, goal, name="easy")
 
 
+# Optimizing planners spend their whole check budget: a small one (BIT* and AORRTC compute
+# much per check, 12,000 checks take them about 2 s); the others stop at their first path.
+OPTIMIZING_CHECKS = {"BITstar": 12_000, "AORRTC": 12_000}
+
+
 @pytest.mark.parametrize("name", sorted(PLANNERS))
 def test_every_registered_planner_returns_a_verified_path(panda, name):
     problem = _easy_problem(panda)
-    # optimizing planners use their whole limit; 0.5 s left RRT* without a path under load
-    limit = 2.0 if PLANNERS[name].optimizing else 5.0
-    r = plan(problem, PlanSettings(planner=name, time_limit=limit, simplify_time=0.3))
+    checks = OPTIMIZING_CHECKS.get(name, 60_000) if PLANNERS[name].optimizing else CHECK_BUDGET
+    r = plan(problem, bounded(planner=name, checks=checks))
     assert r.solved, f"{name}: {r.message}"
     assert recheck_path(panda, problem.world, r.path, step=0.005).valid
 
@@ -137,7 +137,7 @@ def test_bad_vectors_and_settings(panda):
 
 
 def test_no_path_within_the_budget_is_a_status_not_an_error(shelf):
-    r = plan(shelf.problem, PlanSettings(check_budget=20))
+    r = plan(shelf.problem, bounded(checks=20))
     assert r.status is PlanStatus.TIMEOUT and not r.solved
     assert r.path.shape == (0, shelf.robot.dof)
     assert "20 collision checks" in r.message
@@ -159,7 +159,7 @@ def test_exception_in_a_callback_is_raised_not_a_crash(panda, name):
     with pytest.raises(RuntimeError, match="exploded"):
         plan(
             problem,
-            PlanSettings(planner=name, time_limit=2.0),
+            bounded(planner=name),
             checker=_Exploding(panda, problem.world),
         )
 
@@ -173,7 +173,7 @@ def test_continuous_joints_take_the_short_way_round():
     start[i] = 3.0
     goal = start.copy()
     goal[i] = -3.0
-    r = plan(Problem(pr2, World(), start, goal), PlanSettings())
+    r = plan(Problem(pr2, World(), start, goal), bounded())
     assert r.solved
     assert r.path_length == pytest.approx(2 * np.pi - 6.0, abs=1e-6)
     assert np.all(np.abs(r.path[:, i]) <= np.pi + 1e-9)
@@ -188,7 +188,7 @@ def test_prismatic_torso_moves_along_the_path():
     goal = start.copy()
     goal[0] = 0.9 * tiago.upper[0]
     goal[2] += 0.5
-    r = plan(Problem(tiago, World(), start, goal), PlanSettings())
+    r = plan(Problem(tiago, World(), start, goal), bounded())
     assert r.solved and tiago.joints[0].kind == "prismatic"
     assert r.path[-1, 0] == pytest.approx(goal[0])
 
@@ -202,7 +202,7 @@ def test_kpiece_on_a_space_with_continuous_joints_and_informed_planners_refused(
     goal[0] += 0.5
     goal[6] = 3.0
     problem = Problem(pr2, World(), start, goal)
-    assert plan(problem, PlanSettings(planner="KPIECE1", time_limit=2)).solved
+    assert plan(problem, bounded(planner="KPIECE1")).solved
     with pytest.raises(InvalidValue, match="informed sampling.*r_forearm_roll_joint"):
         plan(problem, PlanSettings(planner="BITstar"))
 

@@ -15,11 +15,10 @@ from planner.errors import SceneFileError
 from planner.io import pointcloud as pc
 from planner.io.scene import load_scene
 from planner.planning import plan
-from planner.planning.settings import PlanSettings
 from planner.planning.verify import recheck_path
 from planner.world import Box, Obstacle, Octree, World, octree_from_points, surface_points
 from planner.world.octomap import decode_binary, encode_binary, voxel_centres
-from tests.conftest import SCENES, needs_mbm
+from tests.conftest import SCENES, bounded, needs_mbm
 
 SHELF = os.path.join(SCENES, "panda_shelf.yaml")
 
@@ -225,13 +224,13 @@ def test_pointcloud_entry_errors(tmp_path):
 @needs_mbm
 @pytest.mark.parametrize("family", ["bookshelf_small_panda", "table_pick_panda"])
 def test_mbm_obstacles_as_a_cloud_give_paths_clear_of_the_primitives(mbm_suite, family):
-    """The issue's benchmark in small: obstacles sampled at 1 cm, voxelised, planned around."""
+    """scripts/bench_world.py in small: obstacles sampled at 1 cm, voxelised, planned around."""
     problem = mbm_suite.problem(family, 1)
     points = np.vstack([surface_points(o, 0.01) for o in problem.world.obstacles])
     cloud = World((Obstacle("cloud", octree_from_points(points, 0.01), np.eye(4)),))
     from dataclasses import replace
 
-    r = plan(replace(problem, world=cloud), PlanSettings(seed=0))
+    r = plan(replace(problem, world=cloud), bounded(seed=0))
     assert r.solved, r.message
     check = recheck_path(problem.robot, problem.world, r.path, step=0.005, backend="coal")
     assert check.valid, check.pairs

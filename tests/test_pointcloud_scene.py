@@ -17,7 +17,7 @@ from planner.errors import StateInCollision
 from planner.io.scene import load_scene
 from planner.planning.pipeline import check_state
 from planner.world.shapes import Octree
-from tests.conftest import SCENES
+from tests.conftest import SCENES, bounded
 
 SCENE = os.path.join(SCENES, "panda_shelf_pointcloud.yaml")
 
@@ -61,11 +61,10 @@ def test_without_the_self_filter_the_camera_sees_the_arm(tmp_path):
 def test_a_plan_in_the_cloud_clears_the_shapes_the_camera_saw(spec):
     """Re-checked against the source scene's primitives, the sensed world's path is free."""
     from planner.planning import plan
-    from planner.planning.settings import PlanSettings
     from planner.planning.verify import recheck_path
 
     truth = load_scene(os.path.join(SCENES, "panda_shelf.yaml"))
-    r = plan(spec.problem, PlanSettings(seed=0))
+    r = plan(spec.problem, bounded(seed=0))
     assert r.solved, r.message
     check = recheck_path(spec.robot, truth.world, r.path, step=0.005)
     assert check.valid, check.pairs

@@ -60,3 +60,14 @@ def test_the_snippet_runs_beside_a_clone_named_planner(tmp_path):
     (tmp_path / "planner").symlink_to(ROOT, target_is_directory=True)
     proc = _run(tmp_path)
     assert proc.returncode == 0, proc.stderr
+
+
+def test_the_readme_and_ci_install_the_same_extras():
+    """A green CI means the README's set-up works: both install with one command line."""
+
+    def install_line(path: str) -> str:
+        with open(os.path.join(ROOT, path), encoding="utf-8") as f:
+            [line] = [x.strip() for x in f if "pip install -e" in x]
+        return line
+
+    assert install_line("README.md") == install_line(os.path.join(".ci", "run"))

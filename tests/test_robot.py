@@ -55,7 +55,7 @@ def test_prismatic_and_continuous_joints_in_one_group():
     q0, q1 = r.neutral(), r.neutral()
     q0[i], q1[i] = 3.0, -3.0
     d = r.difference(q0, q1)
-    assert d[i] == pytest.approx(2 * np.pi - 6.0)  # the short way round, through pi
+    assert d[i] == pytest.approx(2 * np.pi - 6.0)  # the shorter way, through pi
     # the planning vector maps to Pinocchio's (cos, sin) and back
     assert np.allclose(r.q_from_pin(r.q_pin(q0)), q0)
 

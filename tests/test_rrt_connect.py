@@ -9,14 +9,17 @@ import pytest
 
 from planner.collision import CoalChecker, make_checker
 from planner.io.scene import load_scene
+from planner.kinematics.ik import IkSettings, IkSolver
+from planner.kinematics.kinematics import Kinematics
+from planner.model.reach import expected_point_motion, point_speed_bounds
 from planner.planning import plan, rrt_connect
-from planner.planning.motion import SegmentValidator, expected_point_motion, point_speed_bounds
+from planner.planning.motion import SegmentValidator
 from planner.planning.ompl import JointSpace, plan_segment, seed_ompl
-from planner.planning.planners import POINT_MOTION_RANGE
+from planner.planning.planners import POINT_MOTION_RANGE, RRTConnectSettings
 from planner.planning.result import PlanStatus
 from planner.planning.settings import OMPL_EXPLORATION, Exploration, PlanSettings
 from planner.planning.verify import recheck_path
-from tests.conftest import SCENES
+from tests.conftest import SCENES, bounded
 
 STEP = 0.03  # [m] planning step of these tests
 
@@ -130,8 +133,9 @@ def test_the_direct_motion_is_tried_first(shelf, checker):
 
 
 def test_plan_uses_it_by_default_and_ompl_when_asked(shelf):
-    fast = plan(shelf.problem, PlanSettings(seed=1, simplify=False))
-    slow = plan(shelf.problem, PlanSettings(seed=1, simplify=False, compiled=False))
+    fast = plan(shelf.problem, bounded(seed=1, simplify=False))
+    ompl = RRTConnectSettings(compiled=False)
+    slow = plan(shelf.problem, bounded(seed=1, simplify=False, planner_settings=ompl))
     for r in (fast, slow):
         assert r.solved
         check = recheck_path(shelf.robot, shelf.world, r.path, step=0.005, backend="python-fcl")
@@ -146,7 +150,7 @@ def test_a_segment_that_fails_certification_is_repaired_compiled():
     from planner.kinematics.kinematics import Kinematics
     from planner.model.robot import Robot
     from planner.model.spatial import pose_from_xyz_rpy
-    from planner.planning.joint_space import _certify, _Checks
+    from planner.planning.joint_runners import MotionChecks, SolveJob, certify_segments
     from planner.planning.pipeline import Run
     from planner.planning.problem import Problem
     from planner.planning.settings import MotionCheckSettings
@@ -163,12 +167,58 @@ def test_a_segment_that_fails_certification_is_repaired_compiled():
     problem = Problem(robot, world, qa, qb)
     settings = PlanSettings(motion=MotionCheckSettings(planning_step=0.15))
     checker = make_checker(robot, world, hierarchy=True)
-    checks = _Checks(problem, settings, checker)
+    ps = RRTConnectSettings()
+    checks = MotionChecks(problem, settings, checker, ps)
     assert checks.compiled and not checks.fine.check(qa, qb)
-    run = Run(problem, settings, checker, checks.planning_step, checks.verify_step)
-    path, repaired = _certify(JointSpace(robot), checks, run, np.array([qa, qb]))
+    run = Run(problem, settings, checker, checks.planning_step, checks.verify_step, True)
+    job = SolveJob(problem, settings, checker, checks, run, JointSpace(robot), None, ps)
+    path, repaired = certify_segments(job, np.array([qa, qb]))
     assert repaired == 1 and path is not None and len(path) > 2
     assert np.array_equal(path[0], qa) and np.array_equal(path[-1], qb)
     assert all(checks.fine.check(a, b) for a, b in zip(path[:-1], path[1:], strict=True))
     check = recheck_path(robot, world, path, step=0.005, backend="python-fcl")
     assert check.valid, check.pairs
+
+
+def test_several_goal_roots_end_the_path_on_one_of_them(shelf, checker):
+    """A goal tree with several roots (a pose goal's configurations): the path ends on one."""
+    robot, problem = shelf.robot, shelf.problem
+    T = Kinematics(robot).frame_placement(problem.goal.q, "panda_hand_tcp")
+    solver = IkSolver(robot, "panda_hand_tcp", IkSettings(time_budget=60.0, iteration_budget=3000))
+    rng = np.random.default_rng(0)
+    goals = [problem.goal.q]
+    while len(goals) < 4:
+        res = solver.solve(T, robot.random_configuration(rng))
+        if res.solved and checker.is_valid(res.q):
+            goals.append(res.q)
+    goals = np.array(goals[::-1])  # the MBM-like original goal last
+    exact = CoalChecker(robot, shelf.world)
+    segments = SegmentValidator(robot, exact.is_valid, STEP)
+    reach = POINT_MOTION_RANGE / expected_point_motion(robot)
+    for seed in (1, 2):
+        sol = rrt_connect.solve(
+            checker,
+            problem.start,
+            goals,
+            speed_bounds=point_speed_bounds(robot),
+            step=STEP,
+            reach=reach,
+            seed=seed,
+            deadline=np.inf,
+        )
+        assert sol.path is not None and sol.goal_tree >= len(goals)
+        assert any(np.array_equal(sol.path[-1], g) for g in goals)  # bit-exact root
+        for a, b in zip(sol.path[:-1], sol.path[1:], strict=True):
+            assert segments.check(a, b)
+    # one root: the same call as a joint goal
+    one = rrt_connect.solve(
+        checker,
+        problem.start,
+        goals[-1:],
+        speed_bounds=point_speed_bounds(robot),
+        step=STEP,
+        reach=reach,
+        seed=5,
+        deadline=np.inf,
+    )
+    assert np.array_equal(one.path, _solve(problem, checker, seed=5).path)

@@ -101,11 +101,16 @@ def test_named_state_and_planner_block(tmp_path):
     assert (s.planner, s.time_limit, s.seed) == ("PRM", 2, 3)
     assert s.planner_settings.max_nearest_neighbors == 8
     assert plan_settings(spec, planner="RRTConnect", seed=9).seed == 9
-    assert s.compiled  # the default: RRT-Connect to a joint goal runs compiled
+    assert plan_settings(spec, planner="RRTConnect").planner_settings is None  # its defaults
 
 
-def test_planner_block_chooses_ompl_rrt_connect_and_refuses_a_non_flag(tmp_path):
-    spec = load_scene(_scene(tmp_path, BASE + "planner: {compiled: false}\n"))
-    assert plan_settings(spec).compiled is False
-    with pytest.raises(SceneFileError, match="compiled: expected true or false"):
-        load_scene(_scene(tmp_path, BASE + "planner: {compiled: maybe}\n"))
+def test_planner_settings_choose_ompl_rrt_connect_and_refuse_a_non_flag(tmp_path):
+    rrt = "planner: {name: RRTConnect, settings: {compiled: false, exploration: {tree_ratio: 0}}}"
+    spec = load_scene(_scene(tmp_path, BASE + rrt + "\n"))
+    ps = plan_settings(spec).planner_settings
+    assert ps.compiled is False and ps.exploration.tree_ratio == 0
+    bad = "planner: {name: RRTConnect, settings: {compiled: maybe}}\n"
+    with pytest.raises(SceneFileError, match="compiled.*expected true or false"):
+        load_scene(_scene(tmp_path, BASE + bad))
+    with pytest.raises(SceneFileError, match="unknown key 'compiled'"):
+        load_scene(_scene(tmp_path, BASE + "planner: {compiled: false}\n"))

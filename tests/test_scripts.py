@@ -1,4 +1,4 @@
-"""The benchmark scripts of issue 12 run end to end and write what they print (tiny runs)."""
+"""The benchmark scripts run end to end and write what they print (tiny runs)."""
 
 from __future__ import annotations
 
@@ -7,7 +7,7 @@ import os
 import subprocess
 import sys
 
-from tests.conftest import MBM, ROOT, needs_mbm
+from tests.conftest import CHECK_BUDGET, MBM, ROOT, needs_mbm
 
 
 def _run(script: str, *args: str, out: str) -> object:
@@ -35,7 +35,7 @@ def test_bench_compiled_compares_both_planners_and_the_margin_queries(tmp_path):
     explore = report["explore"]["table_pick_panda:1"]
     assert explore["compiled"]["solved"] == explore["ompl"]["solved"] == 3
     margins = report["margins"]["table_pick_panda:1"]
-    assert margins["agree"] == margins["states"] == 50
+    assert margins["consistent"] == margins["states"] == 50
 
 
 @needs_mbm
@@ -51,6 +51,10 @@ def test_bench_step_runs_every_factor(tmp_path):
         "1",
         "--seeds",
         "1",
+        "--time-limit",
+        "inf",
+        "--check-budget",
+        str(CHECK_BUDGET),
         out=str(tmp_path / "s.json"),
     )
     assert [r["factor"] for r in rows] == [1.0, 2.0]
@@ -69,3 +73,66 @@ def test_bench_checker_compares_the_whole_and_the_open_pair_exact_checks(tmp_pat
         (row,) = json.load(f)
     assert row["mismatches"] == 0 and row["states"] > 0
     assert row["undecided_whole_us"] >= 0.0 and 0.0 <= row["open_pairs"] < row["pairs"]
+
+
+def test_bench_ik_side_by_side_with_tracik(tmp_path):
+    import pytest
+
+    pytest.importorskip("pytracik")  # the bench extra
+    out = str(tmp_path / "ik.json")
+    cmd = [sys.executable, os.path.join(ROOT, "scripts", "bench_ik.py"), "--peer", "tracik"]
+    args = ["--n", "20", "--robot", "panda", "pr2", "--python", "--budget", "0.05", "--json", out]
+    done = subprocess.run([*cmd, *args], capture_output=True, text=True, timeout=600, check=False)
+    assert done.returncode == 0, done.stderr[-2000:]
+    with open(out) as f:
+        report = json.load(f)
+    for robot in ("panda", "pr2"):
+        rows = report["robots"][robot]["rows"]
+        assert set(rows) == {"ours", "ours, Python loop", "TRAC-IK Speed"}
+        assert rows["ours"]["solved"] >= 15  # time-budgeted: loose, the machine may be loaded
+        assert rows["TRAC-IK Speed"]["solved"] >= 5  # its joint limits were set (else none)
+
+
+@needs_mbm
+def test_bench_pose_goals_reports_the_ratio_to_the_joint_goal(tmp_path):
+    report = _run(
+        "bench_pose_goals.py",
+        "--per-scene",
+        "1",
+        "--strategies",
+        "joint",
+        "families",
+        "--quiet",
+        out=str(tmp_path / "p.json"),
+    )
+    families = report["families"]
+    assert families["total"] == 7 and families["invalid_input"] == 0
+    assert families["valid"] >= 6
+    assert families["paired"] >= 6 and families["median_ratio_to_joint"] > 0
+
+
+def test_bench_ik_method_table_bounded_by_iterations(tmp_path):
+    out = str(tmp_path / "m.json")
+    cmd = [sys.executable, os.path.join(ROOT, "scripts", "bench_ik.py"), "--n", "20"]
+    args = ["--methods", "dls", "pinv", "--iteration-budget", "2000", "--families", "0"]
+    done = subprocess.run(
+        [*cmd, *args, "--json", out], capture_output=True, text=True, timeout=600, check=False
+    )
+    assert done.returncode == 0, done.stderr[-2000:]
+    with open(out) as f:
+        report = json.load(f)
+    assert report["iteration_budget"] == 2000 and report["compiled"]
+    assert report["methods"]["dls"]["solve_rate"] == 1.0  # iterations, not time: no load
+
+
+def test_bench_pages_measures_a_page_against_its_meshes(tmp_path):
+    out = str(tmp_path / "p.json")
+    scene = os.path.join(ROOT, "scenes", "xarm7_divider.yaml")
+    cmd = [sys.executable, os.path.join(ROOT, "scripts", "bench_pages.py"), "--scenes", scene]
+    done = subprocess.run([*cmd, "--json", out], capture_output=True, text=True, timeout=600)
+    assert done.returncode == 0, done.stderr[-2000:]
+    with open(out) as f:
+        (row,) = json.load(f)
+    # the ghosts repeat the meshes; the page holds each once (base64: 4/3 of the bytes)
+    assert row["scene"] == "xarm7_divider" and row["instances_mb"] > 2 * row["distinct_mb"]
+    assert row["page_mb"] < 1.4 * row["distinct_mb"] + 1.5

@@ -8,19 +8,16 @@ import xml.etree.ElementTree as ET
 
 import numpy as np
 import pytest
-import toppra
-import toppra.algorithm
-import toppra.constraint
 import yaml
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from planner.collision import make_checker
+from planner.collision import CoalChecker, make_checker
 from planner.errors import InvalidValue, JointNotFound, PlannerWarning, SceneFileError
 from planner.io.joint_limits import joint_limits_from_mapping, read_joint_limits
 from planner.io.moveit import robot_trajectory_message, write_robot_trajectory
 from planner.io.scene import load_scene, plan_settings
-from planner.planning import PlanSettings, plan, recheck_path
+from planner.planning import plan, recheck_path
 from planner.trajectory import (
     JointLimitEntry,
     JointLimitsSpec,
@@ -33,7 +30,7 @@ from planner.trajectory.certify import ArcCertifier
 from planner.trajectory.limits import urdf_velocity_limits
 from planner.trajectory.path import blended_path, corner_arc
 from planner.world.world import World
-from tests.conftest import SCENES, needs_mbm
+from tests.conftest import SCENES, bounded, needs_mbm
 
 LIMITS_FILE = os.path.join(SCENES, "limits", "panda_joint_limits.yaml")
 PICK = os.path.join(SCENES, "panda_pick.yaml")
@@ -324,15 +321,8 @@ def test_arc_certificate_is_sound_against_dense_sampling(box, box_checker):
     assert free >= 5 and blocked >= 3
 
 
-class _NoArcs:
-    """A checker wrapper whose margin queries always fail: no blend can be certified."""
-
-    def __init__(self, checker):
-        self._c = checker
-        self.pairs = checker.pairs
-
-    def is_valid(self, q):
-        return self._c.is_valid(q)
+class _NoMargins(CoalChecker):
+    """A coal checker whose margin queries never pass: no blend can be certified in budget."""
 
     def is_valid_with_margins(self, q, margins, *, exact=False):
         return False
@@ -341,7 +331,7 @@ class _NoArcs:
 def test_blends_that_cannot_be_certified_are_tightened_then_stopped(panda, limits):
     path = random_path(panda, np.random.default_rng(5), 5)
     checker = make_checker(panda, World())
-    traj = time_parameterize(panda, path, limits, checker=_NoArcs(checker))
+    traj = time_parameterize(panda, path, limits, checker=_NoMargins(panda, World()))
     assert traj.certification.arcs == 0 and traj.certification.stops == 3
     _, vr, ar = ratios(traj)
     assert vr <= 1 + TOL and ar <= 1 + TOL
@@ -351,7 +341,7 @@ def test_blends_that_cannot_be_certified_are_tightened_then_stopped(panda, limit
 
 
 def test_trajectory_of_a_planned_path_passes_the_independent_recheck(box):
-    res = plan(box.problem, plan_settings(box))
+    res = plan(box.problem, bounded(plan_settings(box)))
     lim = robot_limits(box.robot, read_joint_limits(LIMITS_FILE))
     traj = time_parameterize(box.robot, res.path, lim, world=box.world)
     assert traj.certification.certified and traj.certification.arcs > 0
@@ -362,10 +352,14 @@ def test_trajectory_of_a_planned_path_passes_the_independent_recheck(box):
 
 @needs_mbm
 @pytest.mark.parametrize("scene", ["table_pick_panda", "box_panda", "cage_panda"])
-def test_mbm_trajectories_meet_the_issue_bars(mbm_suite, scene):
+def test_mbm_trajectories_keep_limits_and_stay_near_toppra_duration(mbm_suite, scene):
     """Limits at every ms, at rest, re-checked clean, at most 1.1 x TOPP-RA's duration."""
+    pytest.importorskip("toppra", reason="TOPP-RA is in the bench extra (the test extra has it)")
+    import toppra.algorithm
+    import toppra.constraint
+
     problem = mbm_suite.problem(scene, mbm_suite.indices(scene)[1])
-    res = plan(problem, PlanSettings(seed=0))
+    res = plan(problem, bounded(seed=0))
     robot = problem.robot
     lim = robot_limits(robot, read_joint_limits(LIMITS_FILE))
     traj = time_parameterize(robot, res.path, lim, world=problem.world)

@@ -25,15 +25,46 @@ from planner.errors import InvalidValue, ResultFileError, ResultsDatabaseError, 
 from planner.kinematics.kinematics import Kinematics
 from planner.planning.result import GoalConfigurationReport, GoalReport
 from planner.world.world import World
-from tests.conftest import SCENES
+from tests.conftest import BOUNDED_ARGS, SCENES, bounded
 
 SCENE = os.path.join(SCENES, "panda_shelf.yaml")
 
 
 def page_commands(page: str) -> list[dict]:
-    """The meshcat commands a saved page runs, decoded from its base64 msgpack blobs."""
+    """The meshcat commands a saved page runs, decoded from its base64 msgpack blobs.
+
+    A mesh the page writes once is put back into every command that shows it: its text
+    from the page element a `planner_payload` command names, or the command's value.
+    """
     blobs = re.findall(r'plannerCommand\("([^"]*)"\)', page)
-    return [umsgpack.unpackb(base64.b64decode(b)) for b in blobs]
+    elements = dict(
+        re.findall(r'<script type="text/plain" id="([^"]+)">(.*?)</script>', page, re.S)
+    )
+    payloads, commands = {}, []
+
+    def resolve(x):
+        if isinstance(x, dict) and list(x) == ["planner_shared"]:
+            return payloads[x["planner_shared"]]
+        if isinstance(x, dict):
+            return {k: resolve(v) for k, v in x.items()}
+        return [resolve(v) for v in x] if isinstance(x, list) else x
+
+    for b in blobs:
+        c = umsgpack.unpackb(base64.b64decode(b))
+        if c["type"] == "planner_payload":
+            payloads[c["key"]] = elements[c["element"]] if "element" in c else c["value"]
+        else:
+            commands.append(resolve(c))
+    return commands
+
+
+def mesh_files(model) -> dict[str, int]:
+    """Size [bytes] of each mesh file a Pinocchio geometry model names, once per file."""
+    return {
+        g.meshPath: os.path.getsize(g.meshPath)
+        for g in model.geometryObjects
+        if g.meshPath and os.path.isfile(g.meshPath)
+    }
 
 
 def objects(commands: list[dict]) -> dict[str, dict]:
@@ -64,7 +95,7 @@ def planned():
     from planner.planning import plan
 
     spec = load_scene(SCENE)
-    result = plan(spec.problem, plan_settings(spec))
+    result = plan(spec.problem, bounded(plan_settings(spec)))
     assert result.solved
     return spec, result
 
@@ -82,7 +113,48 @@ def test_page_is_one_offline_file(page):
     assert not re.search(r"<script[^>]+src=|<link[^>]+href=|<img[^>]+src=", html)
     assert 'fetch("data:' not in html  # commands run in order while the page loads
     assert "<title>panda_shelf - planner</title>" in html
-    assert f'"commands": {len(page_commands(html))}' in html
+    assert f'"commands": {html.count("plannerCommand(")}' in html
+
+
+def test_page_holds_each_mesh_once(planned, page):
+    """A mesh shown by several objects (the two fingers) is in the page once, as its text;
+    the page is about the size of its distinct meshes, not of their instances."""
+    spec, _ = planned
+    html, _ = page
+    visual = mesh_files(spec.robot.visual_model)
+    (finger,) = [p for p in visual if p.endswith("finger.dae")]
+    with open(finger, encoding="utf-8") as f:
+        text = f.read()
+    shown = [g for g in spec.robot.visual_model.geometryObjects if g.meshPath == finger]
+    assert len(shown) == 2 and html.count(text[-4000:]) == 1
+    drawn = objects(page_commands(html))
+    for g in shown:
+        assert drawn[f"/meshcat/planner/robot/{g.name}"]["object"]["data"] == text
+    meshcat_js = 1.5e6  # [bytes] the viewer's inlined JavaScript is about 1 MB
+    collision = sum(mesh_files(spec.robot.collision_model).values())
+    assert len(html) < sum(visual.values()) + 1.34 * collision + meshcat_js + 1e6
+
+
+def test_ghosts_add_their_poses_not_their_meshes(planned):
+    """Each ghost (start, goal, every goal configuration) shows the robot's collision
+    meshes: a page with more ghosts grows by their commands, not by copies of the meshes."""
+    spec, result = planned
+    robot = spec.robot
+    rng = np.random.default_rng(3)
+    qs = [robot.random_configuration(rng) for _ in range(4)]
+    collision = sum(mesh_files(robot.collision_model).values())
+    assert collision > 50_000  # base64 copies would add 1.34 x this per ghost
+    sizes = []
+    with viz.show(robot, spec, result, print_url=False) as viewer:
+        for k in (0, 4):
+            labelled = [(f"f{i}", q) for i, q in enumerate(qs[:k])]
+            viewer.draw(robot, spec.world, path=result.path, goal_configurations=labelled)
+            sizes.append(len(viewer.static_html()))
+            drawn = objects(page_commands(viewer.static_html()))
+            assert len([p for p in drawn if p.startswith("/meshcat/planner/ghosts/f")]) == (
+                k * robot.collision_model.ngeoms
+            )
+    assert (sizes[1] - sizes[0]) / 4 < 0.4 * collision
 
 
 def test_page_draws_robot_obstacles_ghosts_and_trace(planned, page):
@@ -201,10 +273,12 @@ def test_goal_configurations_of_a_plan_result_are_read_from_its_goal_report():
             GoalConfigurationReport((0.2,) * 7, "--+"),
         ),
     )
-    found = viz.result_goal_configurations(SimpleNamespace(goal=report))
+    found = viz.result_goal_configurations(report)
     assert [label for label, _ in found] == ["+-+", "--+"]
     np.testing.assert_allclose(found[1][1], [0.2] * 7)
-    assert viz.result_goal_configurations(SimpleNamespace(goal=None)) == []
+    assert viz.result_goal_configurations(None) == []
+    with pytest.raises(InvalidValue, match="expected a PlanResult"):
+        viz.path_from_result(SimpleNamespace(path=[[0.0] * 7]), None)
 
 
 def test_public_surface_and_no_bench_import():
@@ -348,7 +422,7 @@ def test_view_html_from_a_run_and_plan_html(cli, tmp_path, planned):
     run8 = page_commands((tmp_path / "run8.html").read_text())
     assert "set_animation" not in [c["type"] for c in run8]
     plan_page = tmp_path / "plan.html"
-    code, _, err = cli("plan", SCENE, "--html", str(plan_page))
+    code, _, err = cli("plan", SCENE, *BOUNDED_ARGS, "--html", str(plan_page))
     assert code == 0, err
     clips = animation_clips(page_commands(plan_page.read_text()))
     assert len(clips) == spec.robot.visual_model.ngeoms
@@ -410,7 +484,7 @@ def test_attached_bodies_ride_with_the_hand_and_octrees_are_voxels(tmp_path):
     others = tuple(o for o in spec.world.obstacles if o is not sensed)
     world = World((*others, Obstacle("cloud", cloud, np.eye(4))))
     spec.problem = dataclasses.replace(spec.problem, world=world)
-    result = plan(spec.problem, plan_settings(spec))
+    result = plan(spec.problem, bounded(plan_settings(spec)))
     assert result.solved, result.message
     with viz.show(spec.robot, spec, result) as viewer:
         commands = page_commands(viewer.static_html())

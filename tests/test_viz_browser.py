@@ -30,7 +30,8 @@ from planner.io.scene import load_scene
 from planner.viz.screenshot import CHROMIUM_FLAGS
 from planner.viz.viewer import FPS
 from planner.world.shapes import Box
-from tests.conftest import SCENES
+from tests.conftest import SCENES, bounded
+from tests.test_viz import page_commands
 
 pytestmark = pytest.mark.skipif(viz.find_chromium() is None, reason="chromium is not installed")
 
@@ -116,7 +117,7 @@ def renders(tmp_path_factory):
     from planner.planning import plan
 
     spec = load_scene(os.path.join(SCENES, "panda_shelf.yaml"))
-    result = plan(spec.problem, plan_settings(spec))
+    result = plan(spec.problem, bounded(plan_settings(spec)))
     assert result.solved
     folder = tmp_path_factory.mktemp("viz")
     page = folder / "page.html"
@@ -252,7 +253,7 @@ def test_live_page_gets_the_scene_over_its_websocket(tmp_path):
     spec = load_scene(os.path.join(SCENES, "panda_shelf.yaml"))
     path = np.array([spec.problem.start, spec.problem.goal.q])
     with viz.show(spec.robot, spec, path, duration=2.0, print_url=False) as viewer:
-        expected = viewer.static_html().count('plannerCommand("')
+        expected = len(page_commands(viewer.static_html()))  # a live page shares no meshes
         k = 33  # a key frame: t = k / FPS
         q = viewer.configuration_at(k / FPS)
         url = f"{viewer.url}&t={k / FPS:.6f}"
@@ -276,7 +277,7 @@ async def live_state(folder, url: str, expected: int, names: list[str]) -> dict:
     try:
         await chrome.connect()
         await chrome.call("Page.navigate", url=url)
-        deadline = time.monotonic() + 60
+        deadline = time.monotonic() + 300  # a guard against a hang: a loaded machine needs 60 s
         while (await chrome.evaluate("window.plannerViz ? plannerViz.commands : 0")) < expected:
             assert time.monotonic() < deadline, "the live page did not get the whole scene"
             await asyncio.sleep(0.25)

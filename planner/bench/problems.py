@@ -16,15 +16,15 @@ from dataclasses import dataclass
 from typing import Any
 
 from planner.bench.spec import ExperimentSpec, ProblemSource, RobotRef
-from planner.collision import CollisionChecker, make_checker
+from planner.collision import CollisionChecker
 from planner.errors import InvalidValue
 from planner.io.mbm import MbmSuite
-from planner.io.moveit import problem_from_moveit, read_motion_plan_request, read_planning_scene
-from planner.io.scene import load_scene
+from planner.io.problems import Overrides, ProblemInput, read_problem
 from planner.kinematics.kinematics import Kinematics
-from planner.model.robot import Robot
 from planner.planning import JointGoal, Problem
 from planner.planning.goals import PoseGoal
+from planner.planning.session import PlanningSession
+from planner.planning.settings import MotionCheckSettings
 
 _SCENE_FILE = re.compile(r"scene(\d+)\.ya?ml$")
 
@@ -35,7 +35,7 @@ class ProblemRef:
 
     problem_set: str
     problem_id: str  # unique within the experiment, e.g. "box_panda/0007"
-    kind: str  # "scene" (native) or "moveit"
+    kind: str  # its format in `planner.io.problems`: "scene" (native) or "moveit"
     scene: str  # native scene file, or MoveIt PlanningScene YAML
     request: str = ""  # MoveIt MotionPlanRequest YAML
     mbm_root: str = ""  # MotionBenchMaker folder holding the robot (moveit problems)
@@ -55,10 +55,7 @@ def expand_sources(spec: ExperimentSpec) -> list[ProblemSet]:
     """Every problem set of the spec, in spec order; raise if a source matches nothing."""
     sets: list[ProblemSet] = []
     for i, source in enumerate(spec.sources):
-        if source.kind == "moveit":
-            sets.extend(_moveit_sets(source, f"problems[{i}]"))
-        else:
-            sets.append(_scene_set(source, f"problems[{i}]"))
+        sets.extend(_EXPAND[source.kind](source, f"problems[{i}]"))
     names = [s.name for s in sets]
     for n in names:
         if names.count(n) > 1:
@@ -133,7 +130,7 @@ def _pair_file(folder: str, stem: str, index: int) -> str:
     return os.path.join(folder, f"{stem}{index:04d}.yaml")
 
 
-def _scene_set(source: ProblemSource, where: str) -> ProblemSet:
+def _scene_sets(source: ProblemSource, where: str) -> list[ProblemSet]:
     files = _matches(source.patterns, False, f"{where}.scenes")
     if source.limit is not None:
         files = files[: source.limit]
@@ -143,7 +140,11 @@ def _scene_set(source: ProblemSource, where: str) -> ProblemSet:
         s if stems.count(s) == 1 else os.path.relpath(f) for s, f in zip(stems, files, strict=True)
     ]
     refs = tuple(ProblemRef(name, pid, "scene", f) for pid, f in zip(ids, files, strict=True))
-    return ProblemSet(name, refs, "native scenes: " + ", ".join(files))
+    return [ProblemSet(name, refs, "native scenes: " + ", ".join(files))]
+
+
+# a spec source's key -> the problem sets it names (their problems' format: `ProblemRef.kind`)
+_EXPAND = {"moveit": _moveit_sets, "scenes": _scene_sets}
 
 
 def tip_pose_goal(problem: Problem) -> PoseGoal:
@@ -172,7 +173,6 @@ class ProblemLoader:
     def __init__(self, cache_size: int = 4):
         self.cache_size = cache_size
         self._suites: dict[str, Any] = {}
-        self._robots: dict[tuple, Any] = {}
         self._problems: OrderedDict[str, dict[str, Any]] = OrderedDict()
 
     def problem(self, ref: ProblemRef, goal: str) -> Problem:
@@ -183,16 +183,20 @@ class ProblemLoader:
             entry[key] = with_goal_kind(entry["problem"], goal)
         return entry[key]
 
-    def checker(
-        self, ref: ProblemRef, backend: str, *, convex_hulls: bool = False
-    ) -> CollisionChecker:
-        """A collision checker for the problem's robot and world (cached with the problem)."""
+    def session(self, ref: ProblemRef) -> PlanningSession:
+        """The planning session of the problem's robot and world (cached with the problem).
+
+        Its checkers are built once per kind of motion checks, as `plan()` would build
+        them (the sphere hierarchy by default).
+        """
         entry = self._entry(ref)
-        key = f"checker:{backend}:{convex_hulls}"
-        if key not in entry:
-            p = entry["problem"]
-            entry[key] = make_checker(p.robot, p.world, backend, convex_hulls=convex_hulls)
-        return entry[key]
+        if "session" not in entry:
+            entry["session"] = PlanningSession.of(entry["problem"])
+        return entry["session"]
+
+    def checker(self, ref: ProblemRef, motion: MotionCheckSettings) -> CollisionChecker:
+        """The session's collision checker for these motion checks (`PlanningSession`)."""
+        return self.session(ref).checker(motion)
 
     def _entry(self, ref: ProblemRef) -> dict[str, Any]:
         key = f"{ref.kind}:{ref.scene}:{ref.request}"
@@ -206,23 +210,21 @@ class ProblemLoader:
         return entry
 
     def _build(self, ref: ProblemRef) -> Problem:
-        if ref.kind == "scene":
-            return dataclasses.replace(load_scene(ref.scene).problem, name=ref.problem_id)
-        request = read_motion_plan_request(ref.request)
-        scene = read_planning_scene(ref.scene)
-        return problem_from_moveit(
-            self._robot(ref, request.group), scene, request, name=ref.problem_id
-        )
-
-    def _robot(self, ref: ProblemRef, group: str | None) -> Robot:
-        if ref.robot is None:
+        """Read through `planner.io.read_problem`, in the format `ref.kind` names."""
+        robot = None
+        if ref.mbm_root:  # one robot per MBM folder, for all its problems
             if ref.mbm_root not in self._suites:
                 self._suites[ref.mbm_root] = MbmSuite(ref.mbm_root)
-            return self._suites[ref.mbm_root].robot
+            robot = self._suites[ref.mbm_root].robot
         r = ref.robot
-        key = (r.urdf, r.srdf, r.package_dirs, r.group or group)
-        if key not in self._robots:
-            self._robots[key] = Robot(
-                r.urdf, r.srdf, group=r.group or group, package_dirs=list(r.package_dirs)
-            )
-        return self._robots[key]
+        source = ProblemInput(
+            scene=ref.scene,
+            request=ref.request or None,
+            urdf=None if r is None else r.urdf,
+            srdf=None if r is None else r.srdf,
+            group=None if r is None else r.group,
+            package_dirs=() if r is None else tuple(r.package_dirs),
+            robot=robot,
+            name=ref.problem_id,
+        )
+        return read_problem(source, Overrides(read_settings=False), format=ref.kind).problem

@@ -18,10 +18,17 @@ import numpy as np
 
 from planner.bench.problems import ProblemLoader, ProblemRef
 from planner.bench.spec import RecheckSettings
-from planner.collision import CollisionChecker
+from planner.collision import CollisionChecker, PairClearance
 from planner.errors import InputError, JointLimitViolation, StateInCollision
 from planner.model.robot import Robot
-from planner.planning import PlanResult, PlanSettings, PlanStatus, Problem, plan, recheck_path
+from planner.planning import (
+    MotionCheckSettings,
+    PlanResult,
+    PlanSettings,
+    PlanStatus,
+    Problem,
+    recheck_path,
+)
 from planner.planning.ompl import seed_ompl
 
 
@@ -181,14 +188,14 @@ def execute_run(task: RunTask, loader: ProblemLoader) -> RunRecord:
 
 
 def _plan(task: RunTask, loader: ProblemLoader) -> _Planned:
-    """Build (or reuse) the problem and its checker, and call `plan()` with the run's seed."""
-    m = task.settings.motion
+    """Build (or reuse) the problem and its session, and plan with the run's seed."""
     problem = loader.problem(task.problem, task.goal)
-    checker = loader.checker(task.problem, m.backend, convex_hulls=m.convex_hulls)
+    session = loader.session(task.problem)
+    checker = session.checker(task.settings.motion)
     # plan() seeds OMPL after setting up the space, whose default projection (KPIECE,
     # ...) is drawn at random: seed before, so that draw depends on the seed alone too.
     seed_ompl(task.settings.seed)
-    return _Planned(problem, checker, plan(problem, task.settings, checker=checker))
+    return _Planned(problem, checker, session.plan_problem(problem, task.settings))
 
 
 def _result_values(result: PlanResult) -> dict[str, Any]:
@@ -227,10 +234,15 @@ def _path_values(task: RunTask, planned: _Planned) -> dict[str, Any]:
 def _recheck(task: RunTask, loader: ProblemLoader, planned: _Planned) -> bool:
     """The independent re-check of the returned path, with the spec's backend and step."""
     problem = planned.problem
-    checker = loader.checker(task.problem, task.recheck.backend)
+    checker = loader.checker(task.problem, recheck_motion(task))
     return recheck_path(
         problem.robot, problem.world, planned.result.path, step=task.recheck.step, checker=checker
     ).valid
+
+
+def recheck_motion(task: RunTask) -> MotionCheckSettings:
+    """The motion checks of the independent re-check: the spec's backend, exact alone."""
+    return MotionCheckSettings(backend=task.recheck.backend, hierarchy=False)
 
 
 def smoothness(robot: Robot, path: np.ndarray) -> float:
@@ -257,7 +269,7 @@ def smoothness(robot: Robot, path: np.ndarray) -> float:
 
 def _clearance(checker: CollisionChecker, path: np.ndarray) -> float | None:
     """Smallest distance [m] to anything over the path's waypoints (None without distances)."""
-    if not hasattr(checker, "clearance") or len(path) == 0:
+    if not isinstance(checker, PairClearance) or len(path) == 0:
         return None
     return float(min(checker.clearance(q) for q in path))
 

@@ -32,6 +32,7 @@ SPEC_KEYS = {
     "time_limit",
     "simplify",
     "simplify_time",
+    "check_budget",
     "goal",
     "motion",
     "recheck",
@@ -87,6 +88,7 @@ class PlannerConfig:
             time_limit=self.time_limit,
             simplify=spec.simplify,
             simplify_time=spec.simplify_time,
+            check_budget=spec.check_budget,
             goal=spec.goal,
         )
         for f in fields(spec.motion):
@@ -115,6 +117,7 @@ class ExperimentSpec:
     time_limit: float = 10.0  # [s] per run, unless a planner overrides it
     simplify: bool = True
     simplify_time: float = 1.0  # [s]
+    check_budget: int | None = None  # collision checks per run (None: the time limit only)
     goal: str = "joint"  # "joint" or "pose"
     motion: MotionCheckSettings = MotionCheckSettings()
     recheck: RecheckSettings = RecheckSettings()
@@ -131,6 +134,7 @@ class ExperimentSpec:
             seed=seed,
             simplify=self.simplify,
             simplify_time=self.simplify_time,
+            check_budget=self.check_budget,
             planner_settings=config.settings,
             motion=self.motion,
         )
@@ -168,6 +172,9 @@ def spec_from_mapping(d: Mapping[str, Any], path: str) -> ExperimentSpec:
         time_limit=time_limit,
         simplify=simplify,
         simplify_time=positive(d.get("simplify_time", 1.0), "simplify_time"),
+        check_budget=None
+        if d.get("check_budget") is None
+        else integer(d["check_budget"], "check_budget", minimum=1),
         goal=goal,
         motion=_motion(d.get("motion")),
         recheck=_recheck(d.get("recheck", True)),

@@ -15,13 +15,13 @@ from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
-import yaml
 
 from planner.bench.database import open_database
 from planner.bench.problems import ProblemLoader, expand_sources
 from planner.bench.spec import spec_from_mapping
 from planner.errors import InvalidValue, ResultsDatabaseError, RunNotFound
 from planner.io.scene import load_scene
+from planner.io.yamlio import loads_yaml
 from planner.planning.problem import Problem
 
 
@@ -97,7 +97,9 @@ def problem_of_run(db_path: str | os.PathLike, run: StoredRun) -> Problem:
     meta = _bench_meta(db_path)
     if "spec_text" not in meta:
         return _scene_problem(db_path, run)
-    spec = spec_from_mapping(yaml.safe_load(meta["spec_text"]), meta.get("spec_path", db_path))
+    spec_path = meta.get("spec_path", db_path)
+    stored = loads_yaml(meta["spec_text"], f"{db_path}: the stored spec of {spec_path}")
+    spec = spec_from_mapping(stored, spec_path)
     for problem_set in expand_sources(spec):
         if problem_set.name != run.problem_set:
             continue

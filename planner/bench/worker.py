@@ -43,6 +43,7 @@ from planner.bench.runs import (
     RunTask,
     execute_run,
     failed_record,
+    recheck_motion,
     worker_id,
 )
 from planner.errors import InputError, PlannerError
@@ -157,10 +158,9 @@ def _build(task: RunTask, loader: ProblemLoader) -> RunRecord | None:
     """
     try:
         loader.problem(task.problem, task.goal)
-        m = task.settings.motion
-        loader.checker(task.problem, m.backend, convex_hulls=m.convex_hulls)
+        loader.checker(task.problem, task.settings.motion)
         if task.recheck.enabled:
-            loader.checker(task.problem, task.recheck.backend)
+            loader.checker(task.problem, recheck_motion(task))
     except Exception as e:  # noqa: BLE001 - a problem that cannot be built is a recorded run
         outcome = Outcome.INVALID_INPUT if isinstance(e, InputError) else Outcome.ERROR
         return failed_record(task, outcome, f"could not build the problem: {e}")

@@ -9,7 +9,9 @@ a hint to rerun with `--debug`, which prints the traceback; 130 interrupted. War
 from __future__ import annotations
 
 import argparse
+import decimal
 import importlib
+import re
 import sys
 import traceback
 import warnings
@@ -20,13 +22,59 @@ from planner.errors import InputError, PlannerError, PlannerWarning
 
 # Each name is a module `planner.cli.<name>` with `register(subparsers)`; a module that is
 # not there yet is skipped, so commands land one by one.
-COMMANDS = ("plan", "ik", "bench", "report", "view", "cartesian")
+COMMANDS = ("plan", "verify", "ik", "bench", "report", "view", "cartesian")
 
 MESSAGE_LIMIT = 2000  # [characters] of an error line
+MAX_INTEGER_DIGITS = 4300  # Python's own limit on int(str)
+
+# A negative number as `float()` writes and reads it: `-1e-05`, `-.5`, `-0.0`, `-inf`, `-nan`.
+# argparse's own pattern has no exponent, so it takes `-1e-05` for an option.
+NEGATIVE_NUMBER = re.compile(
+    r"^-(?:(?:\d[\d_]*\.?[\d_]*|\.\d[\d_]*)(?:e[-+]?\d[\d_]*)?|inf|infinity|nan)$",
+    re.IGNORECASE,
+)
+
+
+def number(text: str) -> float:
+    """Argparse type of a float: whatever `float()` reads (`1E3`, `-1e-05`, `-0.0`, `inf`)."""
+    try:
+        return float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a number, got {text!r}") from None
+
+
+def integer(text: str) -> int:
+    """Argparse type of an integer, also written as a float with an integer value (`1E3`)."""
+    try:
+        return int(text)
+    except ValueError:
+        pass
+    try:
+        value = decimal.Decimal(text.strip())
+    except decimal.InvalidOperation:
+        raise argparse.ArgumentTypeError(f"expected an integer, got {text!r}") from None
+    if (
+        not value.is_finite()
+        or value.adjusted() >= MAX_INTEGER_DIGITS
+        or value != value.to_integral_value()
+    ):
+        raise argparse.ArgumentTypeError(f"expected an integer, got {text!r}")
+    return int(value)
 
 
 class _Parser(argparse.ArgumentParser):
-    """`ArgumentParser` whose usage errors are one line (exit code 2), as every bad input is."""
+    """`ArgumentParser` for every command: numbers as users write them, one-line errors.
+
+    Every option of `type=float` or `type=int` takes the numbers a program prints
+    (`number`, `integer`), negative ones included: `--waypoint 0.5 0 0.3 1 0 -1e-05 0`
+    is seven numbers. Sub-command parsers are of this class too (`add_subparsers`).
+    """
+
+    def __init__(self, *args, **kwargs):
+        super().__init__(*args, **kwargs)
+        self._negative_number_matcher = NEGATIVE_NUMBER
+        self.register("type", float, number)
+        self.register("type", int, integer)
 
     def error(self, message: str) -> NoReturn:
         """Print one line and exit with code 2."""

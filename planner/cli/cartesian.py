@@ -14,7 +14,7 @@ import numpy as np
 from planner.cli import trajectory_options
 from planner.collision.padding import geometry_report
 from planner.errors import InvalidValue, ResultFileError
-from planner.io.scene import load_scene
+from planner.io.problems import read_problem
 from planner.model.spatial import pose_from_xyz_quat
 from planner.planning.problem import JointGoal, Problem
 from planner.trajectory.cartesian import CartesianResult, CartesianSettings, plan_cartesian
@@ -95,8 +95,8 @@ def summary_line(result: CartesianResult) -> str:
 
 def run(args: argparse.Namespace) -> int:
     """Run `planner cartesian`."""
-    spec = load_scene(args.scene)
-    problem = spec.problem
+    loaded = read_problem(args.scene, format="scene")
+    problem = loaded.problem
     if args.max_step is not None and not (0 < args.max_step < math.inf):
         raise InvalidValue("--max-step", f"must be a positive length [m], got {args.max_step}")
     settings = CartesianSettings(
@@ -117,7 +117,7 @@ def run(args: argparse.Namespace) -> int:
     data["collision"] = geometry_report(problem.robot)
     shown: dict = {"path": data["path"], "joint_names": data["joint_names"]}
     if trajectory_options.wanted(args) and len(result.path) > 1:
-        traj = trajectory_options.parameterize(args, problem, result.path)
+        traj = trajectory_options.parameterize(args, problem, result.path, loaded)
         trajectory_options.write_outputs(args, traj)
         data["trajectory"] = traj.to_dict(args.sample_dt)
         shown["trajectory"] = data["trajectory"]

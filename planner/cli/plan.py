@@ -3,21 +3,13 @@
 from __future__ import annotations
 
 import argparse
-import os
 import sys
 
 from planner.cli import trajectory_options
 from planner.cli._common import check_output_file, write_json
 from planner.collision.padding import geometry_report
 from planner.errors import InvalidValue
-from planner.io.moveit import (
-    problem_from_moveit,
-    read_motion_plan_request,
-    read_planning_scene,
-    request_settings,
-    robot_for_request,
-)
-from planner.io.scene import load_scene, plan_settings
+from planner.io.problems import LoadedProblem, Overrides, ProblemInput, read_problem
 from planner.planning import plan
 from planner.viz import save_html
 
@@ -43,6 +35,13 @@ def register(sub: argparse._SubParsersAction) -> None:
     )
     p.add_argument("--seed", type=int, help="random seed (default 0); same seed, same path")
     p.add_argument(
+        "--check-budget",
+        type=int,
+        metavar="N",
+        help="stop planning after N collision checks: the same limit on every machine "
+        "(default: the scene's, else none)",
+    )
+    p.add_argument(
         "--json", metavar="OUT", help="write the result as JSON here (missing folders are made)"
     )
     p.add_argument(
@@ -63,44 +62,39 @@ def register(sub: argparse._SubParsersAction) -> None:
     trajectory_options.add_arguments(p)
 
 
-def load_problem(args: argparse.Namespace):
-    """(problem, PlanSettings) from the parsed arguments."""
+def problem_input(args: argparse.Namespace) -> ProblemInput:
+    """What the arguments name: a scene file, or MoveIt files with the robot's."""
     if args.scene and (args.urdf or args.moveit_scene or args.moveit_request):
         raise InvalidValue(
             "arguments", "give either SCENE or --urdf/--moveit-scene/--moveit-request"
         )
-    if args.scene:
-        spec = load_scene(args.scene)
-        settings = plan_settings(
-            spec,
-            planner=args.planner,
-            time_limit=args.time_limit,
-            seed=args.seed,
-            simplify=False if args.no_simplify else None,
-            backend=args.backend,
-        )
-        return spec.problem, settings
-    if not (args.urdf and args.moveit_scene and args.moveit_request):
-        raise InvalidValue(
-            "arguments", "need SCENE, or all of --urdf, --moveit-scene and --moveit-request"
-        )
-
-    request = read_motion_plan_request(args.moveit_request)
-    scene = read_planning_scene(args.moveit_scene)
-    robot = robot_for_request(
-        request, args.urdf, args.srdf, group=args.group, package_dirs=args.package_dir
+    return ProblemInput(
+        scene=args.scene or args.moveit_scene,
+        request=args.moveit_request,
+        urdf=args.urdf,
+        srdf=args.srdf,
+        group=args.group,
+        package_dirs=tuple(args.package_dir),
     )
-    problem = problem_from_moveit(robot, scene, request, name=os.path.basename(args.moveit_request))
-    settings = request_settings(
-        request,
+
+
+def load_problem(args: argparse.Namespace) -> LoadedProblem:
+    """The problem and settings the arguments name (`planner.io.read_problem`)."""
+    overrides = Overrides(
         planner=args.planner,
         time_limit=args.time_limit,
         seed=args.seed,
-        simplify=not args.no_simplify,
+        simplify=False if args.no_simplify else None,
+        check_budget=args.check_budget,
         backend=args.backend,
         timed=trajectory_options.wanted(args),
     )
-    return problem, settings
+    loaded = read_problem(problem_input(args), overrides)
+    if not loaded.has_goal:
+        raise InvalidValue(
+            "arguments", "need SCENE, or all of --urdf, --moveit-scene and --moveit-request"
+        )
+    return loaded
 
 
 def summary_line(result) -> str:
@@ -119,10 +113,11 @@ def run(args: argparse.Namespace) -> int:
     """Run `planner plan`."""
     for option in OUTPUT_OPTIONS:
         check_output_file(getattr(args, option[2:].replace("-", "_"), None), option)
-    problem, settings = load_problem(args)
-    result = plan(problem, settings)
+    loaded = load_problem(args)
+    problem = loaded.problem
+    result = plan(problem, loaded.settings)
     print(summary_line(result))
-    result = trajectory_options.apply(args, problem, result)
+    result = trajectory_options.apply(args, loaded, result)
     if args.json:
         data = result.to_dict()
         data["problem"] = problem.name

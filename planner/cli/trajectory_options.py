@@ -9,20 +9,18 @@ trajectory and the velocity plot on the way.
 from __future__ import annotations
 
 import argparse
-import os
 import sys
 import warnings
 from typing import Any
 
 from planner.collision import make_checker
 from planner.errors import InvalidValue, PlannerWarning
-from planner.io.joint_limits import read_joint_limits, scene_limits
-from planner.io.moveit import read_motion_plan_request, write_robot_trajectory
-from planner.io.yamlio import load_yaml
+from planner.io.joint_limits import read_joint_limits
+from planner.io.moveit import write_robot_trajectory
+from planner.io.problems import LoadedProblem
 from planner.planning.problem import Problem
 from planner.planning.result import PlanResult
 from planner.trajectory import JointLimitsSpec, Method, TrajectorySettings, time_parameterize
-from planner.trajectory.limits import check_scaling
 from planner.trajectory.result import TimedPlanResult
 from planner.trajectory.trajectory import DEFAULT_SAMPLE_DT, Trajectory
 from planner.viz.plots import save_velocity_plot
@@ -90,43 +88,22 @@ def wanted(args: argparse.Namespace) -> bool:
     return bool(args.trajectory or args.moveit_trajectory or args.velocity_plot)
 
 
-def limits_spec(args: argparse.Namespace) -> JointLimitsSpec:
-    """Limits from the scene, `--joint-limits`, the MoveIt request and the flags (last wins).
+def limits_spec(args: argparse.Namespace, loaded: LoadedProblem | None = None) -> JointLimitsSpec:
+    """Limits from the problem's files, `--joint-limits` and the flags (last wins).
 
-    The scene's `limits:` block, then the joint-limits file, then the request's scaling
-    factors, then `--velocity-scaling` / `--acceleration-scaling`.
+    A scene's `limits:` block (`LoadedProblem.limits`), then the joint-limits file, then
+    a MoveIt request's scaling factors (`LoadedProblem.scaling`), then
+    `--velocity-scaling` / `--acceleration-scaling`.
     """
-    spec = JointLimitsSpec()
-    scene = getattr(args, "scene", None)
-    if scene:
-        d = load_yaml(scene)
-        if isinstance(d, dict) and d.get("limits"):
-            spec = scene_limits(d["limits"], os.path.dirname(os.path.abspath(scene)))
+    spec = loaded.limits if loaded is not None else JointLimitsSpec()
     if args.joint_limits:
         spec = spec.merged(read_joint_limits(args.joint_limits))
-    request = getattr(args, "moveit_request", None)
-    if request:
-        r = read_motion_plan_request(request)
-        spec = spec.merged(
-            JointLimitsSpec(
-                velocity_scaling=_request_scaling(r.max_velocity_scaling_factor, "max_velocity"),
-                acceleration_scaling=_request_scaling(
-                    r.max_acceleration_scaling_factor, "max_acceleration"
-                ),
-                source=request,
-            )
-        )
+    if loaded is not None:
+        spec = spec.merged(loaded.scaling)
     flags = JointLimitsSpec(
         velocity_scaling=args.velocity_scaling, acceleration_scaling=args.acceleration_scaling
     )
     return spec.merged(flags)
-
-
-def _request_scaling(value: float | None, name: str) -> float | None:
-    """A request's factor: None when absent or 0 (MoveIt: use the default)."""
-    if value is None or value == 0:
-        return None
-    return check_scaling(value, f"motion plan request: {name}_scaling_factor")
 
 
 def settings_from_args(args: argparse.Namespace) -> TrajectorySettings:
@@ -141,14 +118,19 @@ def settings_from_args(args: argparse.Namespace) -> TrajectorySettings:
     return TrajectorySettings(**kwargs)
 
 
-def parameterize(args: argparse.Namespace, problem: Problem, path) -> Trajectory:
-    """Time-parameterise `path` in `problem`'s world; warnings become one stderr line each."""
+def parameterize(
+    args: argparse.Namespace, problem: Problem, path, loaded: LoadedProblem | None = None
+) -> Trajectory:
+    """Time-parameterise `path` in `problem`'s world; warnings become one stderr line each.
+
+    `loaded`: the problem as read, for the limits its files give (`limits_spec`).
+    """
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always", PlannerWarning)
         traj = time_parameterize(
             problem.robot,
             path,
-            limits_spec(args),
+            limits_spec(args, loaded),
             checker=make_checker(problem.robot, problem.world),
             settings=settings_from_args(args),
         )
@@ -172,8 +154,9 @@ def write_outputs(args: argparse.Namespace, traj: Trajectory) -> None:
         print(f"wrote {args.velocity_plot}", file=sys.stderr)
 
 
-def apply(args: argparse.Namespace, problem: Problem, result: PlanResult) -> PlanResult:
+def apply(args: argparse.Namespace, loaded: LoadedProblem, result: PlanResult) -> PlanResult:
     """`result` with its trajectory when one is asked for and the path is solved."""
+    problem = loaded.problem
     if not wanted(args) or not result.solved:
         return result
     if problem.constraints and not args.jerk_limited and args.max_deviation != 0:
@@ -182,7 +165,7 @@ def apply(args: argparse.Namespace, problem: Problem, result: PlanResult) -> Pla
             "up to their deviation; --max-deviation 0 or --jerk-limited keep them exactly",
             file=sys.stderr,
         )
-    traj = parameterize(args, problem, result.path)
+    traj = parameterize(args, problem, result.path, loaded)
     write_outputs(args, traj)
     return TimedPlanResult.of(result, traj, args.sample_dt)
 

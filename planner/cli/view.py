@@ -13,7 +13,7 @@ from typing import Any
 from planner.bench.stored import problem_of_run, read_run
 from planner.cli._common import check_output_file
 from planner.errors import InvalidValue, PlannerError, ResultFileError
-from planner.io.scene import load_scene
+from planner.io.problems import read_problem
 from planner.planning.problem import Problem
 from planner.viz import DEFAULT_HOST, is_loopback, load_result_file, path_from_result, show
 
@@ -87,7 +87,7 @@ def load_inputs(args: argparse.Namespace) -> tuple[Problem, dict[str, Any] | Non
         return problem, {"path": stored.path, "joint_names": stored.joint_names}
     if args.run_id is not None:
         raise InvalidValue("arguments", f"--run needs a results database, got {args.source}")
-    problem = load_scene(args.source).problem
+    problem = read_problem(args.source).problem
     if not args.path:
         return problem, None
     result = load_result_file(args.path)

@@ -1,8 +1,17 @@
-"""Collision checking: one `CollisionChecker` interface, two FCL backends (coal, python-fcl)."""
+"""Collision checking: one contract of tiers (`base`), two FCL backends (coal, python-fcl)."""
 
 from __future__ import annotations
 
-from planner.collision.base import Backend, BodyPair, CollisionChecker, body_pairs
+from planner.collision.base import (
+    Backend,
+    BodyPair,
+    CollisionChecker,
+    CompiledDecisions,
+    MotionCertification,
+    PairClearance,
+    body_pairs,
+)
+from planner.collision.certificate import CertificateRule, MotionVerdict
 from planner.collision.coal_backend import CoalChecker
 from planner.collision.fcl_backend import FclChecker
 from planner.collision.hierarchy import HierarchicalChecker
@@ -46,10 +55,15 @@ __all__ = [
     "Backend",
     "BackendNotFound",
     "BodyPair",
+    "CertificateRule",
     "CoalChecker",
     "CollisionChecker",
+    "CompiledDecisions",
     "FclChecker",
     "HierarchicalChecker",
+    "MotionCertification",
+    "MotionVerdict",
+    "PairClearance",
     "backend",
     "body_pairs",
     "make_checker",

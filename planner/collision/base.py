@@ -1,13 +1,35 @@
-"""The collision checker interface and the pairs of bodies it must test."""
+"""The collision contract: the tiers a checker can offer, and the pairs of bodies it tests.
+
+Every checker answers state validity (`CollisionChecker`). A backend declares the
+further tiers it implements by deriving from them, and consumers ask for a tier by its
+type, never for a method by name:
+
+- `PairClearance`: margin queries and lower bounds on the distance of every pair at a
+  state (`clearances`, the certificates' oracle). With it comes `MotionCertification`,
+  by the conservative advancement of `planner.collision.certificate`.
+- `MotionCertification`: `certify_motion(qa, qb, rule) -> MotionVerdict`, a proof that
+  a straight joint-space motion is collision-free, or the state where it is not.
+- `CompiledDecisions`: the arrays and the exact call back of compiled planners
+  (`planner.planning.rrt_connect`): only the sphere hierarchy has them.
+
+What a consumer does without a tier is documented where it asks (docs/architecture.md,
+"The collision contract"): without `MotionCertification`, paths are checked at discrete
+steps (`MotionCheckSettings.verify_step`) and not reported certified; without
+`CompiledDecisions`, RRT-Connect runs OMPL's; without `PairClearance`, constrained
+planning and trajectory blends refuse the backend with an error naming what it lacks.
+"""
 
 from __future__ import annotations
 
 import enum
 from abc import ABC, abstractmethod
 from dataclasses import dataclass
+from functools import cached_property
 
 import numpy as np
 
+from planner.collision.certificate import CertificateRule, MotionVerdict, advance, segment
+from planner.model.reach import pair_motion_weights
 from planner.model.robot import Robot
 from planner.world.world import World
 
@@ -72,9 +94,9 @@ def body_pairs(robot: Robot, world: World) -> list[BodyPair]:
 
 
 class CollisionChecker(ABC):
-    """Answers whether a configuration is collision-free, and which bodies touch if not.
+    """State validity, the tier every checker offers: whether a configuration is free.
 
-    `checks` counts calls to `is_valid`; it is the planner's validity-check count.
+    `checks` counts the states checked; it is the planner's validity-check count.
     """
 
     backend: str = ""
@@ -99,9 +121,131 @@ class CollisionChecker(ABC):
     def colliding_pairs(self, q: np.ndarray) -> list[tuple[str, str]]:
         """The (body, body) names in collision at `q`, empty if free."""
 
+    def motion_states_valid(self, qa: np.ndarray, d: np.ndarray, ts: np.ndarray) -> bool:
+        """True if every state qa + t d, t in ts, is collision-free, asked in the order of ts.
+
+        One `is_valid` per state; a backend that decides states in batches overrides it.
+        """
+        return all(self.is_valid(qa + t * d) for t in ts)
+
     def __repr__(self) -> str:
         return (
             f"{type(self).__name__}(robot={self.robot.name!r}, "
             f"obstacles={len(self.world.obstacles)}, "
             f"pairs={len(self.pairs)})"
         )
+
+
+class MotionCertification(ABC):
+    """The tier of certified motion: a straight joint-space motion proven free, or not."""
+
+    @abstractmethod
+    def certify_motion(
+        self,
+        qa: np.ndarray,
+        qb: np.ndarray,
+        rule: CertificateRule,
+        *,
+        deadline: float | None = None,
+        trace: bool = False,
+    ) -> MotionVerdict:
+        """The certificate of the motion qa -> qb (qa assumed valid; qb is checked).
+
+        Up to `rule.tolerance` [m] of pair motion: a collision the certificate may miss
+        moves the colliding bodies towards each other by at most that much. With `trace`,
+        the verdict holds the states bounded and their clearances.
+        """
+
+
+class PairClearance(MotionCertification):
+    """The tier of pair distances and margins, and with it certified motion.
+
+    `clearances` is the certificates' oracle; `certify_motion` runs the conservative
+    advancement of `planner.collision.certificate` on it (a backend with a faster way
+    overrides it, and must agree with it).
+    """
+
+    robot: Robot
+    pairs: list[BodyPair]
+
+    @abstractmethod
+    def is_valid_with_margins(
+        self, q: np.ndarray, margins: np.ndarray, *, exact: bool = False
+    ) -> bool:
+        """True if every pair k is at least `margins[k]` [m] apart at `q`.
+
+        Conservative geometry (convex hulls, spheres) may answer False for a pair that has
+        the margin; with `exact=True` the exact geometry answers.
+        """
+
+    @abstractmethod
+    def clearances(
+        self,
+        q: np.ndarray,
+        need: np.ndarray,
+        c: np.ndarray,
+        *,
+        finish: bool,
+        decide: bool,
+        exact_margin: float,
+    ) -> bool:
+        """Lower bounds c (P,) [m] on the pairs' distances at q; False if q collides.
+
+        Pair k is bounded at least to `need[k]` where the backend's cheap level can;
+        `need[k] < 0` skips it (the caller has set c[k]). With `finish` the exact level
+        is asked for what the cheap level lacks (exact distances for needs up to
+        `exact_margin`). With `decide`, the answer is the state's validity; without,
+        the caller knows q valid and only the bounds matter.
+        """
+
+    @abstractmethod
+    def clearance(self, q: np.ndarray) -> float:
+        """The smallest exact distance [m] over all checked pairs at `q` (< 0 in collision)."""
+
+    @cached_property
+    def motion_weights(self) -> np.ndarray:
+        """W (P, dof): pair k's distance shrinks by at most W[k] @ |dq| over a motion dq."""
+        W = np.ascontiguousarray(pair_motion_weights(self.robot, self.pairs), dtype=float)
+        W.flags.writeable = False
+        return W
+
+    def certify_motion(
+        self,
+        qa: np.ndarray,
+        qb: np.ndarray,
+        rule: CertificateRule,
+        *,
+        deadline: float | None = None,
+        trace: bool = False,
+    ) -> MotionVerdict:
+        """`certificate.advance` along the segment, on `clearances` (see `MotionCertification`)."""
+        qa = np.asarray(qa, dtype=float)
+        d = self.robot.difference(qa, np.asarray(qb, dtype=float))
+        rate = self.motion_weights @ np.abs(d)
+        return advance(
+            segment(qa, d), 1.0, rate, self.clearances, rule, deadline=deadline, trace=trace
+        )
+
+
+class CompiledDecisions(ABC):
+    """The tier of compiled planners: the sphere kernels' arrays and the exact call back.
+
+    `decide_arrays` are the arrays `kernels.decide_motion` takes; `exact_query` answers
+    the call backs of `planner.collision.callback` for states the spheres leave open.
+    """
+
+    robot: Robot
+    pairs: list[BodyPair]
+    checks: int
+    decided_free: int
+    decided_colliding: int
+    exact_checks: int
+
+    @property
+    @abstractmethod
+    def decide_arrays(self) -> tuple:
+        """(jf, ji, sp, ix, of, ot, og, pr, wf, wb, need, bound): see `kernels`."""
+
+    @abstractmethod
+    def exact_query(self, kind: int, q: np.ndarray, marks: np.ndarray) -> int:
+        """The answer (1 pass, 0 fail) to a call back of `kind` (`callback`) at q."""

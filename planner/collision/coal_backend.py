@@ -12,7 +12,7 @@ from typing import Any
 import numpy as np
 import pinocchio as pin
 
-from planner.collision.base import CollisionChecker
+from planner.collision.base import BodyPair, CollisionChecker, PairClearance
 from planner.collision.shapes import geometry_model
 from planner.model.robot import Robot
 from planner.world.world import World
@@ -23,8 +23,8 @@ from planner.world.world import World
 HULL_TOLERANCE = 1e-4
 
 
-class CoalChecker(CollisionChecker):
-    """coal broad-phase collision checking (the default backend).
+class CoalChecker(CollisionChecker, PairClearance):
+    """coal broad-phase collision checking (the default backend's exact level).
 
     `convex_hulls=True` replaces each link mesh by its convex hull: a superset of the
     mesh, so a configuration it calls free is free for the mesh too. Padding the geometry
@@ -34,8 +34,15 @@ class CoalChecker(CollisionChecker):
 
     backend = "coal"
 
-    def __init__(self, robot: Robot, world: World, *, convex_hulls: bool = False):
-        super().__init__(robot, world)
+    def __init__(
+        self,
+        robot: Robot,
+        world: World,
+        *,
+        convex_hulls: bool = False,
+        pairs: list[BodyPair] | None = None,
+    ):
+        super().__init__(robot, world, pairs)
         self.convex_hulls = convex_hulls
         gm = geometry_model(robot, world, self.pairs, convex_hulls=convex_hulls)
         self.geometry_model = gm
@@ -164,30 +171,6 @@ class CoalChecker(CollisionChecker):
                     return False
         return True
 
-    def pairs_valid_with_margins(
-        self, q: np.ndarray, pairs: np.ndarray, margins: np.ndarray, *, exact: bool = False
-    ) -> bool:
-        """True if each pair `pairs[i]` is at least `margins[i]` [m] apart at `q`.
-
-        The other pairs are not looked at: for a caller that has proven them apart
-        already (the sphere hierarchy). One placement update, then one narrow-phase query
-        per listed pair, on the hulls or, with `exact=True`, the exact geometry: about a
-        third of the broad phase's cost when one or two pairs are listed.
-        """
-        self.checks += 1
-        if exact:
-            (data, _), model = self._exact_margin_query, self.geometry_model
-        else:
-            (data, _), model = self._margin_query, self._hull_model
-        pin.updateGeometryPlacements(self._model, self._data, model, data, self._q_pin(q))
-        requests = data.collisionRequests
-        padding = self.padding
-        for k, m in zip(pairs.tolist(), margins.tolist(), strict=True):
-            requests[k].security_margin = m + padding[k] if self._padded else m
-            if pin.computeCollision(model, data, k):
-                return False
-        return True
-
     def pairs_distance_bounds(
         self, q: np.ndarray, pairs: np.ndarray, *, exact: bool = False
     ) -> np.ndarray:
@@ -211,6 +194,38 @@ class CoalChecker(CollisionChecker):
         if self._padded:
             out -= self.padding[pairs]
         return out
+
+    def clearances(
+        self,
+        q: np.ndarray,
+        need: np.ndarray,
+        c: np.ndarray,
+        *,
+        finish: bool,
+        decide: bool,
+        exact_margin: float,
+    ) -> bool:
+        """Margin queries as clearances (`PairClearance.clearances`).
+
+        One broad-phase margin query on the hulls: if every pair has its need, c is the
+        need. Else the state is checked, and with `finish` the need is asked of the
+        exact geometry (if it is at most `exact_margin`); a need it cannot prove leaves
+        c at 0. Without sphere bounds a pair's distance costs a narrow phase of its
+        own, so yes/no queries of all pairs at once answer here.
+        """
+        asked = need >= 0.0
+        margins = np.where(asked, need, 0.0)  # the skipped pairs are proven apart already
+        if self.is_valid_with_margins(q, margins):
+            c[asked] = margins[asked]
+            return True
+        if decide and not self.is_valid(q):
+            return False
+        if finish and margins.max() <= exact_margin:
+            if self.is_valid_with_margins(q, margins, exact=True):
+                c[asked] = margins[asked]
+                return True
+        c[asked] = 0.0
+        return True
 
     def colliding_pairs(self, q: np.ndarray) -> list[tuple[str, str]]:
         """Names of every colliding pair at `q`."""

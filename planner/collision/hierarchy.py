@@ -33,7 +33,13 @@ from scipy import ndimage
 
 from planner.collision import callback
 from planner.collision import kernels as K
-from planner.collision.base import CollisionChecker
+from planner.collision.base import (
+    CollisionChecker,
+    CompiledDecisions,
+    PairClearance,
+    body_pairs,
+)
+from planner.collision.certificate import CertificateRule, MotionVerdict
 from planner.collision.coal_backend import CoalChecker
 from planner.collision.shapes import coal_shape
 from planner.collision.spheres import SphereSet, SphereSettings, cached_spheres
@@ -49,6 +55,9 @@ class HierarchySettings:
     """Knobs of the sphere level."""
 
     spheres: SphereSettings = field(default_factory=SphereSettings)
+    # [m] certificates refine a pair to its spheres only below this clearance: farther
+    # pairs keep their coarse bound (it certifies most of a motion already)
+    refine_cap: float = 0.05
 
 
 def _joint_kind(jm) -> int:
@@ -59,19 +68,20 @@ def _joint_kind(jm) -> int:
 
 
 def joint_table(robot: Robot) -> tuple[np.ndarray, np.ndarray]:
-    """The kinematic tree as kernel arrays: `jf` (J, 15) float and `ji` (J, 3) int."""
+    """The kinematic tree as kernel arrays: `jf` (J, JF_COLUMNS) float and `ji` (J, 3) int."""
     model = robot.model
     J = model.njoints
-    jf = np.zeros((J, 15))
+    jf = np.zeros((J, K.JF_COLUMNS))
     ji = np.zeros((J, 3), dtype=np.int64)
     index = {model.getJointId(j.name): i for i, j in enumerate(robot.joints)}
     for j in range(1, J):
         M = model.jointPlacements[j]
         jm = model.joints[j]
-        jf[j, :9] = M.rotation.reshape(-1)
-        jf[j, 9:12] = M.translation
-        jf[j, 12:15] = joint_axis(jm)
-        ji[j] = (model.parents[j], _joint_kind(jm), index[j])
+        jf[j, K.JF_ROTATION : K.JF_ROTATION + 9] = M.rotation.reshape(-1)
+        jf[j, K.JF_TRANSLATION : K.JF_TRANSLATION + 3] = M.translation
+        jf[j, K.JF_AXIS : K.JF_AXIS + 3] = joint_axis(jm)
+        ji[j, K.JI_PARENT], ji[j, K.JI_KIND] = model.parents[j], _joint_kind(jm)
+        ji[j, K.JI_INDEX] = index[j]
     return jf, ji
 
 
@@ -269,15 +279,23 @@ def _world_box(kind: int, R: np.ndarray, t: np.ndarray, size: np.ndarray):
     return t - half - 1e-12, t + half + 1e-12
 
 
+def _pose_columns(row, R, t, size, lo, hi) -> None:
+    """Write an obstacle's pose, size and world box into its row of `of` (`kernels`)."""
+    row[K.OF_ROTATION : K.OF_ROTATION + 9] = np.asarray(R).reshape(-1)
+    row[K.OF_TRANSLATION : K.OF_TRANSLATION + 3] = t
+    row[K.OF_SIZE : K.OF_SIZE + 3] = size
+    row[K.OF_BOX_LO : K.OF_BOX_LO + 3], row[K.OF_BOX_HI : K.OF_BOX_HI + 3] = lo, hi
+
+
 def obstacle_table(
     world: World,
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-    """(of (K, 29), ot (K,), og, solid (K,) bool, diameter (K,)) of the world's obstacles.
+    """(of (K, OF_COLUMNS), ot (K,), og, solid (K,) bool, diameter (K,)) of the obstacles.
 
     `og` holds the distance grids of the octrees, one after the other.
     """
     n = len(world.obstacles)
-    of = np.zeros((n, K.GRID_COLUMNS))
+    of = np.zeros((n, K.OF_COLUMNS))
     ot = np.zeros(n, dtype=np.int64)
     solid = np.zeros(n, dtype=bool)
     diameter = np.zeros(n)
@@ -288,17 +306,17 @@ def obstacle_table(
         if entry == K.GRID:
             grid = distance_grid(o.shape)
             kind, wlo, whi = _octree_entry(o, grid)
-            of[k, :9] = o.pose[:3, :3].reshape(-1)
-            of[k, 9:12] = o.pose[:3, 3]
-            of[k, 12:15] = 0.5 * (o.shape.upper - o.shape.lower)
-            of[k, 15:18], of[k, 18:21] = wlo, whi
+            half = 0.5 * (o.shape.upper - o.shape.lower)
+            _pose_columns(of[k], o.pose[:3, :3], o.pose[:3, 3], half, wlo, whi)
             if grid is not None:
-                of[k, 21:24], of[k, 24] = grid.corner, grid.cell
-                of[k, 25:28], of[k, 28] = grid.dims, start
+                of[k, K.OF_GRID_CORNER : K.OF_GRID_CORNER + 3] = grid.corner
+                of[k, K.OF_GRID_CELL] = grid.cell
+                of[k, K.OF_GRID_DIMS : K.OF_GRID_DIMS + 3] = grid.dims
+                of[k, K.OF_GRID_START] = start
                 grids.append(grid.distances)
                 start += len(grid.distances)
             ot[k] = kind
-            diameter[k] = 2.0 * float(np.linalg.norm(of[k, 12:15]))
+            diameter[k] = 2.0 * float(np.linalg.norm(half))
             continue
         if entry is None:
             kind, R, t, size = _mesh_box(o)
@@ -306,12 +324,8 @@ def obstacle_table(
             kind, size = entry
             R, t = o.pose[:3, :3], o.pose[:3, 3]
             solid[k] = True
-        of[k, :9] = np.asarray(R).reshape(-1)
-        of[k, 9:12] = t
-        of[k, 12:15] = size
-        of[k, 15:18], of[k, 18:21] = _world_box(
-            kind, np.asarray(R), np.asarray(t), np.asarray(size)
-        )
+        R, t, size = np.asarray(R), np.asarray(t), np.asarray(size)
+        _pose_columns(of[k], R, t, size, *_world_box(kind, R, t, size))
         ot[k] = kind
         if kind == K.BOX:
             diameter[k] = 2.0 * float(np.linalg.norm(size))
@@ -323,11 +337,14 @@ def obstacle_table(
     return of, ot, og, solid, diameter
 
 
-class HierarchicalChecker(CollisionChecker):
+class HierarchicalChecker(CollisionChecker, PairClearance, CompiledDecisions):
     """Sphere covers first, the exact coal check (`CoalChecker`) only for what they leave open.
 
     Answers exactly as the exact check would (its spheres only ever prove answers), with
-    the same pairs. Counters: `decided_free`, `decided_colliding`, `exact_checks`.
+    the same pairs, listed robot-obstacle pairs first (the order the decisions try them:
+    most collisions are there). Offers every tier of the collision contract; certified
+    motion runs compiled (`kernels.certify_motion`). Counters: `decided_free`,
+    `decided_colliding`, `exact_checks`.
     """
 
     backend = "coal"
@@ -340,8 +357,10 @@ class HierarchicalChecker(CollisionChecker):
         convex_hulls: bool = False,
         settings: HierarchySettings | None = None,
     ):
-        self.exact = CoalChecker(robot, world, convex_hulls=convex_hulls)
-        super().__init__(robot, world, self.exact.pairs)  # the same pairs, listed once
+        listed = body_pairs(robot, world)
+        pairs = [p for p in listed if p.b_is_obstacle] + [p for p in listed if not p.b_is_obstacle]
+        self.exact = CoalChecker(robot, world, convex_hulls=convex_hulls, pairs=pairs)
+        super().__init__(robot, world, pairs)
         self.settings = settings or HierarchySettings()
         self.spheres = RobotSpheres.of(robot, self.settings.spheres)
         self.of, self.ot, self.og, solid_obstacle, diameter = obstacle_table(world)
@@ -351,12 +370,9 @@ class HierarchicalChecker(CollisionChecker):
             proof = False
             if p.b_is_obstacle and solid_obstacle[p.b]:
                 proof = bool(s.solid[p.a] or diameter[p.b] > 2.0 * s.bound_radius(p.a))
-            pr[k] = (p.a, p.b, int(p.b_is_obstacle), int(proof))
+            pr[k, K.PR_A], pr[k, K.PR_B] = p.a, p.b
+            pr[k, K.PR_OBSTACLE], pr[k, K.PR_PROOF] = int(p.b_is_obstacle), int(proof)
         self.pr = pr
-        # decisions try the robot-obstacle pairs first: most collisions are there
-        order = np.argsort(~pr[:, 2].astype(bool), kind="stable")
-        self._pr_decide = np.ascontiguousarray(pr[order])
-        self._decide_order = order  # pair index of each row of _pr_decide
         self._sp, self._ix = s.packed
         nf, nb = K.scratch_sizes(len(s.jf), len(s.so), len(s.go), len(s.gb))
         self._wf = np.zeros(nf)
@@ -384,7 +400,7 @@ class HierarchicalChecker(CollisionChecker):
         In the order (jf, ji, sp, ix, of, ot, og, pr, wf, wb, need, bound): for compiled
         callers that decide motions themselves (`planner.planning.rrt_connect`).
         """
-        return (*self._args, self._pr_decide, self._wf, self._wb, self._zero, self._scratch)
+        return (*self._args, self.pr, self._wf, self._wb, self._zero, self._scratch)
 
     def _warm_up(self) -> None:
         """Run every kernel once, outside any timed call.
@@ -393,13 +409,15 @@ class HierarchicalChecker(CollisionChecker):
         """
         q = self.robot.neutral()
         self.decide_states(np.vstack([q, q]))
-        self.motion_valid(q, np.zeros_like(q), np.array([0.5, 1.0]))
+        ts = np.array([1.0, 0.5])
+        ts.flags.writeable = False  # as motion checks pass their fractions (`motion`)
+        self.motion_states_valid(q, np.zeros_like(q), ts)
         self.clearance_bounds(q)
-        W = np.zeros((len(self.pairs), self.robot.dof))
-        self.certify_motion(q, np.zeros_like(q), W, 0.01, 0.0, 0.05)
-        self.certify_motion(q, np.zeros_like(q), W, 0.01, 0.0, 0.05, exact_margin=0.0)
+        self.certify_motion(q, q, CertificateRule())
         callback.warm_up(self)
         self.checks = self.decided_free = self.decided_colliding = self.exact_checks = 0
+
+    # -- state validity ------------------------------------------------------------------
 
     def decide_states(self, Q: np.ndarray) -> np.ndarray:
         """Sphere-level verdicts (N,) of states Q (N, dof): FREE, UNDECIDED, or COLLIDES.
@@ -408,9 +426,7 @@ class HierarchicalChecker(CollisionChecker):
         """
         out = np.zeros(len(Q), dtype=np.int64)
         Q = np.ascontiguousarray(Q, dtype=float)
-        K.decide_many(
-            Q, self._zero, *self._args, self._pr_decide, self._wf, self._wb, self._scratch, out
-        )
+        K.decide_many(Q, self._zero, *self._args, self.pr, self._wf, self._wb, self._scratch, out)
         return out
 
     def is_valid(self, q: np.ndarray) -> bool:
@@ -418,9 +434,8 @@ class HierarchicalChecker(CollisionChecker):
         self.checks += 1
         Q, out = self._one, self._one_out
         Q[0] = q
-        K.decide_many(
-            Q, self._zero, *self._args, self._pr_decide, self._wf, self._wb, self._scratch, out
-        )
+        bound = np.empty(len(self.pairs))
+        K.decide_many(Q, self._zero, *self._args, self.pr, self._wf, self._wb, bound, out)
         v = out[0]
         if v == K.FREE:
             self.decided_free += 1
@@ -428,70 +443,40 @@ class HierarchicalChecker(CollisionChecker):
         if v == K.COLLIDES:
             self.decided_colliding += 1
             return False
-        self.exact_checks += 1
-        return self.exact.pairs_valid(q, self._open_pairs(self._scratch))
+        return self.open_valid(q, K.PROVEN - bound)
 
     def open_pairs(self, q: np.ndarray) -> tuple[int, np.ndarray]:
         """The spheres' verdict at q and the pairs they leave open (empty unless UNDECIDED)."""
-        v = int(self.decide_states(q[None])[0])
+        bound = np.empty(len(self.pairs))
+        out = np.zeros(1, dtype=np.int64)
+        Q = np.ascontiguousarray(np.asarray(q, dtype=float)[None])
+        K.decide_many(Q, self._zero, *self._args, self.pr, self._wf, self._wb, bound, out)
+        v = int(out[0])
         if v != K.UNDECIDED:
             return v, np.zeros(0, dtype=np.int64)
-        return v, self._open_pairs(self._scratch)
-
-    def _open_pairs(self, bound: np.ndarray) -> np.ndarray:
-        """Pair indices an undecided state's bounds (in decision order) leave open.
-
-        Deepest sphere overlap first, as `kernels.open_pairs` values them (PROVEN - bound
-        is positive exactly where bound < PROVEN).
-        """
-        return self._deepest_first(K.PROVEN - bound)
-
-    def _deepest_first(self, overlap: np.ndarray) -> np.ndarray:
-        """Pair indices of the pairs with overlap > 0 (decision order), deepest first.
-
-        A colliding state is told by its first pairs.
-        """
-        i = np.flatnonzero(overlap > 0.0)
-        return self._decide_order[i[np.argsort(-overlap[i], kind="stable")]]
+        return v, _deepest_first(K.PROVEN - bound)
 
     def open_valid(self, q: np.ndarray, opened: np.ndarray) -> bool:
-        """The exact check of only the pairs `opened` marks (decision order).
+        """The exact check of only the pairs `opened` marks (> 0), the largest mark first.
 
-        `opened` comes from `kernels.open_pairs`: the pairs the spheres left open at q
-        (the others are proven apart), with how far their spheres overlap; the deepest
-        are asked first.
+        `opened` comes from the spheres at q itself (`kernels.open_pairs`): the pairs they
+        left open (the others are proven apart), valued by how far their spheres overlap.
         """
         self.exact_checks += 1
-        return self.exact.pairs_valid(q, self._deepest_first(opened))
+        return self.exact.pairs_valid(q, _deepest_first(opened))
 
-    def all_valid(self, Q: np.ndarray) -> bool:
-        """True if every state of Q (N, dof) is collision-free; one kernel call for all.
+    def exact_is_valid(self, q: np.ndarray) -> bool:
+        """The exact check alone, of every pair (no sphere level)."""
+        self.checks += 1
+        self.exact_checks += 1
+        return self.exact.is_valid(q)
 
-        The spheres decide all of them at once (stopping at a proven collision); the
-        states they leave open go to the exact check, in Q's order.
-        """
-        out = np.zeros(len(Q), dtype=np.int64)
-        Q = np.ascontiguousarray(Q, dtype=float)
-        n = K.decide_many(
-            Q, self._zero, *self._args, self._pr_decide, self._wf, self._wb, self._scratch, out
-        )
-        self.checks += n
-        verdicts = out[:n]
-        self.decided_free += int((verdicts == K.FREE).sum())
-        if verdicts[-1] == K.COLLIDES:
-            self.decided_colliding += 1
-            return False
-        for k in np.flatnonzero(verdicts == K.UNDECIDED):
-            self.exact_checks += 1
-            if not self.exact.is_valid(Q[k]):
-                return False
-        return True
-
-    def motion_valid(self, qa: np.ndarray, d: np.ndarray, ts: np.ndarray) -> bool:
+    def motion_states_valid(self, qa: np.ndarray, d: np.ndarray, ts: np.ndarray) -> bool:
         """True if every state qa + t d, t in ts (in order), is collision-free.
 
         One kernel call decides the states at the sphere level (stopping at a proven
-        collision); the ones it leaves open go to the exact check, in order.
+        collision); the ones it leaves open go to the exact check of the pairs left open
+        at each, in order.
         """
         n = len(ts)
         if len(self._undecided) < n:
@@ -503,7 +488,7 @@ class HierarchicalChecker(CollisionChecker):
             ts,
             self._zero,
             *self._args,
-            self._pr_decide,
+            self.pr,
             self._wf,
             self._wb,
             self._scratch,
@@ -521,88 +506,7 @@ class HierarchicalChecker(CollisionChecker):
                 return False
         return True
 
-    def certify_motion(
-        self,
-        qa: np.ndarray,
-        d: np.ndarray,
-        W: np.ndarray,
-        tol: float,
-        handoff: float,
-        cap: float,
-        *,
-        exact_margin: float | None = None,
-    ) -> tuple[int, np.ndarray, np.ndarray, np.ndarray]:
-        """`kernels.certify_motion` for the motion qa -> qa + d with pair weights W (P, dof).
-
-        With `exact_margin` [m], the intervals the spheres cannot certify are finished in
-        the kernel, which asks this checker's exact level for what it lacks (`callback`);
-        without, they are handed back. Returns (status, ts, hard, C): see the kernel.
-        Each state it bounds counts as a check.
-        """
-        if exact_margin is None:
-            return self._certify(qa, d, W, tol, handoff, cap, 0, 0.0)
-        with callback.registered(self) as token:
-            return self._certify(qa, d, W, tol, handoff, cap, token, exact_margin)
-
-    def _certify(self, qa, d, W, tol, handoff, cap, token, exact_margin):
-        status, ts, hard, C = K.certify_motion(
-            np.asarray(qa, dtype=float),
-            np.asarray(d, dtype=float),
-            W,
-            float(tol),
-            float(handoff),
-            float(cap),
-            *self._args,
-            self.pr,
-            self._wf,
-            self._wb,
-            int(token),
-            float(exact_margin),
-        )
-        self.checks += len(C)
-        return int(status), ts, hard, C
-
-    def exact_is_valid(self, q: np.ndarray) -> bool:
-        """The exact check alone, for a state the spheres left undecided."""
-        self.checks += 1
-        self.exact_checks += 1
-        return self.exact.pairs_valid(q, self._open_pairs(self._scratch))
-
-    def exact_margins(self, q: np.ndarray, margins: np.ndarray, *, exact: bool = False) -> bool:
-        """The exact level's margin query (hulls, or meshes with `exact=True`) alone."""
-        self.checks += 1
-        self.exact_checks += 1
-        return self.exact.is_valid_with_margins(q, margins, exact=exact)
-
-    def open_margins(self, q: np.ndarray, margins: np.ndarray, *, exact: bool = False) -> bool:
-        """True if every pair k with `margins[k] > 0` is at least that far apart at `q`.
-
-        The exact level's margin query of only those pairs: for a caller whose sphere
-        bounds have proven the pairs it sets to 0 apart (`CertifiedSegmentValidator`).
-        """
-        pairs = np.flatnonzero(margins > 0.0)
-        if not len(pairs):
-            return True
-        self.checks += 1
-        self.exact_checks += 1
-        return self.exact.pairs_valid_with_margins(q, pairs, margins[pairs], exact=exact)
-
-    def open_distances(self, q: np.ndarray, asked: np.ndarray, *, exact: bool = False) -> None:
-        """Lower bounds on the distances of the pairs k with `asked[k] > 0`, written there.
-
-        The hulls' distances, or the exact geometry's with `exact=True`
-        (`CoalChecker.pairs_distance_bounds`): for the certification kernel, which raises
-        its clearances to them.
-        """
-        pairs = np.flatnonzero(asked > 0.0)
-        self.checks += 1
-        self.exact_checks += 1
-        asked[pairs] = self.exact.pairs_distance_bounds(q, pairs, exact=exact)
-
-    def pairs_open_valid(self, q: np.ndarray, asked: np.ndarray) -> bool:
-        """The exact check of only the pairs k with `asked[k] > 0` (pair order)."""
-        self.exact_checks += 1
-        return self.exact.pairs_valid(q, np.flatnonzero(asked > 0.0))
+    # -- pair clearance --------------------------------------------------------------------
 
     def clearance_bounds(
         self, q: np.ndarray, need: np.ndarray | None = None, cap: float = np.inf
@@ -629,15 +533,140 @@ class HierarchicalChecker(CollisionChecker):
         """
         if (self.clearance_bounds(q, margins) >= margins).all():
             return True
-        return self.exact_margins(q, margins, exact=exact)
+        self.exact_checks += 1
+        return self.exact.is_valid_with_margins(q, margins, exact=exact)
+
+    def clearances(
+        self,
+        q: np.ndarray,
+        need: np.ndarray,
+        c: np.ndarray,
+        *,
+        finish: bool,
+        decide: bool,
+        exact_margin: float,
+    ) -> bool:
+        """Sphere bounds, then the exact level (`PairClearance.clearances`).
+
+        The same steps as the compiled certificate takes at each state
+        (`kernels.certify_motion`): with `finish`, `kernels.finish`'s distance queries;
+        else, where the spheres leave the state undecided, the exact check of the pairs
+        they left open at it.
+        """
+        self.checks += 1
+        q = np.asarray(q, dtype=float)
+        need = np.asarray(need, dtype=float)
+        cap = self.settings.refine_cap
+        v = K.bounds(q, need, cap, *self._args, self.pr, self._wf, self._wb, c)
+        if v == K.COLLIDES:
+            return False
+        if finish:
+            if not self._finish(q, need, c, exact_margin):
+                return False
+        elif v == K.UNDECIDED and decide:
+            if not self.open_valid(q, _open_marks(need, c)):
+                return False
+        np.maximum(c, 0.0, out=c)
+        return True
+
+    def _finish(self, q: np.ndarray, need: np.ndarray, c: np.ndarray, exact_margin: float) -> bool:
+        """`kernels.finish` in Python: hull distances, exact checks, exact distances."""
+        asked = ((need > 0.0) & (c < need)) | ((need >= 0.0) & (c < K.PROVEN))
+        if not asked.any():
+            return True
+        idx = np.flatnonzero(asked)
+        c[idx] = np.maximum(c[idx], self._distances(q, idx, exact=False))
+        marks = _open_marks(need, c)
+        if (marks > 0.0).any() and not self.open_valid(q, marks):
+            return False
+        short = (need > 0.0) & (c < need) & (need <= exact_margin)
+        if short.any():
+            idx = np.flatnonzero(short)
+            c[idx] = np.maximum(c[idx], self._distances(q, idx, exact=True))
+        return True
+
+    def _distances(self, q: np.ndarray, pairs: np.ndarray, *, exact: bool) -> np.ndarray:
+        """Lower bounds on the distances of `pairs` (hulls, or the exact geometry)."""
+        self.exact_checks += 1
+        return self.exact.pairs_distance_bounds(q, pairs, exact=exact)
+
+    def clearance(self, q: np.ndarray) -> float:
+        """The smallest exact distance [m] over all checked pairs at `q`."""
+        return self.exact.clearance(q)
+
+    # -- certified motion, compiled ------------------------------------------------------
+
+    def certify_motion(
+        self,
+        qa: np.ndarray,
+        qb: np.ndarray,
+        rule: CertificateRule,
+        *,
+        deadline: float | None = None,
+        trace: bool = False,
+    ) -> MotionVerdict:
+        """`kernels.certify_motion`: the rule of `certificate.advance`, compiled.
+
+        Each state it bounds counts as a check. The kernel has no deadline: a certificate
+        ends after at most about log2(motion / tolerance) levels of splitting.
+        """
+        qa = np.ascontiguousarray(qa, dtype=float)
+        d = np.ascontiguousarray(self.robot.difference(qa, np.asarray(qb, dtype=float)))
+        handoff = rule.handoff if rule.finishes else 0.0
+        with callback.registered(self) as token:
+            status, t, T, C = K.certify_motion(
+                qa,
+                d,
+                self.motion_weights,
+                float(rule.tolerance),
+                float(handoff),
+                float(self.settings.refine_cap),
+                *self._args,
+                self.pr,
+                self._wf,
+                self._wb,
+                int(token),
+                float(rule.exact_margin),
+            )
+        self.checks += len(T)
+        collides = status == K.COLLIDES
+        return MotionVerdict(
+            not collides,
+            float(t) if collides else None,
+            qa + t * d if collides else None,
+            "",
+            len(T),
+            T if trace else None,
+            C if trace else None,
+        )
+
+    # -- the exact call back of compiled code ----------------------------------------------
+
+    def exact_query(self, kind: int, q: np.ndarray, marks: np.ndarray) -> int:
+        """The exact level's answer to a compiled call back (`callback`)."""
+        if kind == callback.OPEN_VALID:
+            return int(self.open_valid(q, marks))
+        if kind == callback.VALID:
+            self.exact_checks += 1
+            return int(self.exact.is_valid(q))
+        pairs = np.flatnonzero(marks > 0.0)
+        marks[pairs] = self._distances(q, pairs, exact=kind == callback.EXACT_DISTANCES)
+        return 1
 
     def colliding_pairs(self, q: np.ndarray) -> list[tuple[str, str]]:
         """Names of every colliding pair at `q` (the exact check's answer)."""
         return self.exact.colliding_pairs(q)
 
-    def clearance(self, q: np.ndarray) -> float:
-        """The smallest exact distance [m] over all checked pairs at `q`."""
-        return self.exact.clearance(q)
+
+def _deepest_first(overlap: np.ndarray) -> np.ndarray:
+    """Indices of the pairs with overlap > 0, the largest first (a collision shows early)."""
+    i = np.flatnonzero(overlap > 0.0)
+    return i[np.argsort(-overlap[i], kind="stable")]
+
+
+def _open_marks(need: np.ndarray, c: np.ndarray) -> np.ndarray:
+    """`kernels.open_valid`'s marks: PROVEN - c where a pair is not proven apart, else 0."""
+    return np.where((need >= 0.0) & (c < K.PROVEN), K.PROVEN - c, 0.0)
 
 
 def world_sphere_centres(spheres: RobotSpheres, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:

@@ -1,45 +1,59 @@
 """Compiled kernels of the sphere hierarchy: forward kinematics, sphere distances, decisions.
 
-numba-compiled and cached on disk (a machine compiles them once; `HierarchicalChecker`
-loads them before any timed call). The arrays, packed by `planner.collision.hierarchy`:
+numba-compiled and cached on disk under a stamp of every compiled source
+(`planner.collision.jit`); `HierarchicalChecker` loads them before any timed call. The
+arrays, packed by `planner.collision.hierarchy`, have named columns (the constants below):
 
-- joints `jf` (J, 15) float: placement rotation (9, row-major), translation (3), axis (3);
-  `ji` (J, 3) int: parent joint, type (0 root, 1 revolute, 2 prismatic), index in q;
-- spheres `sp` (S + Gr + G + I, 5): centre in its joint's frame (3), radius, joint; first
-  the S outer spheres sorted by group, then the Gr groups' enclosing spheres, the G
+- joints `jf` (J, JF_COLUMNS) float: placement rotation (9, row-major), translation (3),
+  axis (3); `ji` (J, 3) int: parent joint, kind (ROOT, REVOLUTE, PRISMATIC), index in q;
+- spheres `sp` (S + Gr + G + I, 5): centre in its joint's frame (3), radius, joint. Rows:
+  the S outer spheres sorted by group, the Gr groups' enclosing spheres, the G
   geometries' bounding spheres, the I inner spheres. `ix` int: S, Gr, G, I, then the
   sphere starts per group (Gr + 1), the group starts per geometry (G + 1), the inner
   sphere starts per geometry (G + 1);
-- obstacles `of` (K, 29): rotation (9), translation (3), size (3: box half extents,
-  sphere (r, 0, 0), cylinder (r, half length, 0)), world box lo (3), hi (3), and for a
-  distance grid its lower corner in the obstacle frame (3), cell side, cells per axis
-  (3), start in `og`; `ot` (K,) kind 0 box, 1 sphere, 2 cylinder, 3 bounded (only its
-  world box is known), 4 grid (occupied voxels: `og` float32 holds every grid's
-  distances, flattened x-major);
+- obstacles `of` (K, OF_COLUMNS): rotation (9), translation (3), size (3: box half
+  extents, sphere (r, 0, 0), cylinder (r, half length, 0)), world box lo (3), hi (3),
+  and for a distance grid its lower corner in the obstacle frame (3), cell side, cells
+  per axis (3), start in `og`; `ot` (K,) kind BOX, SPHERE, CYLINDER, BOUNDED (only its
+  world box is known), GRID (occupied voxels: `og` float32 holds every grid's distances,
+  flattened x-major);
 - pairs `pr` (P, 4) int: geometry a, b (a geometry, or an obstacle), 1 if b is an
   obstacle, 1 if an inner sphere of a overlapping b proves a collision;
-- scratch `wf` float and `wb` bool, sized by `scratch_sizes`: frames and centres placed
-  on demand (a kernel call allocates nothing).
+- scratch `wf` float and `wb` bool, sized by `scratch_sizes`: joint frames, then world
+  centres placed on demand (bounding spheres, groups, spheres); `wb` marks the
+  geometries whose groups and the groups whose spheres are placed. A call allocates
+  nothing.
 
 Distances are signed: negative where spheres overlap. A pair's bound is a lower bound on
-the distance of its geometries, because the outer spheres contain them. Helpers take
-scalars, not arrays, in the hot loops: a call with array arguments costs more than the
-arithmetic it would save.
+the distance of its geometries, because the outer spheres contain them.
 """
 
 from __future__ import annotations
 
-import numba
 import numpy as np
 
 from planner.collision import callback
+from planner.collision.jit import compiled
 
+# obstacle kinds (`ot`)
 BOX, SPHERE, CYLINDER, BOUNDED, GRID = 0, 1, 2, 3, 4
-GRID_COLUMNS = 29  # columns of `of` (a distance grid's description needs the last 8)
-HALF_DIAGONAL = 0.5 * np.sqrt(3.0)  # of a unit cube
+# columns of `of`
+OF_ROTATION, OF_TRANSLATION, OF_SIZE, OF_BOX_LO, OF_BOX_HI = 0, 9, 12, 15, 18
+OF_GRID_CORNER, OF_GRID_CELL, OF_GRID_DIMS, OF_GRID_START = 21, 24, 25, 28
+OF_COLUMNS = 29
+# joint kinds and columns of `jf`, `ji`
 ROOT, REVOLUTE, PRISMATIC = 0, 1, 2
+JF_ROTATION, JF_TRANSLATION, JF_AXIS, JF_COLUMNS = 0, 9, 12, 15
+JI_PARENT, JI_KIND, JI_INDEX = 0, 1, 2
+# columns of a sphere row of `sp`, and the header of `ix`
+RADIUS, JOINT = 3, 4
+IX_OUTER, IX_GROUPS, IX_GEOMETRIES, IX_INNER, IX_RUNS = 0, 1, 2, 3, 4
+# columns of `pr`
+PR_A, PR_B, PR_OBSTACLE, PR_PROOF = 0, 1, 2, 3
+# verdicts
 FREE, UNDECIDED, COLLIDES = 1, 0, -1
 PROVEN = 1e-12  # [m] a bound above this proves a pair apart
+HALF_DIAGONAL = 0.5 * np.sqrt(3.0)  # of a unit cube
 
 
 def scratch_sizes(J: int, S: int, Gr: int, G: int) -> tuple[int, int]:
@@ -47,7 +61,10 @@ def scratch_sizes(J: int, S: int, Gr: int, G: int) -> tuple[int, int]:
     return J * 12 + 3 * (G + Gr + S), G + Gr
 
 
-@numba.njit(cache=True, inline="always")
+# -- forward kinematics ------------------------------------------------------------------
+
+
+@compiled(inline="always")
 def _rodrigues(ax, ay, az, angle, R):  # pragma: no cover - compiled
     c, s = np.cos(angle), np.sin(angle)
     v = 1.0 - c
@@ -62,14 +79,14 @@ def _rodrigues(ax, ay, az, angle, R):  # pragma: no cover - compiled
     R[2, 2] = c + az * az * v
 
 
-@numba.njit(cache=True)
+@compiled
 def forward_kinematics(q, jf, ji, Rw, tw):  # pragma: no cover - compiled
     """World rotation Rw (J, 3, 3) and translation tw (J, 3) of every joint frame at q."""
     J = jf.shape[0]
     Rm = np.empty((3, 3))
     M = np.empty((3, 3))
     for j in range(J):
-        parent, kind, iq = ji[j, 0], ji[j, 1], ji[j, 2]
+        parent, kind, iq = ji[j, JI_PARENT], ji[j, JI_KIND], ji[j, JI_INDEX]
         if kind == ROOT:
             for a in range(3):
                 tw[j, a] = 0.0
@@ -80,14 +97,14 @@ def forward_kinematics(q, jf, ji, Rw, tw):  # pragma: no cover - compiled
         for a in range(3):  # T_parent * placement
             acc = tw[parent, a]
             for b in range(3):
-                acc += Rw[parent, a, b] * P[9 + b]
+                acc += Rw[parent, a, b] * P[JF_TRANSLATION + b]
             tw[j, a] = acc
             for b in range(3):
                 acc = 0.0
                 for k in range(3):
-                    acc += Rw[parent, a, k] * P[3 * k + b]
+                    acc += Rw[parent, a, k] * P[JF_ROTATION + 3 * k + b]
                 Rm[a, b] = acc
-        ax, ay, az = P[12], P[13], P[14]
+        ax, ay, az = P[JF_AXIS], P[JF_AXIS + 1], P[JF_AXIS + 2]
         if kind == REVOLUTE:
             _rodrigues(ax, ay, az, q[iq], M)
             for a in range(3):
@@ -101,17 +118,35 @@ def forward_kinematics(q, jf, ji, Rw, tw):  # pragma: no cover - compiled
                     Rw[j, a, b] = Rm[a, b]
 
 
-@numba.njit(cache=True)
+@compiled(inline="always")
+def _placed(sp, r, Rw, tw):  # pragma: no cover - compiled
+    """The world centre (x, y, z) of sphere row r of `sp` (fixed to its joint)."""
+    j = int(sp[r, JOINT])
+    x, y, z = sp[r, 0], sp[r, 1], sp[r, 2]
+    return (
+        Rw[j, 0, 0] * x + Rw[j, 0, 1] * y + Rw[j, 0, 2] * z + tw[j, 0],
+        Rw[j, 1, 0] * x + Rw[j, 1, 1] * y + Rw[j, 1, 2] * z + tw[j, 1],
+        Rw[j, 2, 0] * x + Rw[j, 2, 1] * y + Rw[j, 2, 2] * z + tw[j, 2],
+    )
+
+
+@compiled(inline="always")
+def _place_row(sp, r, Rw, tw, out, i):  # pragma: no cover - compiled
+    """out[i] = the world centre of sphere row r of `sp`."""
+    out[i, 0], out[i, 1], out[i, 2] = _placed(sp, r, Rw, tw)
+
+
+@compiled
 def place(spheres, Rw, tw, out):  # pragma: no cover - compiled
-    """World centres out (n, 3) of spheres (n, 5) fixed to joints (column 4)."""
+    """World centres out (n, 3) of spheres (n, 5) fixed to joints (column JOINT)."""
     for s in range(spheres.shape[0]):
-        j = int(spheres[s, 4])
-        x, y, z = spheres[s, 0], spheres[s, 1], spheres[s, 2]
-        for a in range(3):
-            out[s, a] = Rw[j, a, 0] * x + Rw[j, a, 1] * y + Rw[j, a, 2] * z + tw[j, a]
+        _place_row(spheres, s, Rw, tw, out, s)
 
 
-@numba.njit(cache=True, inline="always")
+# -- distances ---------------------------------------------------------------------------
+
+
+@compiled(inline="always")
 def _grid_bound(lx, ly, lz, of, og, k):  # pragma: no cover - compiled
     """A lower bound on the distance from a point (obstacle frame) to grid obstacle k.
 
@@ -121,8 +156,14 @@ def _grid_bound(lx, ly, lz, of, og, k):  # pragma: no cover - compiled
     half diagonal from its centre. Outside the grid, the distance to the grid's box
     (which holds every voxel).
     """
-    ox, oy, oz, h = of[k, 21], of[k, 22], of[k, 23], of[k, 24]  # grid's lower corner, cell
-    nx, ny, nz, base = int(of[k, 25]), int(of[k, 26]), int(of[k, 27]), int(of[k, 28])
+    ox, oy, oz = of[k, OF_GRID_CORNER], of[k, OF_GRID_CORNER + 1], of[k, OF_GRID_CORNER + 2]
+    h = of[k, OF_GRID_CELL]
+    nx, ny, nz = (
+        int(of[k, OF_GRID_DIMS]),
+        int(of[k, OF_GRID_DIMS + 1]),
+        int(of[k, OF_GRID_DIMS + 2]),
+    )
+    base = int(of[k, OF_GRID_START])
     fx, fy, fz = (lx - ox) / h, (ly - oy) / h, (lz - oz) / h
     if fx < 0.0 or fy < 0.0 or fz < 0.0 or fx >= nx or fy >= ny or fz >= nz:
         gx = max(-fx, 0.0, fx - nx) * h
@@ -135,7 +176,7 @@ def _grid_bound(lx, ly, lz, of, og, k):  # pragma: no cover - compiled
     return D - np.sqrt(cx * cx + cy * cy + cz * cz) - HALF_DIAGONAL * h
 
 
-@numba.njit(cache=True, inline="always")
+@compiled(inline="always")
 def point_obstacle(px, py, pz, of, ot, og, k):  # pragma: no cover - compiled
     """Signed distance from a point to solid obstacle k (negative inside).
 
@@ -144,202 +185,245 @@ def point_obstacle(px, py, pz, of, ot, og, k):  # pragma: no cover - compiled
     with a distance grid in `og`) gives a lower bound, not the distance: it is never
     solid, so no collision is proven from it.
     """
-    dx, dy, dz = px - of[k, 9], py - of[k, 10], pz - of[k, 11]
+    t = OF_TRANSLATION
+    dx, dy, dz = px - of[k, t], py - of[k, t + 1], pz - of[k, t + 2]
     kind = ot[k]
     if kind == BOUNDED:
         return -np.inf
     if kind == SPHERE:
-        return np.sqrt(dx * dx + dy * dy + dz * dz) - of[k, 12]
-    lx = of[k, 0] * dx + of[k, 3] * dy + of[k, 6] * dz  # into the obstacle frame: R^T d
-    ly = of[k, 1] * dx + of[k, 4] * dy + of[k, 7] * dz
-    lz = of[k, 2] * dx + of[k, 5] * dy + of[k, 8] * dz
+        return np.sqrt(dx * dx + dy * dy + dz * dz) - of[k, OF_SIZE]
+    R = OF_ROTATION  # into the obstacle frame: R^T d
+    lx = of[k, R] * dx + of[k, R + 3] * dy + of[k, R + 6] * dz
+    ly = of[k, R + 1] * dx + of[k, R + 4] * dy + of[k, R + 7] * dz
+    lz = of[k, R + 2] * dx + of[k, R + 5] * dy + of[k, R + 8] * dz
     if kind == GRID:
         return _grid_bound(lx, ly, lz, of, og, k)
     if kind == BOX:
-        qx = abs(lx) - of[k, 12]
-        qy = abs(ly) - of[k, 13]
-        qz = abs(lz) - of[k, 14]
+        qx = abs(lx) - of[k, OF_SIZE]
+        qy = abs(ly) - of[k, OF_SIZE + 1]
+        qz = abs(lz) - of[k, OF_SIZE + 2]
         ox, oy, oz = max(qx, 0.0), max(qy, 0.0), max(qz, 0.0)
         return np.sqrt(ox * ox + oy * oy + oz * oz) + min(max(qx, max(qy, qz)), 0.0)
-    qr = np.sqrt(lx * lx + ly * ly) - of[k, 12]  # cylinder along z
-    qa = abs(lz) - of[k, 13]
+    qr = np.sqrt(lx * lx + ly * ly) - of[k, OF_SIZE]  # cylinder along z
+    qa = abs(lz) - of[k, OF_SIZE + 1]
     orr, oa = max(qr, 0.0), max(qa, 0.0)
     return np.sqrt(orr * orr + oa * oa) + min(max(qr, qa), 0.0)
 
 
-@numba.njit(cache=True, inline="always")
+@compiled(inline="always")
 def _box_gap(px, py, pz, of, k):  # pragma: no cover - compiled
     """Distance from a point to obstacle k's world box (0 inside): a lower bound."""
-    gx = max(of[k, 15] - px, 0.0, px - of[k, 18])
-    gy = max(of[k, 16] - py, 0.0, py - of[k, 19])
-    gz = max(of[k, 17] - pz, 0.0, pz - of[k, 20])
+    lo, hi = OF_BOX_LO, OF_BOX_HI
+    gx = max(of[k, lo] - px, 0.0, px - of[k, hi])
+    gy = max(of[k, lo + 1] - py, 0.0, py - of[k, hi + 1])
+    gz = max(of[k, lo + 2] - pz, 0.0, pz - of[k, hi + 2])
     return np.sqrt(gx * gx + gy * gy + gz * gz)
 
 
-@numba.njit(cache=True)
-def _state(q, need, cap, stop, jf, ji, sp, ix, of, ot, og, pr, wf, wb, out):  # noqa: C901
+@compiled(inline="always")
+def _sphere_obstacle(cw, i, r, best, of, ot, og, k):  # pragma: no cover - compiled
+    """A lower bound on the distance from the sphere at cw[i] (radius r) to obstacle k.
+
+    The world box first (cheap); the obstacle's own shape only below `best`.
+    """
+    x, y, z = cw[i, 0], cw[i, 1], cw[i, 2]
+    d = _box_gap(x, y, z, of, k) - r
+    if d < best:
+        d = point_obstacle(x, y, z, of, ot, og, k) - r
+    return d
+
+
+@compiled(inline="always")
+def _sphere_sphere(cw, i, ri, j, rj):  # pragma: no cover - compiled
+    """Distance between the spheres at cw[i] (radius ri) and cw[j] (radius rj)."""
+    dx, dy, dz = cw[i, 0] - cw[j, 0], cw[i, 1] - cw[j, 1], cw[i, 2] - cw[j, 2]
+    return np.sqrt(dx * dx + dy * dy + dz * dz) - ri - rj
+
+
+# -- the sphere levels of one state --------------------------------------------------------
+
+
+@compiled(inline="always")
+def _groups_of(ix, geo):  # pragma: no cover - compiled
+    """(first, end) group of geometry geo."""
+    o = IX_RUNS + ix[IX_GROUPS] + 1
+    return ix[o + geo], ix[o + geo + 1]
+
+
+@compiled(inline="always")
+def _spheres_of(ix, grp):  # pragma: no cover - compiled
+    """(first, end) outer sphere of group grp."""
+    return ix[IX_RUNS + grp], ix[IX_RUNS + grp + 1]
+
+
+@compiled(inline="always")
+def _inner_of(ix, geo):  # pragma: no cover - compiled
+    """(first, end) inner sphere of geometry geo."""
+    o = IX_RUNS + ix[IX_GROUPS] + ix[IX_GEOMETRIES] + 2
+    return ix[o + geo], ix[o + geo + 1]
+
+
+@compiled(inline="always")
+def _place_groups(geo, sp, ix, Rw, tw, cw, done):  # pragma: no cover - compiled
+    """Place geometry geo's group spheres (rows G.. of cw), once per state."""
+    if done[geo]:
+        return
+    S, G = ix[IX_OUTER], ix[IX_GEOMETRIES]
+    first, end = _groups_of(ix, geo)
+    for grp in range(first, end):
+        _place_row(sp, S + grp, Rw, tw, cw, G + grp)
+    done[geo] = True
+
+
+@compiled(inline="always")
+def _place_spheres(grp, sp, ix, Rw, tw, cw, done):  # pragma: no cover - compiled
+    """Place group grp's outer spheres (rows G + Gr.. of cw), once per state."""
+    G, Gr = ix[IX_GEOMETRIES], ix[IX_GROUPS]
+    if done[G + grp]:
+        return
+    first, end = _spheres_of(ix, grp)
+    for s in range(first, end):
+        _place_row(sp, s, Rw, tw, cw, G + Gr + s)
+    done[G + grp] = True
+
+
+@compiled(inline="always")
+def _refine_obstacle(a, b, best, stop, sp, ix, of, ot, og, Rw, tw, cw, done):  # pragma: no cover
+    """The least outer-sphere distance of geometry a to obstacle b, if below `best`.
+
+    Groups first: a group farther than `best` skips its spheres. With `stop`, the first
+    overlap ends the search (only the verdict is wanted).
+    """
+    S, G, Gr = ix[IX_OUTER], ix[IX_GEOMETRIES], ix[IX_GROUPS]
+    first, end = _groups_of(ix, a)
+    for g in range(first, end):
+        if _sphere_obstacle(cw, G + g, sp[S + g, RADIUS], best, of, ot, og, b) >= best:
+            continue
+        _place_spheres(g, sp, ix, Rw, tw, cw, done)
+        s0, s1 = _spheres_of(ix, g)
+        for s in range(s0, s1):
+            ds = _sphere_obstacle(cw, G + Gr + s, sp[s, RADIUS], best, of, ot, og, b)
+            if ds < best:
+                best = ds
+                if stop and best <= 0.0:
+                    return best
+    return best
+
+
+@compiled(inline="always")
+def _refine_self(a, b, best, stop, sp, ix, Rw, tw, cw, done):  # pragma: no cover - compiled
+    """The least outer-sphere distance of robot geometries a and b, if below `best`."""
+    S, G, Gr = ix[IX_OUTER], ix[IX_GEOMETRIES], ix[IX_GROUPS]
+    ga0, ga1 = _groups_of(ix, a)
+    gb0, gb1 = _groups_of(ix, b)
+    for g in range(ga0, ga1):
+        gr = sp[S + g, RADIUS]
+        for h in range(gb0, gb1):
+            hr = sp[S + h, RADIUS]
+            if _sphere_sphere(cw, G + g, gr, G + h, hr) >= best:
+                continue
+            _place_spheres(g, sp, ix, Rw, tw, cw, done)
+            _place_spheres(h, sp, ix, Rw, tw, cw, done)
+            s0, s1 = _spheres_of(ix, g)
+            u0, u1 = _spheres_of(ix, h)
+            for s in range(s0, s1):
+                sr = sp[s, RADIUS]
+                if _sphere_sphere(cw, G + Gr + s, sr, G + h, hr) >= best:
+                    continue
+                for u in range(u0, u1):
+                    du = _sphere_sphere(cw, G + Gr + s, sr, G + Gr + u, sp[u, RADIUS])
+                    if du < best:
+                        best = du
+        if stop and best <= 0.0:
+            return best
+    return best
+
+
+@compiled(inline="always")
+def _inner_proof(a, b, sp, ix, of, ot, og, Rw, tw):  # pragma: no cover - compiled
+    """True if an inner sphere of geometry a overlaps obstacle b: a proven collision."""
+    S, Gr, G = ix[IX_OUTER], ix[IX_GROUPS], ix[IX_GEOMETRIES]
+    first, end = _inner_of(ix, a)
+    for s in range(first, end):
+        r = S + Gr + G + s
+        x, y, z = _placed(sp, r, Rw, tw)
+        if point_obstacle(x, y, z, of, ot, og, b) < sp[r, RADIUS]:
+            return True
+    return False
+
+
+@compiled
+def _state(q, need, cap, stop, jf, ji, sp, ix, of, ot, og, pr, wf, wb, out):  # pragma: no cover
     """Bounds out (P,) at q, and the verdict: FREE, UNDECIDED, or COLLIDES.
 
     A pair is refined to its spheres below min(need[p], cap) (and always below PROVEN,
     to tell apart from overlapping); beyond that it keeps its coarser bound. A negative
-    need[p] skips the pair: the caller has proven it apart and set out[p] itself. With `stop`
-    the first overlap ends the refinement of the other pairs (only a proof of collision
-    is still looked for): the verdict is then right, the bounds are not.
-
-    Written out in one loop on purpose: in numba a helper called per pair or per sphere
-    costs more than the arithmetic (the refinement is inlined by hand).
+    need[p] skips the pair: the caller has proven it apart and set out[p] itself. With
+    `stop` the first overlap ends the refinement of the other pairs (only a proof of
+    collision is still looked for): the verdict is then right, the bounds are not.
     """
     J = jf.shape[0]
-    S, Gr, G = ix[0], ix[1], ix[2]
-    go0, gb0, si0 = S, S + Gr, S + Gr + G  # rows of groups, bounds, inner spheres in sp
-    gsph0, gg0, gi0 = 4, 5 + Gr, 6 + Gr + G  # starts of the index runs in ix
+    S, Gr, G = ix[IX_OUTER], ix[IX_GROUPS], ix[IX_GEOMETRIES]
     Rw = wf[0 : 9 * J].reshape((J, 3, 3))
     tw = wf[9 * J : 12 * J].reshape((J, 3))
-    cw = wf[12 * J : 12 * J + 3 * (G + Gr + S)].reshape((G + Gr + S, 3))  # world centres
-    done = wb  # G geometries' groups placed, then Gr groups' spheres placed
+    cw = wf[12 * J : 12 * J + 3 * (G + Gr + S)].reshape((G + Gr + S, 3))
     forward_kinematics(q, jf, ji, Rw, tw)
     for g in range(G):  # bounding spheres: rows 0..G-1 of cw
-        r = gb0 + g
-        j = int(sp[r, 4])
-        x, y, z = sp[r, 0], sp[r, 1], sp[r, 2]
-        for c in range(3):
-            cw[g, c] = Rw[j, c, 0] * x + Rw[j, c, 1] * y + Rw[j, c, 2] * z + tw[j, c]
-    done[:] = False
+        _place_row(sp, S + Gr + g, Rw, tw, cw, g)
+    wb[:] = False
     verdict = FREE
     for p in range(pr.shape[0]):
         if need[p] < 0.0:
             continue  # the caller already knows this pair apart (out[p] is set)
-        a, b = pr[p, 0], pr[p, 1]
-        threshold = max(min(need[p], cap), PROVEN)
-        if stop and verdict == UNDECIDED:
-            threshold = PROVEN
-        ax_, ay_, az_, ar = cw[a, 0], cw[a, 1], cw[a, 2], sp[gb0 + a, 3]
-        if pr[p, 2]:
-            gx = max(of[b, 15] - ax_, 0.0, ax_ - of[b, 18])
-            gy = max(of[b, 16] - ay_, 0.0, ay_ - of[b, 19])
-            gz = max(of[b, 17] - az_, 0.0, az_ - of[b, 20])
-            d = np.sqrt(gx * gx + gy * gy + gz * gz) - ar
+        a, b, obstacle = pr[p, PR_A], pr[p, PR_B], pr[p, PR_OBSTACLE]
+        settled = stop and verdict == UNDECIDED  # only a proof of collision still matters
+        threshold = PROVEN if settled else max(min(need[p], cap), PROVEN)
+        ar = sp[S + Gr + a, RADIUS]
+        if obstacle:  # written out: a helper with array arguments costs here, once per pair
+            x, y, z = cw[a, 0], cw[a, 1], cw[a, 2]
+            d = _box_gap(x, y, z, of, b) - ar
             if d < threshold:
-                d = point_obstacle(ax_, ay_, az_, of, ot, og, b) - ar
+                d = point_obstacle(x, y, z, of, ot, og, b) - ar
         else:
-            dx, dy, dz = ax_ - cw[b, 0], ay_ - cw[b, 1], az_ - cw[b, 2]
-            d = np.sqrt(dx * dx + dy * dy + dz * dz) - ar - sp[gb0 + b, 3]
+            d = _sphere_sphere(cw, a, ar, b, sp[S + Gr + b, RADIUS])
         if d >= threshold:
             out[p] = d
             continue
-        if stop and verdict == UNDECIDED and not pr[p, 3]:
-            out[p] = d  # open already, and no proof possible here
-            continue
-        if not (stop and verdict == UNDECIDED):
-            # refine over the spheres, groups first; centres placed on demand
-            best = threshold
-            for x_ in range(2):
-                geo = a if x_ == 0 else b
-                if x_ == 1 and pr[p, 2]:
-                    break
-                if not done[geo]:
-                    for grp in range(ix[gg0 + geo], ix[gg0 + geo + 1]):
-                        r = go0 + grp
-                        j = int(sp[r, 4])
-                        x, y, z = sp[r, 0], sp[r, 1], sp[r, 2]
-                        for c in range(3):
-                            cw[G + grp, c] = (
-                                Rw[j, c, 0] * x + Rw[j, c, 1] * y + Rw[j, c, 2] * z + tw[j, c]
-                            )
-                    done[geo] = True
-            for g in range(ix[gg0 + a], ix[gg0 + a + 1]):
-                gx_, gy_, gz_, gr = cw[G + g, 0], cw[G + g, 1], cw[G + g, 2], sp[go0 + g, 3]
-                if pr[p, 2]:
-                    ex = max(of[b, 15] - gx_, 0.0, gx_ - of[b, 18])
-                    ey = max(of[b, 16] - gy_, 0.0, gy_ - of[b, 19])
-                    ez = max(of[b, 17] - gz_, 0.0, gz_ - of[b, 20])
-                    dg = np.sqrt(ex * ex + ey * ey + ez * ez) - gr
-                    if dg < best:
-                        dg = point_obstacle(gx_, gy_, gz_, of, ot, og, b) - gr
-                    if dg >= best:
-                        continue
-                    if not done[G + g]:
-                        for s in range(ix[gsph0 + g], ix[gsph0 + g + 1]):
-                            j = int(sp[s, 4])
-                            x, y, z = sp[s, 0], sp[s, 1], sp[s, 2]
-                            for c in range(3):
-                                cw[G + Gr + s, c] = (
-                                    Rw[j, c, 0] * x + Rw[j, c, 1] * y + Rw[j, c, 2] * z + tw[j, c]
-                                )
-                        done[G + g] = True
-                    for s in range(ix[gsph0 + g], ix[gsph0 + g + 1]):
-                        sx, sy, sz, sr = (
-                            cw[G + Gr + s, 0],
-                            cw[G + Gr + s, 1],
-                            cw[G + Gr + s, 2],
-                            sp[s, 3],
-                        )
-                        ex = max(of[b, 15] - sx, 0.0, sx - of[b, 18])
-                        ey = max(of[b, 16] - sy, 0.0, sy - of[b, 19])
-                        ez = max(of[b, 17] - sz, 0.0, sz - of[b, 20])
-                        ds = np.sqrt(ex * ex + ey * ey + ez * ez) - sr
-                        if ds < best:
-                            ds = point_obstacle(sx, sy, sz, of, ot, og, b) - sr
-                            if ds < best:
-                                best = ds
-                                if stop and best <= 0.0:
-                                    break
-                else:
-                    for h in range(ix[gg0 + b], ix[gg0 + b + 1]):
-                        hx, hy, hz, hr = cw[G + h, 0], cw[G + h, 1], cw[G + h, 2], sp[go0 + h, 3]
-                        dx, dy, dz = gx_ - hx, gy_ - hy, gz_ - hz
-                        if np.sqrt(dx * dx + dy * dy + dz * dz) - gr - hr >= best:
-                            continue
-                        for grp in (g, h):
-                            if not done[G + grp]:
-                                for s in range(ix[gsph0 + grp], ix[gsph0 + grp + 1]):
-                                    j = int(sp[s, 4])
-                                    x, y, z = sp[s, 0], sp[s, 1], sp[s, 2]
-                                    for c in range(3):
-                                        cw[G + Gr + s, c] = (
-                                            Rw[j, c, 0] * x
-                                            + Rw[j, c, 1] * y
-                                            + Rw[j, c, 2] * z
-                                            + tw[j, c]
-                                        )
-                                done[G + grp] = True
-                        for s in range(ix[gsph0 + g], ix[gsph0 + g + 1]):
-                            sx, sy, sz = cw[G + Gr + s, 0], cw[G + Gr + s, 1], cw[G + Gr + s, 2]
-                            sr = sp[s, 3]
-                            dx, dy, dz = sx - hx, sy - hy, sz - hz
-                            if np.sqrt(dx * dx + dy * dy + dz * dz) - sr - hr >= best:
-                                continue
-                            for u in range(ix[gsph0 + h], ix[gsph0 + h + 1]):
-                                ux = cw[G + Gr + u, 0]
-                                uy = cw[G + Gr + u, 1]
-                                uz = cw[G + Gr + u, 2]
-                                dx, dy, dz = sx - ux, sy - uy, sz - uz
-                                du = np.sqrt(dx * dx + dy * dy + dz * dz) - sr - sp[u, 3]
-                                if du < best:
-                                    best = du
-                if stop and best <= 0.0:
-                    break
+        if not settled:
+            _place_groups(a, sp, ix, Rw, tw, cw, wb)
+            if obstacle:
+                best = _refine_obstacle(a, b, threshold, stop, sp, ix, of, ot, og, Rw, tw, cw, wb)
+            else:
+                _place_groups(b, sp, ix, Rw, tw, cw, wb)
+                best = _refine_self(a, b, threshold, stop, sp, ix, Rw, tw, cw, wb)
             d = max(best, d)
             if d > 0.0:
                 out[p] = d
                 continue
-        # the outer spheres overlap (or the verdict is open): is there a proof of contact?
-        out[p] = d
-        if pr[p, 3]:
-            for s in range(ix[gi0 + a], ix[gi0 + a + 1]):
-                r = si0 + s
-                j = int(sp[r, 4])
-                x, y, z = sp[r, 0], sp[r, 1], sp[r, 2]
-                px = Rw[j, 0, 0] * x + Rw[j, 0, 1] * y + Rw[j, 0, 2] * z + tw[j, 0]
-                py = Rw[j, 1, 0] * x + Rw[j, 1, 1] * y + Rw[j, 1, 2] * z + tw[j, 1]
-                pz = Rw[j, 2, 0] * x + Rw[j, 2, 1] * y + Rw[j, 2, 2] * z + tw[j, 2]
-                if point_obstacle(px, py, pz, of, ot, og, b) < sp[r, 3]:
-                    return COLLIDES
+        out[p] = d  # the outer spheres overlap (or the verdict is open already)
+        if pr[p, PR_PROOF] and _inner_proof(a, b, sp, ix, of, ot, og, Rw, tw):
+            return COLLIDES
         verdict = UNDECIDED
     return verdict
 
 
-@numba.njit(cache=True)
+# -- decisions -----------------------------------------------------------------------------
+
+
+@compiled
+def open_pairs(bound, out):  # pragma: no cover - compiled
+    """out[p] > 0 for the pairs an undecided state's bounds (`_state`) leave open, else 0.
+
+    A pair is open unless its bound proves it apart; with a stopped refinement (`_state`
+    with `stop`) some open pairs may be apart: the set is a superset, never missing one.
+    An open pair's value is how far its spheres overlap (PROVEN - bound): the exact check
+    asks the deepest first, the likeliest to collide.
+    """
+    for p in range(bound.shape[0]):
+        out[p] = PROVEN - bound[p] if bound[p] < PROVEN else 0.0
+
+
+@compiled
 def decide_many(Q, need, jf, ji, sp, ix, of, ot, og, pr, wf, wb, bound, out):  # pragma: no cover
     """Verdicts out (N,) of the states Q (N, dof); stops after the first COLLIDES.
 
@@ -353,7 +437,7 @@ def decide_many(Q, need, jf, ji, sp, ix, of, ot, og, pr, wf, wb, bound, out):  #
     return Q.shape[0]
 
 
-@numba.njit(cache=True)
+@compiled
 def decide_motion(  # pragma: no cover - compiled
     qa, d, ts, need, jf, ji, sp, ix, of, ot, og, pr, wf, wb, bound, undecided, opened
 ):
@@ -381,93 +465,90 @@ def decide_motion(  # pragma: no cover - compiled
     return ts.shape[0], m
 
 
-@numba.njit(cache=True)
-def open_pairs(bound, out):  # pragma: no cover - compiled
-    """out[p] > 0 for the pairs an undecided state's bounds (`_state`) leave open, else 0.
-
-    A pair is open unless its bound proves it apart; with a stopped refinement (`_state`
-    with `stop`) some open pairs may be apart: the set is a superset, never missing one.
-    An open pair's value is how far its spheres overlap (PROVEN - bound): the exact check
-    asks the deepest first, the likeliest to collide.
-    """
-    for p in range(bound.shape[0]):
-        out[p] = PROVEN - bound[p] if bound[p] < PROVEN else 0.0
-
-
-@numba.njit(cache=True)
+@compiled
 def bounds(q, need, cap, jf, ji, sp, ix, of, ot, og, pr, wf, wb, out):  # pragma: no cover
     """Lower bounds out (P,) of every pair's distance at q, refined below min(need, cap)."""
     return _state(q, need, cap, False, jf, ji, sp, ix, of, ot, og, pr, wf, wb, out)
 
 
-@numba.njit(cache=True)
+# -- certification -------------------------------------------------------------------------
+
+
+@compiled
 def _grow_rows(a, n):  # pragma: no cover - compiled
-    out = np.empty((n, a.shape[1]))
+    out = np.empty((n, a.shape[1]), dtype=a.dtype)
     out[: a.shape[0]] = a
     return out
 
 
-@numba.njit(cache=True)
+@compiled
 def _grow(a, n):  # pragma: no cover - compiled
     out = np.empty(n, dtype=a.dtype)
     out[: a.shape[0]] = a
     return out
 
 
-@numba.njit(cache=True, inline="always")
+@compiled(inline="always")
 def _open(need, c):  # pragma: no cover - compiled
-    """A pair not proven apart at the midpoint (need < 0: inherited, proven)."""
+    """A pair not proven apart (need < 0: inherited, proven)."""
     return need >= 0.0 and c < PROVEN
 
 
-@numba.njit(cache=True, inline="always")
+@compiled(inline="always")
 def _asked(need, c):  # pragma: no cover - compiled
     """A pair the midpoint asks of the exact level: short of its need, or left open."""
     return (need > 0.0 and c < need) or _open(need, c)
 
 
-@numba.njit(cache=True, inline="always")
+@compiled(inline="always")
 def _exact_short(need, c, exact_margin):  # pragma: no cover - compiled
     """A pair still short of a need small enough to ask of the exact geometry."""
     return need > 0.0 and c < need and need <= exact_margin
 
 
-@numba.njit(cache=True)
-def _finish(qm, need, c, asked, token, exact_margin):  # pragma: no cover - compiled
-    """Give midpoint qm the clearances `need` the sphere bounds c lack, from the exact level.
+@compiled
+def open_valid(q, need, c, marks, token):  # pragma: no cover - compiled
+    """The exact check of the pairs the bounds c leave open at q (need < 0: proven apart).
+
+    Deepest sphere overlap first (`open_pairs`); True if none of them collides.
+    """
+    any_open = False
+    for k in range(c.shape[0]):
+        marks[k] = PROVEN - c[k] if _open(need[k], c[k]) else 0.0
+        any_open = any_open or marks[k] > 0.0
+    if not any_open:
+        return True
+    return callback.call(token, callback.OPEN_VALID, q, marks) == 1
+
+
+@compiled
+def finish(qm, need, c, asked, token, exact_margin):  # pragma: no cover - compiled
+    """Give state qm the clearances `need` the sphere bounds c lack, from the exact level.
 
     The pairs short of their need or left open by the spheres are asked their hull
     distances; those the hulls leave touching get the exact check (COLLIDES if it
     fails); those still short of a need up to `exact_margin` are asked their exact
     distances. c is raised to every bound gained: a distance that falls short of the
-    need still helps the halves, where a yes/no margin query would give nothing.
+    need still helps the halves, where a yes/no margin query would give nothing. The
+    state's verdict is decided: every pair is proven apart or checked exactly.
     """
     P = need.shape[0]
     ask = False
     for k in range(P):
-        asked[k] = 0.0
-        if _asked(need[k], c[k]):
-            asked[k] = 1.0
-            ask = True
+        asked[k] = 1.0 if _asked(need[k], c[k]) else 0.0
+        ask = ask or asked[k] > 0.0
     if not ask:
         return FREE
     callback.call(token, callback.DISTANCES, qm, asked)
-    touching = False
     for k in range(P):
         if _asked(need[k], c[k]):
             c[k] = max(c[k], asked[k])
-            touching = touching or _open(need[k], c[k])
-    if touching:
-        for k in range(P):
-            asked[k] = 1.0 if _open(need[k], c[k]) else 0.0
-        if callback.call(token, callback.PAIRS_VALID, qm, asked) == 0:
-            return COLLIDES
+    if not open_valid(qm, need, c, asked, token):
+        return COLLIDES
     short = False
     for k in range(P):
-        asked[k] = 0.0
-        if _exact_short(need[k], c[k], exact_margin):
-            asked[k] = 1.0
-            short = True
+        asked[k] = 1.0 if _exact_short(need[k], c[k], exact_margin) else 0.0
+        short = short or asked[k] > 0.0
     if short:
         callback.call(token, callback.EXACT_DISTANCES, qm, asked)
         for k in range(P):
@@ -476,28 +557,25 @@ def _finish(qm, need, c, asked, token, exact_margin):  # pragma: no cover - comp
     return FREE
 
 
-@numba.njit(cache=True)
+@compiled
 def certify_motion(  # noqa: C901
     qa, d, Wm, tol, handoff, cap, jf, ji, sp, ix, of, ot, og, pr, wf, wb, token, exact_margin
-):
-    """The motion qa -> qa + d by conservative advancement on sphere distance bounds.
+):  # pragma: no cover - compiled
+    """The motion qa -> qa + d by conservative advancement (`planner.collision.certificate`).
 
-    Intervals are split in bisection (breadth-first) order. An interval whose endpoints'
-    bounds c_a + c_b exceed how far its pairs can approach (Wm @ |dq|) is certified free;
-    one whose motion bound is at most `tol` is accepted (its ends are checked states);
-    one the spheres cannot certify before its bound falls to `handoff` is handed back,
-    or, with a `token` (`callback`), finished here: its midpoints ask the exact level
-    the distances of the pairs the spheres leave short (hulls, then the exact geometry
-    for needs up to `exact_margin` [m], `CertifiedSegmentValidator`'s rule), and an
-    exact check of the pairs whose hulls touch (`_finish`). A state the spheres cannot
-    decide is recorded for the exact check.
+    The rule of `certificate.advance`, compiled, with the sphere bounds as the cheap level
+    and the exact level called back through `token` (`callback`). Intervals are split in
+    breadth-first order. An interval whose endpoints' bounds c_a + c_b exceed how far its
+    pairs can approach (Wm @ |dq|) is certified free; one whose motion bound is at most
+    `tol` is accepted (its ends are checked states). The midpoint of an interval whose
+    bound is at most `handoff` asks the exact level for the clearances the spheres lack
+    (`finish`); any other state the spheres leave undecided gets the exact check of the
+    pairs they left open at that state. qa is assumed valid; its bounds are computed.
 
-    Returns (status, ts, hard, C): status COLLIDES if an inner sphere or the exact check
-    proved a collision (at the end state or a midpoint), else FREE; ts (n,) the
-    fractions of the states to check exactly (in order; t = 1 is the end state); hard
-    (m, 4) the handed-back intervals (ta, tb, row of c_a in C, row of c_b in C), none
-    with a token; C (rows, P) clearances >= 0.
-    """  # pragma: no cover - compiled
+    Returns (status, t, T, C): status COLLIDES or FREE; t the fraction of the state found
+    in collision (-1 when free); T (rows,) the fraction of each bounded state, in the
+    order bounded (qa, qa + d, then the midpoints); C (rows, P) their clearances (>= 0).
+    """
     P = pr.shape[0]
     n = qa.shape[0]
     bfull = np.zeros(P)
@@ -505,18 +583,17 @@ def certify_motion(  # noqa: C901
         for i in range(n):
             bfull[k] += Wm[k, i] * abs(d[i])
     C = np.empty((32, P))
-    ts = np.empty(16)
-    hard = np.empty((8, 4))
-    nts = 0
-    nhard = 0
-    _state(qa, bfull, cap, False, jf, ji, sp, ix, of, ot, og, pr, wf, wb, C[0])  # qa: valid
-    v = _state(qa + d, bfull, cap, False, jf, ji, sp, ix, of, ot, og, pr, wf, wb, C[1])
-    if v == COLLIDES:
-        return COLLIDES, ts[:0], hard[:0], C[:2]
-    if v == UNDECIDED:
-        ts[0] = 1.0
-        nts = 1
+    T = np.empty(32)
+    marks = np.empty(P)
+    qm = np.empty(n)
+    T[0], T[1] = 0.0, 1.0
+    _state(qa, bfull, cap, False, jf, ji, sp, ix, of, ot, og, pr, wf, wb, C[0])
     np.maximum(C[0], 0.0, C[0])
+    for i in range(n):
+        qm[i] = qa[i] + d[i]
+    v = _state(qm, bfull, cap, False, jf, ji, sp, ix, of, ot, og, pr, wf, wb, C[1])
+    if v == COLLIDES or (v == UNDECIDED and not open_valid(qm, bfull, C[1], marks, token)):
+        return COLLIDES, 1.0, T[:2], C[:2]
     np.maximum(C[1], 0.0, C[1])
     nrows = 2
     it = np.empty((16, 2))  # queue of intervals: (ta, tb)
@@ -524,8 +601,6 @@ def certify_motion(  # noqa: C901
     it[0, 0], it[0, 1], ir[0, 0], ir[0, 1] = 0.0, 1.0, 0, 1
     head, tail = 0, 1
     need = np.empty(P)
-    margins = np.empty(P)
-    qm = np.empty(n)
     while head < tail:
         ta, tb, ra, rb = it[head, 0], it[head, 1], ir[head, 0], ir[head, 1]
         head += 1
@@ -539,20 +614,15 @@ def certify_motion(  # noqa: C901
                 certified = False
         if certified or bmax <= tol:
             continue
-        finish = bmax <= handoff  # the spheres alone no longer certify this interval
-        if finish and token == 0:
-            if nhard == hard.shape[0]:
-                hard = _grow_rows(hard, 2 * nhard)
-            hard[nhard, 0], hard[nhard, 1], hard[nhard, 2], hard[nhard, 3] = ta, tb, ra, rb
-            nhard += 1
-            continue
         tm = 0.5 * (ta + tb)
         for i in range(n):
             qm[i] = qa[i] + tm * d[i]
         if nrows == C.shape[0]:
             C = _grow_rows(C, 2 * nrows)
+            T = _grow(T, 2 * nrows)
         rm = nrows
         nrows += 1
+        T[rm] = tm
         for k in range(P):
             half = 0.5 * bfull[k] * span
             lo, hi = min(C[ra, k], C[rb, k]), max(C[ra, k], C[rb, k])
@@ -565,34 +635,30 @@ def certify_motion(  # noqa: C901
                 need[k] = max(half - lo, 0.0)
         v = _state(qm, need, cap, False, jf, ji, sp, ix, of, ot, og, pr, wf, wb, C[rm])
         if v == COLLIDES:
-            return COLLIDES, ts[:0], hard[:0], C[:nrows]
-        if finish and _finish(qm, need, C[rm], margins, token, exact_margin) == COLLIDES:
-            return COLLIDES, ts[:0], hard[:0], C[:nrows]
-        if v == UNDECIDED and not finish:
-            if nts == ts.shape[0]:
-                ts = _grow(ts, 2 * nts)
-            ts[nts] = tm
-            nts += 1
+            return COLLIDES, tm, T[:nrows], C[:nrows]
+        if bmax <= handoff:
+            if finish(qm, need, C[rm], marks, token, exact_margin) == COLLIDES:
+                return COLLIDES, tm, T[:nrows], C[:nrows]
+        elif v == UNDECIDED and not open_valid(qm, need, C[rm], marks, token):
+            return COLLIDES, tm, T[:nrows], C[:nrows]
         np.maximum(C[rm], 0.0, C[rm])
         if tail + 2 > it.shape[0]:
             it = _grow_rows(it, 2 * it.shape[0])
-            ir2 = np.empty((2 * ir.shape[0], 2), dtype=np.int64)
-            ir2[: ir.shape[0]] = ir
-            ir = ir2
+            ir = _grow_rows(ir, 2 * ir.shape[0])
         it[tail, 0], it[tail, 1], ir[tail, 0], ir[tail, 1] = ta, tm, ra, rm
         it[tail + 1, 0], it[tail + 1, 1], ir[tail + 1, 0], ir[tail + 1, 1] = tm, tb, rm, rb
         tail += 2
-    return FREE, ts[:nts], hard[:nhard], C[:nrows]
+    return FREE, -1.0, T[:nrows], C[:nrows]
 
 
 __all__ = [
     "BOUNDED",
     "BOX",
-    "GRID",
-    "GRID_COLUMNS",
     "COLLIDES",
     "CYLINDER",
     "FREE",
+    "GRID",
+    "OF_COLUMNS",
     "PRISMATIC",
     "PROVEN",
     "REVOLUTE",
@@ -603,8 +669,10 @@ __all__ = [
     "certify_motion",
     "decide_many",
     "decide_motion",
-    "open_pairs",
+    "finish",
     "forward_kinematics",
+    "open_pairs",
+    "open_valid",
     "place",
     "point_obstacle",
     "scratch_sizes",

@@ -7,13 +7,13 @@ second to import, and a cached robot needs neither.
 from __future__ import annotations
 
 import coal
-import numba
 import numpy as np
 import scipy.ndimage
 import scipy.sparse
 import scipy.spatial
 import trimesh
 
+from planner.collision.jit import compiled
 from planner.collision.sphere_set import SphereSet, SphereSettings, mesh_triangles
 
 # -- triangles ---------------------------------------------------------------------------
@@ -51,7 +51,7 @@ def split_triangles(triangles: np.ndarray, max_edge: float, max_count: int = 600
 # -- depth ---------------------------------------------------------------------------------
 
 
-@numba.njit(cache=True)
+@compiled
 def _signed_distance(points, tris):  # pragma: no cover - compiled
     """Distance of each point to the closed surface `tris` (T, 3, 3): positive inside.
 
@@ -184,7 +184,7 @@ class _Depth:
 # -- the cover ---------------------------------------------------------------------------
 
 
-@numba.njit(cache=True)
+@compiled
 def _filter_inside(centres, reach, tris, indptr, indices):  # pragma: no cover - compiled
     """Keep, of each centre's candidate triangles (CSR), those its sphere of `reach` contains."""
     keep = np.zeros(indices.shape[0], dtype=np.bool_)

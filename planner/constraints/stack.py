@@ -1,4 +1,4 @@
-"""Several constraints at once: errors and Jacobians stacked (notes 002, "the big task vector")."""
+"""Several constraints at once: errors and Jacobians stacked into one task vector."""
 
 from __future__ import annotations
 

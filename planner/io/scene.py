@@ -72,8 +72,8 @@ PLANNER_KEYS = {
     "seed",
     "simplify",
     "simplify_time",
+    "check_budget",
     "settings",
-    "compiled",
     "planning_step",
     "verify_step",
 }
@@ -296,7 +296,7 @@ def plan_settings(spec: SceneSpec, **overrides: Any) -> PlanSettings:
     """`PlanSettings` from the scene's `planner:`, `collision:` and `constraints:` entries.
 
     Keys the scene does not give keep `PlanSettings`' defaults; `overrides` that are not
-    None win (`planner`, `time_limit`, `seed`, `simplify`, `backend`).
+    None win (`planner`, `time_limit`, `seed`, `simplify`, `check_budget`, `backend`).
     """
     p, c = spec.planner, spec.collision
     motion = {k: p[k] for k in ("planning_step", "verify_step") if k in p}
@@ -304,11 +304,13 @@ def plan_settings(spec: SceneSpec, **overrides: Any) -> PlanSettings:
     if overrides.get("backend") is not None:
         motion["backend"] = overrides["backend"]
     kwargs: dict[str, Any] = {
-        k: p[k] for k in ("time_limit", "seed", "simplify", "simplify_time", "compiled") if k in p
+        k: p[k]
+        for k in ("time_limit", "seed", "simplify", "simplify_time", "check_budget")
+        if k in p
     }
     if "name" in p:
         kwargs["planner"] = p["name"]
-    for k in ("planner", "time_limit", "seed", "simplify"):
+    for k in ("planner", "time_limit", "seed", "simplify", "check_budget"):
         if overrides.get(k) is not None:
             kwargs[k] = overrides[k]
     kwargs["motion"] = MotionCheckSettings(**motion)

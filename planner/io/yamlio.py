@@ -5,14 +5,26 @@ the file (not found, unreadable, too large, malformed YAML, a key given twice, a
 that expand without bound), the key (unknown: the known ones are listed; missing), or
 the value (wrong type or length, non-finite). Values are quoted with
 `planner.errors.quote`, so a message stays one short line whatever the value is.
+
+Numbers are read as the tools that write these files read them. PyYAML follows YAML
+1.1, whose floats need a dot: `5e0`, `1E-3`, `-.5` and `+1e3` would be strings there,
+while YAML 1.2 (its core schema) and ROS 2's parameter reader, through which MoveIt
+loads `joint_limits.yaml`, read them as floats. Here floats follow YAML 1.2. Integers
+keep YAML 1.1's decimal, `0x` hexadecimal and leading-zero octal forms, which ROS 2
+reads the same way (C's `strtol` with base 0). Forms of YAML 1.1 that neither YAML 1.2
+nor ROS 2 read as numbers are strings: digit separators (`1_000`), base 60 (`1:30`)
+and binary (`0b101`), so a reader refuses them as MoveIt does; so are dates
+(`2001-12-14`). Booleans (`yes`, `on`, ...) and nulls are YAML 1.1's, which ROS 2 also
+reads.
 """
 
 from __future__ import annotations
 
 import math
 import os
+import re
 from collections.abc import Callable, Iterator, Mapping, Sequence
-from typing import Any, TypeVar
+from typing import IO, Any, TypeVar
 
 import numpy as np
 import yaml
@@ -35,11 +47,43 @@ MAX_NODES = 1_000_000  # YAML nodes of a document once its aliases are expanded
 MAX_DEPTH = 100  # levels of nested lists and mappings
 _MERGE_TAG = "tag:yaml.org,2002:merge"
 
+_INT_TAG = "tag:yaml.org,2002:int"
+_FLOAT_TAG = "tag:yaml.org,2002:float"
+_TIMESTAMP_TAG = "tag:yaml.org,2002:timestamp"
+# YAML 1.1's decimal, octal (leading 0) and hexadecimal integers, without digit separators
+INT_PATTERN = re.compile(r"^[-+]?(?:0|[1-9][0-9]*|0[0-7]+|0x[0-9a-fA-F]+)$")
+# YAML 1.2 core schema floats (tried after the integers, which they also match)
+FLOAT_PATTERN = re.compile(
+    r"^(?:[-+]?(?:\.[0-9]+|[0-9]+(?:\.[0-9]*)?)(?:[eE][-+]?[0-9]+)?"
+    r"|[-+]?\.(?:inf|Inf|INF)|\.(?:nan|NaN|NAN))$"
+)
+
 T = TypeVar("T")
 
 
+def _number_resolvers(base: type) -> dict[str | None, list[tuple[str, re.Pattern[str]]]]:
+    """`base`'s implicit resolvers with the integers and floats described above, no dates."""
+    replaced = (_INT_TAG, _FLOAT_TAG, _TIMESTAMP_TAG)
+    table = {
+        first: [(tag, rx) for tag, rx in resolvers if tag not in replaced]
+        for first, resolvers in base.yaml_implicit_resolvers.items()
+    }
+    for tag, pattern, firsts in (
+        (_INT_TAG, INT_PATTERN, "-+0123456789"),
+        (_FLOAT_TAG, FLOAT_PATTERN, "-+.0123456789"),
+    ):
+        for first in firsts:
+            table.setdefault(first, []).append((tag, pattern))
+    return table
+
+
 class _Loader(_SafeLoader):  # type: ignore[misc, valid-type]
-    """`yaml.safe_load` that refuses duplicate keys and documents whose aliases expand too far."""
+    """`yaml.safe_load` that refuses duplicate keys and documents whose aliases expand too far.
+
+    Numbers resolve as the module's docstring says.
+    """
+
+    yaml_implicit_resolvers = _number_resolvers(_SafeLoader)
 
     def __init__(self, stream: str, path: str):
         super().__init__(stream)
@@ -146,15 +190,30 @@ def _read_text(path: str) -> str:
         raise SceneFileError(path, "not a UTF-8 text file") from None
 
 
+class _Dumper(yaml.SafeDumper):
+    """`yaml.safe_dump` that quotes every string `load_yaml` would read as another type.
+
+    PyYAML's own emitter, as `yaml.safe_dump` uses: libyaml's refuses `width=math.inf`.
+    """
+
+    yaml_implicit_resolvers = _number_resolvers(yaml.SafeDumper)
+
+
 def load_yaml(path: str | os.PathLike) -> Any:
     """`yaml.safe_load` of a file, bounded and strict, with errors that name the file.
 
     Refused: files over `MAX_FILE_BYTES`, a key given twice in one mapping, documents
     nested deeper than `MAX_DEPTH` or whose aliases expand past `MAX_NODES` values or
-    refer to themselves.
+    refer to themselves. Numbers as the module's docstring says (YAML 1.2 floats).
     """
     path = os.fspath(path)
-    text = _read_text(path)
+    return loads_yaml(_read_text(path), path)
+
+
+def loads_yaml(text: str, path: str) -> Any:
+    """`load_yaml` of a document held in a string; `path` names it in errors."""
+    if len(text.encode("utf-8")) > MAX_FILE_BYTES:
+        raise SceneFileError(path, f"larger than {MAX_FILE_BYTES // 2**20} MB: refused")
     loader = _Loader(text, path)
     try:
         return loader.get_single_data()
@@ -166,6 +225,15 @@ def load_yaml(path: str | os.PathLike) -> Any:
         raise SceneFileError(path, f"cannot read a value ({clip(str(e))})") from None
     finally:
         loader.dispose()
+
+
+def dump_yaml(data: Any, stream: IO[str], **options: Any) -> None:
+    """`yaml.safe_dump` of `data` to `stream`, read back the same by `load_yaml`.
+
+    A string that looks like a number to YAML 1.2 (`5e0`, an object named `1E3`) is
+    quoted, so that `load_yaml` and MoveIt read it back as a string.
+    """
+    yaml.dump(data, stream, Dumper=_Dumper, **options)
 
 
 def load_document(path: str | os.PathLike, parse: Callable[[Mapping[str, Any], str], T]) -> T:

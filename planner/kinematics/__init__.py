@@ -1,4 +1,4 @@
-"""Kinematics from the course notes: FK and Jacobians, IK, null-space motion, IK families."""
+"""Kinematics: FK and Jacobians, IK, null-space motion, IK families."""
 
 from planner.kinematics.families import FamilySampler, FamilySettings, IkFamily, ik_families
 from planner.kinematics.ik import METHODS, IkResult, IkSettings, IkSolver, solve_ik

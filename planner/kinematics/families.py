@@ -309,6 +309,7 @@ class _Arc:
     members: list[np.ndarray]
     closed: bool = False
     ends: tuple[str, ...] = ()
+    traced: bool = True  # False: the arc is only its first member, traced when needed
 
 
 class FamilyIndex:
@@ -318,16 +319,31 @@ class FamilyIndex:
     that family's arc reaches it (for one degree of redundancy only arcs passing near
     it are tried); otherwise it starts a new family, whose arc is traced (or, with more
     redundancy, is the solution itself, grown by each later member).
+
+    `lazy`: a new family's arc is traced only when a later solution needs comparing
+    with it (`traced()` traces the rest). The labels are the same, and a target whose
+    first solution is the only one never pays for the trace (a few ms to tens of ms).
     """
 
-    def __init__(self, sampler: FamilySampler, target):
+    def __init__(self, sampler: FamilySampler, target, *, lazy: bool = False):
         self.sampler = sampler
         self.target = target
+        self.lazy = lazy
         self.arcs: list[_Arc] = []
+
+    def traced(self) -> list[_Arc]:
+        """The arcs, every one traced."""
+        for f in self.arcs:
+            if not f.traced:
+                arc, closed, ends = self.sampler.trace(f.members[0], self.target)
+                f.arc, f.closed, f.ends, f.traced = arc, bool(closed), tuple(ends), True
+        return self.arcs
 
     def assign(self, q: np.ndarray) -> int:
         """The family index of solution `q` (a new one if no known family reaches it)."""
         fs = self.sampler
+        if self.lazy:
+            self.traced()
         for i, f in enumerate(self.arcs):
             k, dist = fs._nearest(f.arc, q)
             if fs.redundancy == 1 and dist > 3 * fs.settings.join_distance:
@@ -337,7 +353,9 @@ class FamilyIndex:
                 if fs.redundancy != 1:
                     f.arc = np.vstack([f.arc, q])
                 return i
-        if fs.redundancy == 1:
+        if fs.redundancy == 1 and self.lazy:
+            self.arcs.append(_Arc(q[None, :].copy(), [q], traced=False))
+        elif fs.redundancy == 1:
             arc, closed, ends = fs.trace(q, self.target)
             self.arcs.append(_Arc(arc, [q], bool(closed), tuple(ends)))
         else:

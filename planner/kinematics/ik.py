@@ -1,6 +1,6 @@
 """Jacobian inverse kinematics: pseudo-inverse, weighted pseudo-inverse, DLS and SDLS.
 
-One loop for every method (notes 000, "Using the Jacobian for IK"): from a seed, repeat
+One loop for every method (Siciliano et al. 2009, Sec. 3.7): from a seed, repeat
 `q <- q + dq(J, e)` until the error is below the tolerance. The full-pose error is the
 SE(3) log `e = log6(T_frame^-1 T_target)` (6,), [m] over [rad], with the frame's local
 Jacobian; the position-only error is `R^T (p_target - p)` (3,) with the linear rows.
@@ -9,9 +9,9 @@ A method maps (J, e) to a step `dq`; the methods live in `METHODS`, selected by 
 - `pinv`: `J^+ = J^T (J J^T)^-1`, the least-norm step (Moore-Penrose, by eigen-decomposition
   of `J J^T` with a rank cutoff).
 - `wpinv`: `J_W^+ = W^-1 J^T (J W^-1 J^T)^-1`, minimising `dq^T W dq`, with `W` the inverse
-  joint ranges (notes 000, "Weighted Pseudo-Inverse").
+  joint ranges (the weighted least-norm solution, Siciliano et al. 2009, Sec. 3.5.1).
 - `dls`: `J^T (J J^T + lambda^2 I)^-1` with `lambda^2 = (1 - (sigma_min / eps)^2) lambda_max^2`
-  below `sigma_min < eps` (Chiaverini 1997; notes 000, "Damped Least Squares"), faded out as
+  below `sigma_min < eps` (Nakamura and Hanafusa 1986; Chiaverini 1997), faded out as
   the error vanishes so that the last iterations are Gauss-Newton.
 - `sdls`: selectively damped least squares (Buss and Kim 2005): each singular direction's
   step is clamped by how far its joints can move the end effector.
@@ -22,13 +22,19 @@ a joint resting on a limit stays held while the error pulls it outward (`J^T e`)
 An attempt ends when the error stops falling (`stall_iterations`) or after
 `max_iterations`; the next one starts from the best of `restart_candidates` uniformly
 random configurations, until the time budget is spent. See docs/kinematics.md.
+
+With `compiled` (the default) the loop of `dls`, `pinv` and `wpinv` runs in one compiled
+call (`planner.kinematics.ik_kernel`: the same algorithm with the chain's FK and Jacobian
+inlined, about 1 us an iteration instead of about 20): the time budget then buys hundreds
+of restarts. `sdls`, and `compiled=False`, run the Python loop below.
 """
 
 from __future__ import annotations
 
+import math
 import time
 from abc import ABC, abstractmethod
-from dataclasses import dataclass, replace
+from dataclasses import dataclass, field, replace
 from typing import ClassVar
 
 import eigenpy  # Pinocchio's linear algebra bindings: a 6x6 eigen-solve in ~4 us, numpy's ~10 us
@@ -36,6 +42,8 @@ import numpy as np
 import pinocchio as pin
 
 from planner.errors import IkMethodNotFound, InvalidValue
+from planner.kinematics import ik_kernel
+from planner.kinematics.chain import Chain, chain_pose
 from planner.kinematics.kinematics import Kinematics
 from planner.kinematics.linalg import newton_correction
 from planner.model.robot import Robot
@@ -60,6 +68,7 @@ class IkSettings:
     restart_candidates: int = 4  # a restart starts from the best (least |e|) of this many samples
     iteration_budget: int | None = None  # also stop after this many iterations (reproducible)
     seed: int = 0  # of the restart sampler
+    compiled: bool = True  # dls, pinv, wpinv: the whole loop compiled (ik_kernel); sdls: Python
     rcond: float = 1e-6  # pinv, wpinv, sdls: singular values below rcond * sigma_max are dropped
     singular_threshold: float = 0.05  # dls: eps, damping starts when sigma_min < eps
     max_damping: float = 0.15  # dls: lambda_max
@@ -152,7 +161,7 @@ class IkMethod(ABC):
 
 
 class PseudoInverse(IkMethod):
-    """`dq = J^+ e`, the least-norm step (notes 000, "Pseudo-Inverse")."""
+    """`dq = J^+ e`, the least-norm step (Whitney 1969)."""
 
     name = "pinv"
 
@@ -170,7 +179,7 @@ class PseudoInverse(IkMethod):
 
 
 class WeightedPseudoInverse(IkMethod):
-    """`dq = W^-1 J^T (J W^-1 J^T)^-1 e`, with `W` the inverse joint ranges (notes 000)."""
+    """`dq = W^-1 J^T (J W^-1 J^T)^-1 e`: the least `W`-norm step, `W` the inverse ranges."""
 
     name = "wpinv"
 
@@ -194,7 +203,7 @@ class WeightedPseudoInverse(IkMethod):
 
 
 class DampedLeastSquares(IkMethod):
-    """`dq = J^T (J J^T + lambda^2 I)^-1 e`, damped only near a singularity (notes 000).
+    """`dq = J^T (J J^T + lambda^2 I)^-1 e`, damped only near a singularity (Chiaverini 1997).
 
     `lambda^2 = (1 - (sigma_min / eps)^2) lambda_max^2` when `sigma_min < eps`, else 0
     (Chiaverini 1997), times `min(1, |e|^2 / damping_error^2)`: near the target the step
@@ -310,6 +319,89 @@ def as_target(target, *, position_only: bool) -> pin.SE3:
 
 
 @dataclass
+class _KernelInputs:
+    """What the compiled loop of one solver reads (`ik_kernel.solve_pose`), and its outputs."""
+
+    chain: Chain
+    bounds: np.ndarray  # (4, dof): lower, upper, sampling lower, sampling upper
+    weights: np.ndarray  # (dof,) the diagonal of W^-1 (ones but for wpinv)
+    fparams: np.ndarray
+    iparams: np.ndarray
+    state: np.ndarray = field(default_factory=lambda: np.zeros(1, dtype=np.uint64))
+    q_out: np.ndarray = field(default_factory=lambda: np.empty(0))
+    stats: np.ndarray = field(default_factory=lambda: np.zeros(6))
+
+    @classmethod
+    def of(cls, solver: IkSolver) -> _KernelInputs:
+        """The kernel's arrays for a solver's robot, frame and settings."""
+        robot, s = solver.robot, solver.settings
+        weights = np.ones(robot.dof)
+        if s.method == "wpinv":
+            weights = WeightedPseudoInverse(robot, s).W_inv.copy()
+        fparams = np.array(
+            [
+                s.tolerance**2,
+                s.max_step,
+                s.singular_threshold**2,
+                s.max_damping**2,
+                s.damping_error**2,
+                s.rcond**2,
+            ]
+        )
+        iparams = np.array(
+            [
+                s.max_iterations,
+                s.stall_iterations,
+                s.restart_candidates,
+                int(s.restarts),
+                s.iteration_budget if s.iteration_budget is not None else 1 << 62,
+                ik_kernel.METHOD_CODES[s.method],
+                3 if s.position_only else 6,
+            ],
+            dtype=np.int64,
+        )
+        bounds = np.array(
+            [robot.lower, robot.upper, robot.sampling_lower, robot.sampling_upper], dtype=float
+        )
+        inputs = cls(Chain.of(robot, solver.frame_id), bounds, weights, fparams, iparams)
+        inputs.q_out = np.empty(robot.dof)
+        inputs.state[0] = np.random.default_rng(s.seed).integers(0, 1 << 63)
+        _warm_up(inputs)
+        return inputs
+
+
+_WARM = [False]
+
+
+def _warm_up(k: _KernelInputs) -> None:
+    """Run the compiled loop once per process (loading it and its clock call costs ~0.5 s)."""
+    if _WARM[0]:
+        return
+    _WARM[0] = True
+    q0 = 0.5 * (k.bounds[2] + k.bounds[3])
+    R, p = np.empty((3, 3)), np.empty(3)
+    chain_pose(q0, k.chain.joints, k.chain.kinds, k.chain.tip, R, p)
+    ip = k.iparams.copy()
+    ip[ik_kernel.RESTARTS], ip[ik_kernel.BUDGET] = 1, 40  # far away: stalls, restarts, stops
+    ik_kernel.solve_pose(
+        k.chain.joints,
+        k.chain.kinds,
+        k.chain.tip,
+        R,
+        p + 100.0,
+        k.bounds,
+        k.weights,
+        q0,
+        k.fparams,
+        ip,
+        k.state.copy(),
+        time.perf_counter() + 1.0,
+        np.empty_like(q0),
+        np.zeros(6),
+    )
+
+
+@dataclass
 class _Search:
     """The state of one `IkSolver.solve` call: the iterate, the best so far, the counters."""
 
@@ -350,6 +442,9 @@ class IkSolver:
         self._lower = robot.lower.copy()
         self._upper = robot.upper.copy()
         self._neutral = robot.neutral()
+        self._kernel: _KernelInputs | None = None
+        if self.settings.compiled and self.settings.method in ik_kernel.METHOD_CODES:
+            self._kernel = _KernelInputs.of(self)
 
     def __repr__(self) -> str:
         return (
@@ -415,6 +510,8 @@ class IkSolver:
         self, target, q_seed: np.ndarray | None = None, *, rng: np.random.Generator | None = None
     ) -> IkResult:
         """Solve for a target pose (pin.SE3 or (4, 4)) or, position-only, a point (3,)."""
+        if self._kernel is not None:
+            return self._solve_compiled(target, q_seed, rng)
         s = self.settings
         t0 = time.perf_counter()
         deadline = t0 + s.time_budget
@@ -443,6 +540,67 @@ class IkSolver:
                 break
             search.q = self._step(search, e)
         return self._result(search, T, time.perf_counter() - t0)
+
+    def solve_many(
+        self, targets, q_seed: np.ndarray | None = None, *, rng: np.random.Generator | None = None
+    ) -> list[IkResult]:
+        """One `solve` per target, in order: a list of poses, an (N, 4, 4) or (N, 3) array."""
+        if isinstance(targets, np.ndarray) and targets.ndim in (2, 3):
+            targets = list(targets)
+        return [self.solve(T, q_seed, rng=rng) for T in targets]
+
+    def _solve_compiled(self, target, q_seed, rng: np.random.Generator | None) -> IkResult:
+        """The whole loop in one compiled call (`ik_kernel.solve_pose`).
+
+        The Python side only checks the inputs: a call costs a few microseconds more
+        than its iterations.
+        """
+        t0 = time.perf_counter()
+        k = self._kernel
+        assert k is not None
+        if type(target) is not pin.SE3:
+            target = as_target(target, position_only=self.settings.position_only)
+        # C-contiguous float64, the layout the kernel is compiled (and warmed up) for
+        Rt = np.ascontiguousarray(target.rotation)
+        pt = np.ascontiguousarray(target.translation)
+        if q_seed is None:
+            q0 = self._neutral
+        else:
+            q0 = np.array(q_seed, dtype=float)  # contiguous, writeable: the compiled layout
+            if q0.shape != (self.robot.dof,):
+                q0 = self.robot.as_configuration(q_seed, "IK seed")  # raises, naming the fault
+        if rng is not None:
+            k.state[0] = rng.integers(0, 1 << 63)
+        stats = k.stats
+        ik_kernel.solve_pose(
+            k.chain.joints,
+            k.chain.kinds,
+            k.chain.tip,
+            Rt,
+            pt,
+            k.bounds,
+            k.weights,
+            q0,
+            k.fparams,
+            k.iparams,
+            k.state,
+            t0 + self.settings.time_budget,
+            k.q_out,
+            stats,
+        )
+        if stats[0] < 0.0:
+            self.robot.as_configuration(q_seed, "IK seed")  # raises: not finite
+        return IkResult(
+            q=k.q_out.copy(),
+            solved=stats[0] > 0.0,
+            error=math.sqrt(stats[3]),
+            iterations=int(stats[1]),
+            restarts=int(stats[2]),
+            time=time.perf_counter() - t0,
+            method=self.settings.method,
+            position_error=float(stats[4]),
+            rotation_error=float(stats[5]),
+        )
 
     def _evaluate(self, search: _Search, T: pin.SE3) -> np.ndarray:
         """FK and Jacobians at the iterate; the error; the bookkeeping of best and stall."""

@@ -1,15 +1,15 @@
-"""The notes' geometric Jacobian, point Jacobians, finite differences and manipulability indices.
+"""The geometric Jacobian, point Jacobians, finite differences and manipulability indices.
 
 Pinocchio computes frame Jacobians (`Kinematics.frame_jacobian`); `geometric_jacobian` builds
-the same matrix column by column from the joint axes, as the notes do: for a revolute
-joint `[z_i x (p_e - p_i); z_i]`, for a prismatic one `[z_i; 0]`, with `z_i` the joint
-axis and `p_i` a point on it, both in world coordinates (RBE 550 notes, "Computing the
-Jacobian"; Siciliano et al. 2009, Sec. 3.1). Rows are `[v; w]`, the linear
-velocity of the frame origin over the angular velocity. The two implementations share
-only forward kinematics, so each checks the other.
+the same matrix column by column from the joint axes: for a revolute joint
+`[z_i x (p_e - p_i); z_i]`, for a prismatic one `[z_i; 0]`, with `z_i` the joint axis and
+`p_i` a point on it, both in world coordinates (Siciliano et al., "Robotics: Modelling,
+Planning and Control", 2009, Sec. 3.1). Rows are `[v; w]`, the linear velocity of the
+frame origin over the angular velocity. The two implementations share only forward
+kinematics, so each checks the other.
 
-Manipulability indices (notes 001, "Singularity"): Yoshikawa's measure
-`sqrt(det(J J^T)) = prod(sigma_i)` (Yoshikawa 1985), the condition number
+Manipulability indices: Yoshikawa's measure `sqrt(det(J J^T)) = prod(sigma_i)`
+(Yoshikawa, "Manipulability of robotic mechanisms", IJRR 1985), the condition number
 `sigma_max / sigma_min`, its inverse the isotropy, and the smallest singular value.
 """
 
@@ -41,7 +41,7 @@ def _express(J_aligned: np.ndarray, oMf: pin.SE3, reference: str) -> np.ndarray:
 def geometric_jacobian(
     kin: Kinematics, q: np.ndarray, frame: str | int, reference: Reference = "local_world_aligned"
 ) -> np.ndarray:
-    """The notes' geometric Jacobian (6, dof) of `frame` at `q`, built from the joint axes.
+    """The geometric Jacobian (6, dof) of `frame` at `q`, built from the joint axes.
 
     Column i is `[z_i x (p_e - p_i); z_i]` for a revolute (or continuous) joint and
     `[z_i; 0]` for a prismatic one; joints that do not move the frame give zero columns.
@@ -108,7 +108,7 @@ def finite_difference_jacobian(
 
 @dataclass(frozen=True)
 class Manipulability:
-    """The notes' manipulability indices of one Jacobian."""
+    """The manipulability indices of one Jacobian."""
 
     yoshikawa: float  # sqrt(det(J J^T)) = product of the singular values
     condition_number: float  # sigma_max / sigma_min (inf at a singularity)
@@ -153,7 +153,7 @@ def isotropy(J: np.ndarray) -> float:
 
 
 def sub_manipulator_manipulability(J: np.ndarray) -> float:
-    """The notes' `mu' = sum_i sqrt(det(J_i J_i^T))` over the non-redundant sub-manipulators.
+    """`mu' = sum_i sqrt(det(J_i J_i^T))` over the non-redundant sub-manipulators.
 
     Each `J_i` keeps m of the n columns (one square sub-manipulator per choice of m
     joints), so `mu'` is large only if every such sub-arm stays away from singularity.
@@ -164,7 +164,7 @@ def sub_manipulator_manipulability(J: np.ndarray) -> float:
 
 
 def manipulability(J: np.ndarray) -> Manipulability:
-    """All four indices of the notes from one SVD."""
+    """All four indices from one SVD."""
     s = singular_values(J)
     smin, smax = float(s[-1]), float(s[0])
     return Manipulability(

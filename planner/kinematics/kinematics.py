@@ -114,8 +114,9 @@ class Kinematics:
         """Frame Jacobian (6, dof), rows [v; w], in the given reference frame, at `q`.
 
         `local_world_aligned`: velocity of the frame origin and angular velocity, both
-        in world axes (the notes' geometric Jacobian). `local`: both in the frame's own
-        axes. `world`: Pinocchio's spatial velocity at the world origin.
+        in world axes (the geometric Jacobian, Siciliano et al. 2009, Sec. 3.1).
+        `local`: both in the frame's own axes. `world`: Pinocchio's spatial velocity at
+        the world origin.
         """
         ref = reference_frame(reference)
         fid = self.frame(frame)

@@ -1,9 +1,9 @@
 """The linear algebra of Jacobian methods, written once: pseudo-inverse, DLS, Newton correction.
 
-- `pseudo_inverse`: Moore-Penrose `J^+` by SVD with a rank cutoff (notes 000,
-  "Pseudo-Inverse").
-- `damped_least_squares`: the notes' DLS step `J^T (J J^T + lambda^2 I)^-1 e`, damped only
-  near a singularity (Chiaverini 1997; notes 000, "Damped Least Squares").
+- `pseudo_inverse`: Moore-Penrose `J^+` by SVD with a rank cutoff (Golub and Van Loan,
+  "Matrix Computations", Sec. 5.5).
+- `damped_least_squares`: the DLS step `J^T (J J^T + lambda^2 I)^-1 e`, damped only
+  near a singularity (Nakamura and Hanafusa 1986; Chiaverini 1997).
 - `newton_correction`: Newton steps back onto `F(x) = 0` with DLS steps, a step cap, and
   bounds kept by an active set; the one correction used by IK families, null-space
   ascent and the constraint-manifold projection.
@@ -33,7 +33,7 @@ def pseudo_inverse(
 
 
 def damped_least_squares(J: np.ndarray, e: np.ndarray, eps2: float, lam2: float) -> np.ndarray:
-    """The notes' DLS step `J^T (J J^T + lambda^2 I)^-1 e` (n,), for any number of rows.
+    """The DLS step `J^T (J J^T + lambda^2 I)^-1 e` (n,), for any number of rows.
 
     `lambda^2 = (1 - sigma_min^2 / eps^2) lambda_max^2` below `sigma_min < eps` (Chiaverini
     1997), 0 elsewhere: undamped (Gauss-Newton) away from singularities. `sigma_min^2` is

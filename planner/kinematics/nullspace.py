@@ -2,17 +2,19 @@
 
 A redundant arm can move without moving its end effector: `N = I - J^+ J` projects any
 joint motion `h` onto that self-motion, so `dq = J^+ dx + beta N h` does the primary
-task and, as far as the remaining freedom allows, the secondary one (notes 000, "The
-Null-space of Jacobian"; notes 002, "Null-Space"). The objectives `h = grad w(q)` here:
+task and, as far as the remaining freedom allows, the secondary one (Liegeois,
+"Automatic supervisory control of the configuration and behavior of multibody
+mechanisms", IEEE SMC 1977). The objectives `h = grad w(q)` here:
 
 - joint-limit clearance, `w = -1/(2n) sum ((q_i - mid_i) / range_i)^2` (Liegeois 1977);
 - manipulability, `w = sqrt(det(J J^T))` (Yoshikawa 1985), by central differences;
 - obstacle clearance, `w = d(q)` the hull distance, `grad d = n^T J_p` with `n` the
   separating normal at the robot's witness point and `J_p` its point Jacobian.
 
-Several tasks: the notes' recursive projection `T_1 + N_1 (T_2 + N_2 (T_3 + ...))`, the
-strict task-priority form of Siciliano and Slotine (1991) whose lower tasks are exact
-when they can be, and the weighted "big task vector" of notes 002 (Toussaint):
+Several tasks: the recursive projection `T_1 + N_1 (T_2 + N_2 (T_3 + ...))`, the
+strict task-priority form of Siciliano and Slotine (ICAR 1991) whose lower tasks are
+exact when they can be, and the weighted stack of all tasks in one least-squares step
+(Toussaint's robotics lecture script):
 `dq = -(J^T J + W)^-1 J^T Phi`.
 """
 
@@ -40,7 +42,7 @@ def null_space_projector(J: np.ndarray, J_pinv: np.ndarray | None = None) -> np.
 
 
 def combine(J: np.ndarray, dx: np.ndarray, h: np.ndarray, beta: float = 1.0) -> np.ndarray:
-    """The notes' `dq = J^+ dx + beta (I - J^+ J) h`: a primary task, a projected secondary one."""
+    """`dq = J^+ dx + beta (I - J^+ J) h`: a primary task, a projected secondary one."""
     Jp = pseudo_inverse(J)
     return Jp @ dx + beta * (h - Jp @ (J @ h))
 
@@ -206,7 +208,7 @@ def _check_stack(tasks: Sequence[Task]) -> int:
 def recursive_null_space_step(
     tasks: Sequence[Task], betas: Sequence[float] | None = None
 ) -> np.ndarray:
-    """The notes' recursive projection `T_1 + N_1 (T_2 + N_2 (T_3 + ... N_(k-1) T_k))`.
+    """The recursive projection `T_1 + N_1 (T_2 + N_2 (T_3 + ... N_(k-1) T_k))`.
 
     `T_i = J_i^+ dx_i`, `N_i = beta_i (I - J_i^+ J_i)`. Task 1 is always met (to first
     order); a lower task is met only where the projections above leave it room.

@@ -2,8 +2,8 @@
 
 A row holds `a`, `alpha`, `d`, `theta` and the joint type. Revolute joints add the
 joint variable to `theta` (which is then the zero offset), prismatic ones add it to `d`;
-`fixed` rows (a flange, a tool) add nothing. The link transforms (notes 002, "Link to
-Link, Homogeneous Transformation"; Craig, "Introduction to Robotics", eq. 3.6):
+`fixed` rows (a flange, a tool) add nothing. The link transforms (Denavit and Hartenberg
+1955; Craig, "Introduction to Robotics", 2005, eq. 3.6):
 
     modified (Craig):  T_{i-1,i} = RotX(alpha_{i-1}) TransX(a_{i-1}) RotZ(theta_i) TransZ(d_i)
     standard:          T_{i-1,i} = RotZ(theta_i) TransZ(d_i) TransX(a_i) RotX(alpha_i)

@@ -1,5 +1,6 @@
 """Planning: `plan()` dispatches a problem to joint-space or constrained planning (one pipeline)."""
 
+from planner.planning import registry  # noqa: F401 - fills the planner registry first
 from planner.planning.dispatch import plan
 from planner.planning.problem import JointGoal, Problem
 from planner.planning.result import PlanResult, PlanStatus

@@ -28,15 +28,16 @@ state of its straight-line interpolation, and is certified collision-free.
 from __future__ import annotations
 
 import time
-from dataclasses import fields, replace
+from dataclasses import replace
 
 import numpy as np
 
-from planner.collision import CollisionChecker
+from planner.collision import CertificateRule, CollisionChecker, PairClearance
 from planner.constraints.base import Constraint
 from planner.constraints.stack import StackedConstraint
 from planner.errors import ConstraintNotSatisfied, InvalidValue
 from planner.kinematics.clearance import ClearanceField
+from planner.model.reach import point_speed_bounds
 from planner.planning.manifold import (
     Manifold,
     NullSpaceStep,
@@ -47,9 +48,7 @@ from planner.planning.motion import (
     CertifiedSegmentValidator,
     SegmentValidator,
     interpolate_path,
-    pair_motion_weights,
     path_length,
-    point_speed_bounds,
 )
 from planner.planning.ompl import ConstrainedSetup, seed_ompl
 from planner.planning.pipeline import Run, ShortcutChoice, check_state, shortcut, splice
@@ -106,10 +105,11 @@ class _Manifold:
         self.robot = robot = problem.robot
         self.settings = cset
         self.checker = checker
-        if not hasattr(checker, "is_valid_with_margins"):
+        if not isinstance(checker, PairClearance):
             raise InvalidValue(
                 "collision backend",
-                f"constrained planning needs the coal backend, got {checker.backend}",
+                "constrained planning needs pair clearances (margins, certified motion), "
+                f"which {checker.backend or type(checker).__name__} does not offer: use coal",
             )
         self.constraint = _stack(problem)
         slack = cset.slack if cset.slack is not None else _use_slack(self.constraint, cset.space)
@@ -132,9 +132,8 @@ class _Manifold:
         self.planning_step = m.resolved_planning_step(problem)
         self.delta = float(cset.delta)
         self.step = min(cset.densify_step, self.delta)
-        W = pair_motion_weights(robot, checker.pairs)
         self.fine = CertifiedSegmentValidator(
-            robot, checker, W, m.certify_tolerance, exact_margin=m.exact_margin
+            robot, checker, CertificateRule(m.certify_tolerance, exact_margin=m.exact_margin)
         )
         self._nullspace(problem, cset)
         self._obstacle_margins(cset)
@@ -348,9 +347,8 @@ def plan_constrained(
     ctx.ends = [xs[: ctx.n].copy(), xg[: ctx.n].copy()]
     seed_ompl(settings.seed)
     cset = settings.constrained
-    run = Run(
-        problem, settings, checker, ctx.planning_step, float(settings.motion.certify_tolerance)
-    )
+    tolerance = float(settings.motion.certify_tolerance)
+    run = Run(problem, settings, checker, ctx.planning_step, tolerance, certified=True)
     run.constrained = ConstrainedReport(cset.space.value, cset.projection.value, ctx.delta)
     raw, X = _solve(ctx, run, xs, xg)
     if raw is None:
@@ -381,24 +379,12 @@ def plan_constrained(
     return run.result(PlanStatus.SOLVED, path=path, raw_path=raw[:, :n], repaired=len(bad))
 
 
-def _default_planner_settings(planner: str) -> PlannerSettings:
-    """The planner's settings with its range left at OMPL's default.
-
-    On the manifold a long extension costs little more than a short one (interpolation
-    walks to the sample anyway), and 1.5 rad was slower than 3 (scripts/bench_constrained.py).
-    """
-    settings = planner_spec(planner).settings_type()
-    if "range" in {f.name for f in fields(settings)}:
-        settings = replace(settings, range=None)
-    return settings
-
-
 def _solve(
     ctx: _Manifold, run: Run, xs: np.ndarray, xg: np.ndarray
 ) -> tuple[np.ndarray | None, np.ndarray | None]:
     """Solve, OMPL-simplify, and walk the geodesics: (raw waypoints, geodesic states), or Nones."""
     settings = run.settings
-    planner_settings = settings.planner_settings or _default_planner_settings(settings.planner)
+    planner_settings = planner_spec(settings.planner).manifold_settings(settings.planner_settings)
     setup = ctx.setup(settings.constrained.space, ctx.delta, settings.planner, planner_settings)
     try:
         setup.callbacks.exhausted = run.budget_spent()

@@ -3,19 +3,22 @@
 A single IK solution as the goal often lies in collision or behind a wall of obstacles
 while another family of the same pose is an easy reach. The sampler solves IK from
 random seeds (and, for TSRs, random poses inside the region), keeps the solutions that
-are within limits and collision-free, pushes each in the null space of the task away
-from joint limits and obstacles, and labels it with its family. The planner gets the
-first goals before it starts and asks for more while it runs
-(`planner.planning.ompl_bridge.SampledGoalRegion`).
+are within limits and collision-free (one that collides is first pushed in the null
+space of the task away from joint limits and obstacles), and labels each kept one with
+its family. The planner gets the first goals before it starts and more while it runs:
+the compiled RRT-Connect as roots of its goal tree, restart by restart
+(`planner.planning.joint_space`), OMPL's planners through a sampled goal region
+(`planner.planning.ompl.goals.SampledGoalRegion`).
 
 Family label (`planner.kinematics.families`): two solutions of one target pose are in the same
 family if a self-motion within the joint limits and away from singularities joins
-them. The first solution of a family has its self-motion arc traced (a few ms); a
-later solution near that arc, and joined to it by a null-space walk, is in that family,
-any other starts a new one. A TSR goal aims each attempt at another pose, so there the
-label is the branch: the signs of the shoulder, elbow and wrist joints (q2, q4, q6 of a
-7-joint arm), which no self-motion changes. Labels read "<family>:<signs>", prefixed
-by the alternative ("alt1:...") when a goal has several.
+them. The first solution of a family has its self-motion arc traced (a few ms, and only
+once a later solution needs comparing with it); a later solution near that arc, and
+joined to it by a null-space walk, is in that family, any other starts a new one. A TSR
+goal aims each attempt at another pose, so there the label is the branch: the signs of
+the shoulder, elbow and wrist joints (q2, q4, q6 of a 7-joint arm), which no self-motion
+changes. Labels read "<family>:<signs>", prefixed by the alternative ("alt1:...") when a
+goal has several.
 """
 
 from __future__ import annotations
@@ -53,11 +56,20 @@ class GoalSamplingSettings:
     initial_goals: int = 4  # the initial phase stops at this many goals
     background_period: int = 40  # while planning: one IK attempt per this many motion checks
     stale_attempts: int = 24  # sampling also stops after this many attempts without a new goal
+    # IK attempts in all; None: without a goal, attempts go on until the planning time
+    # limit. A count ends sampling after the same work on every machine, loaded or not.
+    max_attempts: int | None = None
     max_goals: int = 40  # no more goals than this in all
     goals_per_family: int = 4  # new solutions of a family already this full are dropped
     min_separation: float = 0.1  # [rad] a solution this close to a kept goal is dropped
-    push: bool = True  # push each goal in the null space toward clearance
+    # push a colliding solution in the null space toward clearance; a collision-free one is
+    # kept as it is (on the MBM Fetch the push cost more planning time than it saved)
+    push: bool = True
     push_steps: int = 5  # null-space steps per goal (each a clearance query and a correction)
+    # the compiled RRT-Connect plans in runs (`joint_space._solve_compiled_sampled`): the
+    # first ends after this many checks, each next one doubles and first samples more goals
+    run_checks: int = 10_000
+    restart_attempts: int = 8
     # one attempt ends on its iteration count, not on time: sampling is deterministic
     ik: IkSettings = field(default_factory=lambda: IkSettings(time_budget=0.05, restarts=False))
 
@@ -111,7 +123,7 @@ class GoalSampler:
         self.frame_id = self.solver.frame_id
         tracer = FamilySampler(robot, frame, FamilySettings(samples=1, push=False, ik=ik))
         self._families = {
-            k: FamilyIndex(tracer, as_target(a.pose, position_only=ik.position_only))
+            k: FamilyIndex(tracer, as_target(a.pose, position_only=ik.position_only), lazy=True)
             for k, a in enumerate(self.alternatives)
             if isinstance(a, PoseGoal)
         }
@@ -190,21 +202,24 @@ class GoalSampler:
         if self._near_kept(q):
             self.stats.duplicates += 1
             return None
-        family = self.family_of(q, k)
-        if self._full(family):
-            self.stats.duplicates += 1
-            return None
-        if s.push:  # a self-motion within limits: the family stays (its branch signs too)
+        valid = self.checker.is_valid(q)
+        if s.push and not valid:
+            # a self-motion within limits: the family stays (its branch signs too)
             pushed = null_space_ascent(
                 self.solver, T, q, self._objective, NullSpaceSettings(steps=s.push_steps)
             ).q
             if self.robot.within_limits(pushed) and self._signs(pushed) == self._signs(q):
-                if self.checker.is_valid(pushed) or not self.checker.is_valid(q):
-                    q = pushed
-        if not self.checker.is_valid(q):
+                q = pushed
+                valid = self.checker.is_valid(q)
+        if not valid:
             self.stats.in_collision += 1
             for a, b in self.checker.colliding_pairs(q):
                 self.stats.colliding_links[f"{a} <-> {b}"] += 1
+            return None
+        # labelled once collision-free: the family walk costs more than the collision check
+        family = self.family_of(q, k)
+        if self._full(family):
+            self.stats.duplicates += 1
             return None
         g = GoalConfiguration(q, family, k)
         self.goals.append(g)
@@ -224,19 +239,21 @@ class GoalSampler:
         return Counter(g.family for g in self.goals)
 
     def enough(self) -> bool:
-        """True once enough families (or goals) are in: sampling stops."""
+        """True once enough families (or goals) are in, or the attempts are spent: stop."""
         s = self.settings
         return (
             len(self.families()) >= s.families_wanted
             or len(self.goals) >= s.max_goals
             or (bool(self.goals) and self._stale >= s.stale_attempts)
+            or (s.max_attempts is not None and self.stats.attempts >= s.max_attempts)
         )
 
     def initial(self, deadline: float | None = None) -> list[GoalConfiguration]:
         """Sample before planning: `initial_attempts` attempts once a goal is in.
 
-        Without any goal, sampling goes on until `deadline` (the planning time limit).
-        The count, not the clock, ends the phase, so a seed gives the same goals.
+        Without any goal, sampling goes on until `deadline` (the planning time limit) or
+        `max_attempts`. The count, not the clock, ends the phase once a goal is in, so a
+        seed gives the same goals.
         """
         s = self.settings
         attempts = 0

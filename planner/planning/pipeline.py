@@ -54,6 +54,7 @@ class Run:
     checker: CollisionChecker
     planning_step: float  # [m]
     verify_step: float  # [m]
+    certified: bool  # segments are certified (else checked at `verify_step`)
     t0: float = field(default_factory=time.perf_counter)
     checks0: int = 0
     solve_time: float = 0.0  # [s] inside OMPL's solve()
@@ -144,6 +145,7 @@ class Run:
             verify_step=self.verify_step,
             repaired_segments=repaired,
             seed=self.settings.seed,
+            certified=self.certified and status is PlanStatus.SOLVED,
             message=message,
             graph=self.graph,
             goal=self.goal,

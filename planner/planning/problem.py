@@ -3,11 +3,14 @@
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Any
+from typing import TypeAlias
 
 import numpy as np
 
+from planner.constraints.base import Constraint
+from planner.errors import InvalidValue
 from planner.model.robot import Robot
+from planner.planning.goals import GoalSet, PoseGoal, TaskGoal, TSRGoal
 from planner.world.world import World
 
 
@@ -21,28 +24,50 @@ class JointGoal:
         object.__setattr__(self, "q", np.asarray(self.q, dtype=float).reshape(-1))
 
 
-@dataclass
+Goal: TypeAlias = JointGoal | PoseGoal | TSRGoal | GoalSet
+GOAL_TYPES = (JointGoal, PoseGoal, TSRGoal, GoalSet)
+
+
+@dataclass(frozen=True)
 class Problem:
     """What to plan: the robot, its world, where it starts and where it must go.
 
-    `goal` is a `JointGoal`, or another goal type from `planner.planning.goals`.
-    `constraints` (if any) are task-space constraints the whole path must satisfy.
+    `goal` is a `JointGoal` (a configuration given as an array becomes one) or a task
+    goal (`PoseGoal`, `TSRGoal`, `GoalSet`). `constraints` are task-space constraints the
+    whole path must satisfy (none: plan in joint space). Values are checked and
+    normalised once, here: the start and a joint goal within 1e-4 of a joint limit are
+    clamped onto it (with a warning), anything else out of limits raises.
     """
 
     robot: Robot
     world: World
     start: np.ndarray
-    goal: Any
+    goal: Goal
     name: str = ""
-    constraints: tuple[Any, ...] = ()
+    constraints: tuple[Constraint, ...] = ()
 
     def __post_init__(self):
         robot = self.robot
         start = robot.as_configuration(self.start, "start")
-        self.start = robot.clamp_near_limits(start, "start")
-        if isinstance(self.goal, np.ndarray | list | tuple):
-            self.goal = JointGoal(self.goal)
-        if isinstance(self.goal, JointGoal):
-            goal = robot.as_configuration(self.goal.q, "goal")
-            self.goal = JointGoal(robot.clamp_near_limits(goal, "goal"))
-        self.constraints = tuple(self.constraints)
+        object.__setattr__(self, "start", robot.clamp_near_limits(start, "start"))
+        goal = self.goal
+        if isinstance(goal, np.ndarray | list | tuple):
+            goal = JointGoal(goal)
+        if isinstance(goal, JointGoal):
+            q = robot.as_configuration(goal.q, "goal")
+            goal = JointGoal(robot.clamp_near_limits(q, "goal"))
+        elif not isinstance(goal, GOAL_TYPES):
+            raise InvalidValue("goal", f"expected one of {_names(GOAL_TYPES)}, got {goal!r}")
+        object.__setattr__(self, "goal", goal)
+        constraints = tuple(self.constraints)
+        for c in constraints:
+            if not isinstance(c, Constraint):
+                raise InvalidValue("constraints", f"not a task-space constraint: {c!r}")
+        object.__setattr__(self, "constraints", constraints)
+
+
+def _names(types: tuple[type, ...]) -> str:
+    return ", ".join(t.__name__ for t in types)
+
+
+__all__ = ["GOAL_TYPES", "Goal", "JointGoal", "Problem", "TaskGoal"]

@@ -128,9 +128,11 @@ class PlanResult:
     path_length: float  # [rad] L2 in joint space, of `path`
     raw_path_length: float
     planning_step: float  # [m]
-    verify_step: float  # [m]
+    verify_step: float  # [m] certificate tolerance, or the discrete step without one
     repaired_segments: int = 0
     seed: int = 0
+    # every segment certified (`MotionCertification`); False: checked at `verify_step`
+    certified: bool = False
     message: str = ""
     graph: GraphSize = field(default_factory=GraphSize)
     goal: GoalReport | None = None
@@ -159,6 +161,7 @@ class PlanResult:
             "planning_checks": self.planning_checks,
             "planning_step": self.planning_step,
             "verify_step": self.verify_step,
+            "certified": self.certified,
             "repaired_segments": self.repaired_segments,
             "seed": self.seed,
             "message": self.message,

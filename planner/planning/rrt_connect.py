@@ -8,7 +8,7 @@ reaches it) written in numba next to the
 kernels (`planner.collision.kernels`), so a motion is checked without leaving compiled
 code:
 
-- states are checked as `HierarchicalChecker.motion_valid` checks them: the end state,
+- states are checked as `HierarchicalChecker.motion_states_valid` checks them: the end state,
   then the interior at `step` [m] of point motion in bisection order, each decided by
   the spheres where they can prove the answer;
 - only the states they leave open go to the exact coal check, called back from
@@ -19,7 +19,7 @@ same checker (with other random numbers: numba's generator, seeded by the plan's
 the pipeline certifies and simplifies its paths as any other.
 Nearest neighbours are exact, from a kd-tree per tree (a linear scan cost more than the
 collision checks once a tree holds a few thousand states). Used for a joint goal with the
-sphere hierarchy (`PlanSettings.compiled`).
+sphere hierarchy (`RRTConnectSettings.compiled`).
 """
 
 from __future__ import annotations
@@ -30,11 +30,11 @@ from dataclasses import dataclass
 import numba
 import numpy as np
 
-from planner.collision import callback
+from planner.collision import CompiledDecisions, callback
 from planner.collision import kernels as K
-from planner.collision.hierarchy import HierarchicalChecker
+from planner.collision.jit import compiled
 from planner.planning.motion import fill_end_then_bisection
-from planner.planning.settings import OMPL_EXPLORATION, Exploration
+from planner.planning.planners import OMPL_EXPLORATION, Exploration
 
 TRAPPED, ADVANCED, REACHED = 0, 1, 2
 FOUND, STOPPED = 1, 0
@@ -48,13 +48,13 @@ def _now() -> float:
     return time.perf_counter()
 
 
-@numba.njit(cache=True, inline="always")
+@compiled(inline="always")
 def _wrapped(e):  # pragma: no cover - compiled
     """An angle difference into [-pi, pi)."""
     return (e + np.pi) % (2.0 * np.pi) - np.pi
 
 
-@numba.njit(cache=True)
+@compiled
 def _motion(qa, qb, cfg, work):  # pragma: no cover - compiled
     """True if the motion qa -> qb is collision-free at `step` [m] (qa assumed valid).
 
@@ -100,7 +100,7 @@ def _motion(qa, qb, cfg, work):  # pragma: no cover - compiled
     return True
 
 
-@numba.njit(cache=True, inline="always")
+@compiled(inline="always")
 def _distance2(x, T, k, cont, best):  # pragma: no cover - compiled
     """Squared L2 distance x - T[k] (continuous joints wrapped); stops early past `best`."""
     s = 0.0
@@ -114,7 +114,7 @@ def _distance2(x, T, k, cont, best):  # pragma: no cover - compiled
     return s
 
 
-@numba.njit(cache=True)
+@compiled
 def _nearest(T, L, n, x, cont, sd, stack, bound):  # pragma: no cover - compiled
     """(index, distance) of the state of T[:n] nearest to x (L2, continuous joints wrapped).
 
@@ -153,7 +153,7 @@ def _nearest(T, L, n, x, cont, sd, stack, bound):  # pragma: no cover - compiled
     return bi, np.sqrt(best)
 
 
-@numba.njit(cache=True)
+@compiled
 def _insert(T, L, i, sd):  # pragma: no cover - compiled
     """Add state i to the kd-tree L of T (node 0 its root; split joints cycle through sd)."""
     L[i, 0] = L[i, 1] = -1
@@ -172,7 +172,7 @@ def _insert(T, L, i, sd):  # pragma: no cover - compiled
         k = c
 
 
-@numba.njit(cache=True)
+@compiled
 def _extend(T, P, L, ns, t, x, reach, cfg, work, nn):  # pragma: no cover - compiled
     """Grow tree t by at most `reach` towards x: (TRAPPED | ADVANCED | REACHED, new index).
 
@@ -204,7 +204,7 @@ def _extend(T, P, L, ns, t, x, reach, cfg, work, nn):  # pragma: no cover - comp
     return (REACHED if arrived else ADVANCED), i
 
 
-@numba.njit(cache=True)
+@compiled
 def _grown(T, P, L, cap):  # pragma: no cover - compiled
     T2 = np.empty((2, cap, T.shape[2]))
     P2 = np.empty((2, cap), dtype=np.int64)
@@ -215,7 +215,7 @@ def _grown(T, P, L, cap):  # pragma: no cover - compiled
     return T2, P2, L2
 
 
-@numba.njit(cache=True)
+@compiled
 def _chain(T, P, t, k):  # pragma: no cover - compiled
     """States of tree t from node k up to its root."""
     n = 0
@@ -231,7 +231,7 @@ def _chain(T, P, t, k):  # pragma: no cover - compiled
     return out
 
 
-@numba.njit(cache=True)
+@compiled
 def _along(T, P, L, ns, a, ia, target, m, cfg, work):  # pragma: no cover - compiled
     """Grow tree a from node ia towards `target` in m equal motions (VAMP's connect).
 
@@ -266,7 +266,7 @@ def _along(T, P, L, ns, a, ia, target, m, cfg, work):  # pragma: no cover - comp
     return -1
 
 
-@numba.njit(cache=True)
+@compiled
 def _joined(T, P, ks, kg, shared):  # pragma: no cover - compiled
     """The path start -> goal through node ks of the start tree and kg of the goal tree.
 
@@ -281,27 +281,37 @@ def _joined(T, P, ks, kg, shared):  # pragma: no cover - compiled
     return path
 
 
-@numba.njit(cache=True)
-def plan(start, goal, lower, upper, reach, seed, deadline, budget, cfg, opts):  # pragma: no cover
-    """RRT-Connect from start to goal (see the module docstring), sampling in [lower, upper].
+@compiled
+def plan(start, goals, lower, upper, reach, seed, deadline, budget, cfg, opts):  # pragma: no cover
+    """RRT-Connect from start to any of goals (G, dof) (see the module docstring).
 
-    Returns (status, path (N, dof) start to goal, states in the start tree, in the goal
-    tree, iterations). Stops (STOPPED, empty path) at `deadline` (a `time.perf_counter`
-    value) or once the checks counted reach `budget`. `cfg` as for `_motion`; `opts` the
-    `Exploration` as (tree_ratio, direct, grow_connect).
+    Samples in [lower, upper]. The goal tree has one root per goal (several goal
+    configurations of one pose goal); a path ends at the root it connects to. Returns
+    (status, path (N, dof) start to goal, states in the start tree, in the goal tree,
+    iterations). Stops (STOPPED, empty path) at `deadline` (a `time.perf_counter` value)
+    or once the checks counted reach `budget`. `cfg` as for `_motion`; `opts` the
+    `Exploration` as (tree_ratio, direct, grow_connect); the direct motion is tried to
+    each goal in order.
     """
     r, step, counters = cfg[1], cfg[2], cfg[5]
     dof = start.shape[0]
+    ng = goals.shape[0]
     np.random.seed(seed)
     cap = 1024
+    while cap < ng + 2:
+        cap *= 2
     T = np.empty((2, cap, dof))
     P = np.empty((2, cap), dtype=np.int64)
     ns = np.ones(2, dtype=np.int64)
-    T[0, 0], T[1, 0] = start, goal
-    P[0, 0] = P[1, 0] = -1
+    ns[1] = ng
+    T[0, 0] = start
+    P[0, 0] = -1
     L = np.empty((2, cap, 3), dtype=np.int64)  # kd-trees of the two trees (`_insert`)
     _insert(T[0], L[0], 0, cfg[6])
-    _insert(T[1], L[1], 0, cfg[6])
+    for g in range(ng):
+        T[1, g] = goals[g]
+        P[1, g] = -1
+        _insert(T[1], L[1], g, cfg[6])
     nn = (np.empty(cap + 1, dtype=np.int64), np.empty(cap + 1))  # `_nearest`'s scratch
     nb = int(np.ceil(np.sum(r) * reach / step)) + 2  # states of the longest motion tried
     d, q, y = np.empty(dof), np.empty(dof), np.empty(dof)
@@ -310,7 +320,8 @@ def plan(start, goal, lower, upper, reach, seed, deadline, budget, cfg, opts):  
     x, xc = np.empty(dof), np.empty(dof)
     ratio = opts[0]
     empty = np.empty((0, dof))
-    if opts[1]:
+    for g in range(ng if opts[1] else 0):
+        goal = goals[g]
         s = 0.0
         for i in range(dof):
             e = goal[i] - start[i]
@@ -392,7 +403,7 @@ def _seed32(seed: int) -> int:
 
 
 def solve(
-    checker: HierarchicalChecker,
+    checker: CompiledDecisions,
     start: np.ndarray,
     goal: np.ndarray,
     *,
@@ -406,11 +417,15 @@ def solve(
 ) -> Solution:
     """RRT-Connect start -> goal with `checker`'s spheres and exact check (see the module).
 
+    `goal` is one configuration (dof,) or several (G, dof), the roots of the goal tree
+    (a pose goal's sampled configurations, the cheapest first: the direct motion tries
+    them in order); the path ends at the one it reaches.
+
     `step` [m] of point motion between checked states (`speed_bounds` r: a motion dq
     moves no robot point more than r @ |dq|), `reach` [rad] the longest
     extension, `deadline` a `time.perf_counter()` value, `budget` a cap on checks,
     `exploration` the departures from OMPL's algorithm (`Exploration`). The
-    checker's counters count this run's checks as `motion_valid` counts them.
+    checker's counters count this run's checks as `motion_states_valid` counts them.
     """
     robot = checker.robot
     from_robot = robot.sampling_lower, robot.sampling_upper  # continuous joints: [-pi, pi]
@@ -428,7 +443,7 @@ def solve(
         status, path, n0, n1, it = plan(
             # writeable copies: numba compiles read-only arrays as other types
             np.array(start, dtype=float),
-            np.array(goal, dtype=float),
+            np.array(goal, dtype=float).reshape(-1, len(start)),
             np.array(from_robot[0], dtype=float),
             np.array(from_robot[1], dtype=float),
             float(reach),
@@ -446,7 +461,7 @@ def solve(
     return Solution(path if status == FOUND else None, int(n0), int(n1), int(it))
 
 
-def warm_up(checker: HierarchicalChecker) -> None:
+def warm_up(checker: CompiledDecisions) -> None:
     """Load (or compile) the planner once, outside any timed call: a run that stops at once."""
     q = checker.robot.neutral()
     checks = checker.checks

@@ -16,7 +16,7 @@ from planner.collision import Backend, backend
 from planner.errors import InvalidValue, quote, warn
 from planner.planning.goal_sampling import GoalSamplingSettings
 from planner.planning.manifold import NullSpaceStepSettings
-from planner.planning.planners import PlannerSettings, planner_spec
+from planner.planning.planners import OMPL_EXPLORATION, Exploration, PlannerSettings, planner_spec
 from planner.planning.problem import Problem
 from planner.world.world import min_feature_size
 
@@ -209,40 +209,6 @@ class ConstrainedSettings:
 
 
 @dataclass(frozen=True)
-class Exploration:
-    """How the compiled RRT-Connect (`planner.planning.rrt_connect`) departs from OMPL's.
-
-    - `tree_ratio` > 0 balances the trees: the tree just extended is extended again while
-      the other holds at least (1 + tree_ratio) times its states (VAMP's rule). A goal
-      in a pocket (a hand between shelf boards) gets the attention it needs instead of
-      the start tree growing by thousands of states around it: on the MBM Fetch, 66
-      instead of 61 of the 67 valid problems, median 60 instead of 122 ms
-      (docs/benchmarks.md). 0 alternates the trees, as OMPL's RRT-Connect does.
-    - `direct`: the straight motion start -> goal is tried first.
-    - `grow_connect`: the connect step grows the tree just extended along the straight
-      line to the other tree's state nearest the new one (VAMP's), instead of the other
-      tree towards the new state (OMPL's).
-    """
-
-    tree_ratio: float = 1.0
-    direct: bool = False
-    grow_connect: bool = False
-
-    def __post_init__(self):
-        r = self.tree_ratio
-        if isinstance(r, bool) or not isinstance(r, int | float) or not 0 <= r < np.inf:
-            raise InvalidValue(
-                "exploration setting 'tree_ratio'", f"must be >= 0 and finite, got {quote(r)}"
-            )
-        _flag(self.direct, "exploration setting 'direct'")
-        _flag(self.grow_connect, "exploration setting 'grow_connect'")
-
-
-# OMPL's RRT-Connect: trees alternate, the other tree connects towards the new state
-OMPL_EXPLORATION = Exploration(tree_ratio=0.0)
-
-
-@dataclass(frozen=True)
 class PlanSettings:
     """A planning request's knobs.
 
@@ -258,11 +224,9 @@ class PlanSettings:
     simplify: bool = True
     simplify_time: float = 1.0  # [s] budget for simplification; inf: its attempt counts only
     check_budget: int | None = None  # stop solving after this many collision checks
+    # the planner's typed settings (`planners`; RRT-Connect's say whether it runs
+    # compiled); None: the planner's defaults for the robot (`PlannerSpec.settings_for`)
     planner_settings: PlannerSettings | None = None
-    # RRT-Connect to a joint goal with the sphere hierarchy runs compiled (no Python call
-    # per motion, `planner.planning.rrt_connect`); False: OMPL's RRT-Connect
-    compiled: bool = True
-    exploration: Exploration = field(default_factory=Exploration)  # of the compiled one
     motion: MotionCheckSettings = field(default_factory=MotionCheckSettings)
     goal_sampling: GoalSamplingSettings = field(default_factory=GoalSamplingSettings)
     constrained: ConstrainedSettings = field(default_factory=ConstrainedSettings)
@@ -270,15 +234,16 @@ class PlanSettings:
     def __post_init__(self):
         if not isinstance(self.planner, str):
             raise InvalidValue("planner", f"expected a planner name, got {quote(self.planner)}")
-        planner_spec(self.planner)  # raise early on an unknown name
+        spec = planner_spec(self.planner)  # raise early on an unknown name
+        ps = self.planner_settings
+        if ps is not None and not isinstance(ps, spec.settings_type):
+            raise InvalidValue(
+                f"planner {self.planner}",
+                f"settings must be {spec.settings_type.__name__}, got {type(ps).__name__}",
+            )
         object.__setattr__(self, "time_limit", checked_time_limit(self.time_limit))
         checked_seed(self.seed)
         _flag(self.simplify, "simplify")
-        _flag(self.compiled, "compiled")
-        if not isinstance(self.exploration, Exploration):
-            raise InvalidValue(
-                "exploration", f"expected an Exploration, got {quote(self.exploration)}"
-            )
         if self.simplify_time != np.inf:
             _positive(self.simplify_time, "simplify_time", " of seconds")
         if self.check_budget is not None and (

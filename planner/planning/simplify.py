@@ -26,7 +26,7 @@ class SimplifySettings:
 
     time_limit: float = 1.0  # [s]
     shortcut_attempts: int = 30  # random shortcuts between points anywhere on the path
-    smoothing_rounds: int = 2  # rounds of corner cutting (each doubles the interior vertices)
+    smoothing_passes: int = 2  # passes of corner cutting (each doubles the interior vertices)
     min_segment: float = 0.02  # [rad] corners closer than this to a neighbour are not cut
 
 
@@ -119,10 +119,10 @@ def _shortcuts(
 
 
 def _smooth(
-    robot: Robot, path: list[np.ndarray], ok: _Checks, rounds: int, min_segment: float
+    robot: Robot, path: list[np.ndarray], ok: _Checks, passes: int, min_segment: float
 ) -> list[np.ndarray]:
     """Chaikin corner cutting: a corner becomes two points at 1/4 and 3/4 of its edges."""
-    for _ in range(rounds):
+    for _ in range(passes):
         if len(path) < 3 or ok.expired():
             break
         out = [path[0]]
@@ -162,5 +162,5 @@ def simplify_path(
     pts = [np.array(q, dtype=float) for q in path]
     pts = _reduce_vertices(robot, pts, ok)
     pts = _shortcuts(robot, pts, ok, rng, settings.shortcut_attempts)
-    pts = _smooth(robot, pts, ok, settings.smoothing_rounds, settings.min_segment)
+    pts = _smooth(robot, pts, ok, settings.smoothing_passes, settings.min_segment)
     return robot.wrap(np.array(pts))

@@ -1,7 +1,7 @@
 """Cartesian paths: a frame follows straight lines through poses (MoveIt's computeCartesianPath).
 
 Position moves linearly and orientation by slerp along each segment between waypoints.
-The joint motion comes from the notes' Jacobian method, step by step: a damped
+The joint motion comes from Jacobian-based inverse kinematics, step by step: a damped
 least-squares predictor `dq = J^T (J J^T + lambda^2 I)^-1 dx` plus null-space motion
 `(I - J^+ J) h` towards clearance from obstacles and away from joint limits
 (`planner.kinematics.clearance.ClearanceField`), then Newton corrections onto the pose
@@ -31,7 +31,7 @@ from typing import Any
 import numpy as np
 import pinocchio as pin
 
-from planner.collision import make_checker
+from planner.collision import CertificateRule, make_checker
 from planner.errors import GoalUnreachable, InvalidValue, StateInCollision
 from planner.kinematics.clearance import ClearanceField
 from planner.kinematics.ik import IkSettings, IkSolver
@@ -40,7 +40,7 @@ from planner.kinematics.linalg import damped_least_squares, pseudo_inverse
 from planner.kinematics.workspace import workspace_reach
 from planner.model.robot import Robot
 from planner.planning.motion import CertifiedSegmentValidator
-from planner.trajectory.certify import checker_weights
+from planner.trajectory.certify import pair_clearance
 from planner.world.world import World
 
 
@@ -216,10 +216,8 @@ class _Stepper:
         )
         self.validator = CertifiedSegmentValidator(
             robot,
-            checker,
-            checker_weights(robot, checker),
-            s.certify_tolerance,
-            exact_margin=s.exact_margin,
+            pair_clearance(checker, "Cartesian moves"),
+            CertificateRule(s.certify_tolerance, exact_margin=s.exact_margin),
         )
         self.field = (
             ClearanceField(robot, world, checker, influence=s.clearance_influence)

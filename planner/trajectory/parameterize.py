@@ -19,12 +19,12 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from planner.collision import make_checker
+from planner.collision import CertificateRule, make_checker
 from planner.errors import InvalidValue, PlannerError, warn
 from planner.model.robot import Robot
-from planner.planning.motion import CertifiedSegmentValidator, pair_motion_weights
+from planner.planning.motion import CertifiedSegmentValidator
 from planner.planning.settings import choice
-from planner.trajectory.certify import ArcCertifier
+from planner.trajectory.certify import ArcCertifier, pair_clearance
 from planner.trajectory.limits import JointLimitsSpec, Limits, robot_limits
 from planner.trajectory.path import (
     Arc,
@@ -168,10 +168,8 @@ def _check_segments(robot: Robot, checker, waypoints: np.ndarray, settings) -> N
     """Raise `PlannerError` unless every straight segment of `waypoints` is certified free."""
     validator = CertifiedSegmentValidator(
         robot,
-        checker,
-        pair_motion_weights(robot, checker.pairs),
-        settings.certify_tolerance,
-        exact_margin=settings.exact_margin,
+        pair_clearance(checker, "certifying trajectory segments"),
+        CertificateRule(settings.certify_tolerance, exact_margin=settings.exact_margin),
     )
     if not checker.is_valid(waypoints[0]):
         raise PlannerError("path[0] is in collision")

@@ -136,7 +136,7 @@ class BlendedPath:
 
 
 def unwrap(robot: Robot, path: np.ndarray) -> np.ndarray:
-    """The path (N, dof) with continuous joints unwrapped (each step the short way round)."""
+    """The path (N, dof) with continuous joints unwrapped (each step the shorter way)."""
     path = np.asarray(path, dtype=float)
     if len(path) < 2 or not robot.continuous.any():
         return path.copy()

@@ -1,14 +1,11 @@
 """What goals and constraints ask to be drawn, and the tip frame's trace along a path.
 
-Goals and constraints are read through documented attributes, so new types are drawn
+Goals are drawn by their type (`planner.planning.problem.Goal`): a configuration
+(`JointGoal`) as the goal ghost; a `PoseGoal`'s target frame T_world_target as a triad; a
+`TSRGoal` as its region's frame and the box of its position bounds; each alternative of a
+`GoalSet`. Constraints are read through documented attributes, so new types are drawn
 without touching this module:
 
-- ``goal.q`` (dof,): a goal configuration, drawn as the goal ghost;
-- ``goal.configurations`` (K, dof): goal configurations, drawn as ghosts ``goal_<k>``;
-- ``goal.pose`` (4, 4) or ``goal.poses`` (K, 4, 4): target frames T_world_target
-  (`planner.planning.goals.PoseGoal`); ``goal.T_world_w`` with ``goal.bounds`` (6, 2): a Task
-  Space Region, drawn as its frame and the box of its position bounds (`TSRGoal`);
-  ``goal.alternatives``: each alternative drawn (`GoalSet`);
 - ``constraint.frame`` (a name) or ``constraint.frame_id`` (an index): the link a
   task-space constraint acts on, drawn as a triad riding with the robot, with
   ``constraint.axis`` (3,) in that frame drawn as a line (the kept tool axis of an
@@ -23,8 +20,11 @@ from typing import Any
 
 import numpy as np
 
+from planner.errors import InvalidValue
 from planner.kinematics.kinematics import Kinematics
 from planner.model.robot import Robot
+from planner.planning.goals import GoalSet, PoseGoal, TSRGoal
+from planner.planning.problem import Goal, JointGoal
 from planner.viz._meshcat import mg
 from planner.viz.meshes import MeshObject, material, rgb_int, ring_faces
 from planner.viz.results import path_length, sample_path
@@ -41,20 +41,19 @@ TRACE_RADIUS = 0.004  # [m] of the trace's tube
 
 @dataclass
 class GoalMarkers:
-    """What a goal asks to be drawn: configurations (ghosts), frames (triads), regions (boxes)."""
+    """What a goal asks to be drawn: a configuration (ghost), frames (triads), regions (boxes)."""
 
     q: np.ndarray | None = None  # (dof,) the goal configuration
-    configurations: list[np.ndarray] = field(default_factory=list)  # (dof,) each: IK families
     poses: list[np.ndarray] = field(default_factory=list)  # (4, 4) each, T_world_target
     regions: list[tuple[np.ndarray, np.ndarray]] = field(default_factory=list)  # (T, size (3,))
 
 
-def goal_markers(goal: Any) -> GoalMarkers:
-    """Read what a goal (or each of its `alternatives`) offers to draw.
+def goal_markers(goal: Goal | np.ndarray | list | tuple | None) -> GoalMarkers:
+    """What a goal asks to be drawn, by its type.
 
-    Attributes read, each optional: `q` (dof,); `configurations` (K, dof); `pose` (4, 4)
-    and `poses` (K, 4, 4); a Task Space Region's `T_world_w` (4, 4) with `bounds` (6, 2)
-    (its x, y, z bounds become a box in the region's frame, which is drawn as a triad).
+    A configuration (`JointGoal`, or an array) is a ghost; a `PoseGoal` its target frame
+    (a triad); a `TSRGoal` its region's frame and the box of its x, y, z bounds; a
+    `GoalSet` each of its alternatives.
     """
     out = GoalMarkers()
     if goal is None:
@@ -62,21 +61,17 @@ def goal_markers(goal: Any) -> GoalMarkers:
     if isinstance(goal, np.ndarray | list | tuple):
         out.q = np.asarray(goal, dtype=float).reshape(-1)
         return out
-    for g in getattr(goal, "alternatives", None) or (goal,):
-        q = getattr(g, "q", None)
-        if q is not None and out.q is None:
-            out.q = np.asarray(q, dtype=float).reshape(-1)
-        for c in getattr(g, "configurations", None) or ():
-            out.configurations.append(np.asarray(c, dtype=float).reshape(-1))
-        if getattr(g, "pose", None) is not None:
+    for g in goal.alternatives if isinstance(goal, GoalSet) else (goal,):
+        if isinstance(g, JointGoal):
+            out.q = g.q if out.q is None else out.q
+        elif isinstance(g, PoseGoal):
             out.poses.append(np.asarray(g.pose, dtype=float).reshape(4, 4))
-        for T in getattr(g, "poses", None) or ():
-            out.poses.append(np.asarray(T, dtype=float).reshape(4, 4))
-        T_world_w, bounds = getattr(g, "T_world_w", None), getattr(g, "bounds", None)
-        if T_world_w is not None and bounds is not None:
-            T_world_w = np.asarray(T_world_w, dtype=float).reshape(4, 4)
-            out.regions.append(_region_box(T_world_w, bounds))
+        elif isinstance(g, TSRGoal):
+            T_world_w = np.asarray(g.T_world_w, dtype=float).reshape(4, 4)
+            out.regions.append(_region_box(T_world_w, g.bounds))
             out.poses.append(T_world_w)
+        else:
+            raise InvalidValue("goal", f"cannot draw a {type(g).__name__}")
     return out
 
 

@@ -5,10 +5,16 @@ It reads options from the URL fragment: ``#t=1.5`` pauses the animation at 1.5 s
 ``#hide=ghosts,trace`` hides groups, ``#target=x,y,z`` and ``#camera=x,y,z`` set the
 view (world coordinates [m]). It sets ``window.plannerViz`` (commands run, failed) and
 logs "planner-viz: ready" once a saved page has run all its commands.
+
+A saved page holds each mesh once (`share_payloads`): the same mesh recurs in the scene
+(a robot's left and right arms, the ghosts at the start, the goal and every goal
+configuration), and meshcat sends it whole with every object that shows it.
 """
 
 from __future__ import annotations
 
+import base64
+import hashlib
 import json
 import os
 import re
@@ -16,11 +22,17 @@ from collections.abc import Mapping, Sequence
 from typing import Any
 
 from planner.errors import PlannerError
+from planner.viz._meshcat import umsgpack
 
 ROOT = "planner"  # scene-tree group of everything drawn, under /meshcat
 GROUPS = ("robot", "obstacles", "ghosts", "trace", "goal", "constraints")  # under ROOT
 
 _VIEWER_STATEMENT = 'var viewer = new MeshCat.Viewer(document.getElementById("meshcat-pane"));'
+
+SHARED_MIN_BYTES = 4096  # a mesh payload this large is written into a saved page once
+PAYLOAD = "planner_payload"  # command type that defines a payload: {type, key, value | element}
+SHARED = "planner_shared"  # {SHARED: key} in a command stands for the payload `key`
+_SET_OBJECT = umsgpack.packb("set_object")  # as a command's type is packed, at its start
 
 _PAGE_SCRIPT = """
 (function (viewer, defaults) {
@@ -61,6 +73,21 @@ _PAGE_SCRIPT = """
     a.seek(opts.t);
     a.display_progress(opts.t);
   }
+  // Payloads a saved page writes once (`share_payloads`): a command defines one, the
+  // commands that use it hold {planner_shared: key} where meshcat expects the value.
+  const payloads = {};
+  function resolve(x) {
+    if (x === null || typeof x !== "object" || ArrayBuffer.isView(x)) return x;
+    const keys = Object.keys(x);
+    if (keys.length === 1 && keys[0] === "%SHARED%") return payloads[x["%SHARED%"]];
+    for (const k of keys) x[k] = resolve(x[k]);
+    return x;
+  }
+  const run = viewer.handle_command.bind(viewer);
+  viewer.handle_command = function (cmd) {
+    if (cmd.type !== "%PAYLOAD%") return run(resolve(cmd));
+    payloads[cmd.key] = cmd.element ? document.getElementById(cmd.element).textContent : cmd.value;
+  };
   const status = {commands: 0, failed: 0, expected: defaults.commands || null, ready: false};
   window.plannerViz = status;
   const handle = viewer.handle_command_bytearray.bind(viewer);
@@ -107,11 +134,114 @@ def inline_commands(page: str) -> tuple[str, int]:
     """Make a saved page's `fetch()`-wrapped commands plain calls; return it and their count.
 
     Plain calls run in order while the page loads, so the page knows when it is complete.
+    Each mesh is written once (`share_payloads`).
     """
-    page, n = _FETCH_COMMAND.subn(lambda m: f'plannerCommand("{m.group(1)}");', page)
-    if n == 0 and 'fetch("data:' in page:
-        raise PlannerError("the meshcat page has an unexpected layout (meshcat version?)")
-    return page, n
+    blobs = [base64.b64decode(m.group(1)) for m in _FETCH_COMMAND.finditer(page)]
+    if not blobs:
+        if 'fetch("data:' in page:
+            raise PlannerError("the meshcat page has an unexpected layout (meshcat version?)")
+        return page, 0
+    groups, texts = share_payloads(blobs)
+    calls = iter(
+        "\n".join(f'plannerCommand("{base64.b64encode(c).decode("ascii")}");' for c in group)
+        for group in groups
+    )
+    page = _FETCH_COMMAND.sub(lambda m: next(calls), page)
+    if texts:
+        if "<body>" not in page:
+            raise PlannerError("the meshcat page has an unexpected layout (no <body>)")
+        elements = "".join(
+            f'<script type="text/plain" id="{key}">{text}</script>\n' for key, text in texts.items()
+        )
+        page = page.replace("<body>", "<body>\n" + elements, 1)
+    return page, sum(len(g) for g in groups)
+
+
+def _large(value: Any) -> bool:
+    """True for a mesh-sized payload: a string, bytes or a packed array of SHARED_MIN_BYTES."""
+    if isinstance(value, str | bytes):
+        return len(value) >= SHARED_MIN_BYTES
+    return isinstance(value, umsgpack.Ext) and len(value.data) >= SHARED_MIN_BYTES
+
+
+def _digest(value: str | bytes | umsgpack.Ext) -> str:
+    """A key naming a payload by its content (and its kind: text, bytes, array type)."""
+    if isinstance(value, str):
+        kind, data = b"s", value.encode("utf-8")
+    elif isinstance(value, bytes):
+        kind, data = b"b", value
+    else:
+        kind, data = b"x%d" % value.type, value.data
+    return "p" + hashlib.sha256(kind + b":" + data).hexdigest()[:24]
+
+
+def _leaves(node: Any, found: list[tuple[Any, Any]]) -> None:
+    """(container, key) of every large payload in a decoded command, depth first."""
+    items = node.items() if isinstance(node, dict) else enumerate(node)
+    for k, v in items:
+        if _large(v):
+            found.append((node, k))
+        elif isinstance(v, dict | list):
+            _leaves(v, found)
+
+
+def _embeddable(text: str) -> bool:
+    """True if `text` can sit raw in a `<script type="text/plain">` element."""
+    lower = text.lower()
+    return not any(s in lower for s in ("</script", "<script", "<!--"))
+
+
+def share_payloads(commands: Sequence[bytes]) -> tuple[list[list[bytes]], dict[str, str]]:
+    """Meshcat commands (msgpack) with every mesh payload written once.
+
+    A payload of at least `SHARED_MIN_BYTES` (a mesh file's text or bytes, a geometry's
+    arrays) that recurs is defined once, by a `PAYLOAD` command just before its first
+    use; the commands that use it hold `{SHARED: key}` in its place. Text payloads
+    (Collada, OBJ) are written raw into elements of the page instead of base64, which is
+    a third larger, whether they recur or not.
+
+    Returns one group of commands per given command (its payload definitions, then the
+    command) and the texts to embed, by element id.
+    """
+    decoded: list[Any] = []
+    uses: dict[str, int] = {}
+    for raw in commands:
+        found: list[tuple[Any, Any]] = []
+        # only objects carry meshes (an animation is large too, but of small values)
+        mesh_sized = len(raw) >= SHARED_MIN_BYTES and _SET_OBJECT in raw[:64]
+        command = umsgpack.unpackb(raw) if mesh_sized else None
+        if command is not None:
+            _leaves(command, found)
+        decoded.append((command, found))
+        for node, k in found:
+            key = _digest(node[k])
+            uses[key] = uses.get(key, 0) + 1
+    groups: list[list[bytes]] = []
+    texts: dict[str, str] = {}
+    defined: set[str] = set()
+    for raw, (command, found) in zip(commands, decoded, strict=True):
+        group: list[bytes] = []
+        changed = False
+        for node, k in found:
+            value = node[k]
+            key = _digest(value)
+            text = isinstance(value, str) and _embeddable(value)
+            if uses[key] < 2 and not text:
+                continue
+            if key not in defined:
+                definition: dict[str, Any] = {"type": PAYLOAD, "key": key}
+                if text:
+                    definition["element"] = f"planner-{key}"
+                    texts[definition["element"]] = value
+                else:
+                    definition["value"] = value
+                group.append(umsgpack.packb(definition))
+                defined.add(key)
+            node[k] = {SHARED: key}
+            changed = True
+        group.append(umsgpack.packb(command) if changed else raw)
+        groups.append(group)
+    return groups, texts
 
 
 def inject_page_script(page: str, defaults: Mapping[str, Any]) -> str:
@@ -122,7 +252,8 @@ def inject_page_script(page: str, defaults: Mapping[str, Any]) -> str:
     """
     if _VIEWER_STATEMENT not in page:
         raise PlannerError("the meshcat page has an unexpected layout (meshcat version?)")
-    script = _PAGE_SCRIPT.replace("%ROOT%", ROOT)
+    script = _PAGE_SCRIPT.replace("%ROOT%", ROOT).replace("%SHARED%", SHARED)
+    script = script.replace("%PAYLOAD%", PAYLOAD)
     script = script.replace("%DEFAULTS%", json.dumps(dict(defaults)))
     return page.replace(_VIEWER_STATEMENT, _VIEWER_STATEMENT + script, 1)
 
@@ -198,12 +329,16 @@ def escape_html(s: str) -> str:
 
 __all__ = [
     "GROUPS",
+    "PAYLOAD",
     "ROOT",
+    "SHARED",
+    "SHARED_MIN_BYTES",
     "add_velocity_panel",
     "embed_html",
     "escape_html",
     "inject_page_script",
     "inline_commands",
+    "share_payloads",
     "static_page",
     "write_page",
 ]

@@ -16,6 +16,8 @@ import numpy as np
 
 from planner.errors import InvalidValue, ResultFileError
 from planner.model.robot import Robot
+from planner.planning.result import GoalReport, PlanResult
+from planner.trajectory.result import TimedPlanResult
 from planner.trajectory.trajectory import Trajectory
 
 
@@ -36,7 +38,27 @@ def load_result_file(path: str | os.PathLike) -> dict[str, Any]:
     return dict(data)
 
 
-def path_from_result(result: Any, robot: Robot) -> np.ndarray | None:
+# what the viewer reads a path from: a plan's typed result, a `planner plan --json` mapping,
+# or the path itself
+Result = PlanResult | Mapping | np.ndarray | list | tuple | None
+
+
+def _path_and_names(result: Result) -> tuple[Any, Any]:
+    """(path, joint names or None) of a result, by its type."""
+    if isinstance(result, PlanResult):
+        return result.path, result.joint_names
+    if isinstance(result, Mapping):
+        return result.get("path"), result.get("joint_names")
+    if isinstance(result, np.ndarray | list | tuple):
+        return result, None
+    raise InvalidValue(
+        "result",
+        "expected a PlanResult, a result mapping (`planner plan --json`) or a path array, "
+        f"got {type(result).__name__}",
+    )
+
+
+def path_from_result(result: Result, robot: Robot) -> np.ndarray | None:
     """The path (N, dof) of a `PlanResult`, a result mapping (`planner plan --json`) or an array.
 
     Columns are reordered to the robot's joint order when the result names its joints;
@@ -44,12 +66,7 @@ def path_from_result(result: Any, robot: Robot) -> np.ndarray | None:
     """
     if result is None:
         return None
-    if isinstance(result, Mapping):
-        path, names = result.get("path"), result.get("joint_names")
-    elif isinstance(result, np.ndarray | list | tuple):
-        path, names = result, None
-    else:
-        path, names = getattr(result, "path", None), getattr(result, "joint_names", None)
+    path, names = _path_and_names(result)
     if path is None:
         raise InvalidValue("result", "has no path")
     try:
@@ -84,38 +101,36 @@ def _to_robot_order(path: np.ndarray, names: list[str], robot: Robot) -> np.ndar
     return path[:, [names.index(n) for n in robot.joint_names]]
 
 
-def result_goal_configurations(result: Any) -> list[tuple[str, np.ndarray]]:
+def result_goal_configurations(
+    result: Result | GoalReport | Trajectory,
+) -> list[tuple[str, np.ndarray]]:
     """(label, q) of the goal configurations a result reports, one per IK family.
 
-    Read from `goal_configurations`: a key of a result mapping (`planner plan --json`), an
-    attribute of the result, or one of its goal report (`PlanResult.goal`, which `plan()`
-    fills for pose goals). Each entry is a configuration (dof,), a mapping
-    `{"q": (dof,), "family": label}` or an object with `q` and `family` attributes
-    (`GoalConfigurationReport`); the first configuration of each family is kept.
+    From a `PlanResult`'s goal report (`plan()` fills it for pose goals), a `GoalReport`,
+    or the `goal_configurations` of a result mapping (`planner plan --json`: entries
+    `{"q": (dof,), "family": label}` or plain configurations). The first configuration of
+    each family is kept.
     """
-    if result is None or isinstance(result, np.ndarray | list | tuple):
-        return []
-    if isinstance(result, Mapping):
-        found = result.get("goal_configurations")
-    else:
-        found = getattr(result, "goal_configurations", None)
-        if found is None:
-            found = getattr(getattr(result, "goal", None), "goal_configurations", None)
+    entries: list[tuple[str, Any]] = []
+    if isinstance(result, PlanResult):
+        result = result.goal
+    if isinstance(result, GoalReport):
+        entries = [(g.family, g.q) for g in result.goal_configurations]
+    elif isinstance(result, Mapping):
+        for k, entry in enumerate(result.get("goal_configurations") or ()):
+            if isinstance(entry, Mapping):
+                entries.append((str(entry.get("family", k)), entry.get("q")))
+            else:
+                entries.append((str(k), entry))
     out: dict[str, np.ndarray] = {}
-    for k, entry in enumerate(found or ()):
-        if isinstance(entry, Mapping):
-            label, q = str(entry.get("family", k)), entry.get("q")
-        elif isinstance(entry, np.ndarray | list | tuple):
-            label, q = str(k), entry
-        else:
-            label, q = str(getattr(entry, "family", k)), getattr(entry, "q", None)
+    for label, q in entries:
         if q is not None and label not in out:
             out[label] = np.asarray(q, dtype=float).reshape(-1)
     return list(out.items())
 
 
 def path_length(robot: Robot, path: np.ndarray) -> float:
-    """Joint-space length [rad] of a path (N, dof) (continuous joints the short way round)."""
+    """Joint-space length [rad] of a path (N, dof) (continuous joints the shorter way)."""
     return float(np.linalg.norm(robot.difference(path[:-1], path[1:]), axis=1).sum())
 
 
@@ -178,15 +193,17 @@ class TimedSamples:
         )
 
 
-def timed_samples(result: Any, *, dt: float = 0.01) -> TimedSamples | None:
+def timed_samples(
+    result: Result | Trajectory | TimedPlanResult, *, dt: float = 0.01
+) -> TimedSamples | None:
     """The trajectory of a result as samples, or None if it has none.
 
-    Reads a `Trajectory` (sampled every `dt` [s]), an object with a `trajectory` attribute
-    (`TimedPlanResult`), or a mapping with a `trajectory` key (`planner plan --json`).
+    Reads a `Trajectory` (sampled every `dt` [s]), a `TimedPlanResult`'s, or a mapping's
+    `trajectory` key (`planner plan --json`).
     """
-    traj = result.get("trajectory") if isinstance(result, Mapping) else result
-    if not isinstance(traj, Trajectory | Mapping):
-        traj = getattr(traj, "trajectory", None)
+    traj: Any = result.get("trajectory") if isinstance(result, Mapping) else result
+    if isinstance(traj, TimedPlanResult):
+        traj = traj.trajectory
     if isinstance(traj, Trajectory):
         s = traj.sample(traj.times(dt))
         return TimedSamples(

@@ -7,8 +7,8 @@ What is drawn, as meshcat scene-tree groups under ``/meshcat/planner``:
   panel);
 - ``obstacles``: the world's obstacles in their colours (octrees as their voxels);
 - ``ghosts``: translucent copies of the robot at the start (green) and the goal
-  (orange), at every goal configuration a goal offers, and at the goal configurations
-  a result reports (``family_<label>``, one per IK family);
+  (orange), and at the goal configurations a result reports (``family_<label>``, one
+  per IK family);
 - ``trace``: the path of the tip frame (a thin tube: WebGL draws lines 1 px wide);
 - ``goal``: target frames of pose goals (triads) and Task Space Regions (boxes);
 - ``constraints``: the frames constraints act on, riding along with the robot.
@@ -405,9 +405,6 @@ def _ghosts(
         ghosts.append(("start", robot.as_configuration(start, "start"), START_RGBA))
     if markers.q is not None:
         ghosts.append(("goal", robot.as_configuration(markers.q, "goal"), GOAL_RGBA))
-    for k, q in enumerate(markers.configurations):
-        q = robot.as_configuration(q, f"goal configuration {k}")
-        ghosts.append((f"goal_{k}", q, FAMILY_RGBA))
     for label, q in labelled:
         q = robot.as_configuration(q, f"goal configuration of family {label}")
         ghosts.append((f"family_{_node_name(label)}", q, FAMILY_RGBA))

@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 
@@ -58,6 +58,28 @@ class World:
             if o.name == name:
                 return o
         raise UnknownName(name, [o.name for o in self.obstacles])
+
+    def with_obstacle(self, obstacle: Obstacle) -> World:
+        """A copy with `obstacle` added, or in place of the obstacle of its name."""
+        kept = [o for o in self.obstacles if o.name != obstacle.name]
+        if len(kept) == len(self.obstacles):
+            return replace(self, obstacles=(*self.obstacles, obstacle))
+        return replace(
+            self,
+            obstacles=tuple(obstacle if o.name == obstacle.name else o for o in self.obstacles),
+        )
+
+    def with_pose(self, name: str, pose: np.ndarray) -> World:
+        """A copy with obstacle `name` moved to `pose` (4, 4), T_world_shape."""
+        return self.with_obstacle(replace(self.obstacle(name), pose=pose))
+
+    def without(self, name: str) -> World:
+        """A copy without obstacle `name` (and without the allowed pairs that name it)."""
+        self.obstacle(name)  # raise on an unknown name
+        return World(
+            tuple(o for o in self.obstacles if o.name != name),
+            frozenset(p for p in self.allowed if name not in p),
+        )
 
 
 __all__ = ["Obstacle", "World", "min_feature_size"]

@@ -13,8 +13,7 @@ import math
 import os
 from typing import Any
 
-import yaml
-
+from planner.io.yamlio import dump_yaml
 from planner.trajectory.trajectory import DEFAULT_SAMPLE_DT, Trajectory
 
 
@@ -71,7 +70,7 @@ def write_robot_trajectory(
     os.makedirs(os.path.dirname(os.path.abspath(path)), exist_ok=True)
     with open(path, "w", encoding="utf-8") as f:
         f.write("# moveit_msgs/RobotTrajectory written by planner (docs/trajectories.md)\n")
-        yaml.safe_dump(msg, f, sort_keys=False, default_flow_style=None, width=math.inf)
+        dump_yaml(msg, f, sort_keys=False, default_flow_style=None, width=math.inf)
 
 
 __all__ = ["duration_message", "robot_trajectory_message", "write_robot_trajectory"]

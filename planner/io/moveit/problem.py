@@ -252,6 +252,7 @@ def request_settings(
     time_limit: float | None = None,
     seed: int | None = None,
     simplify: bool = True,
+    check_budget: int | None = None,
     backend: str | None = None,
     timed: bool = False,
 ) -> PlanSettings:
@@ -283,7 +284,13 @@ def request_settings(
         "simplify": simplify,
         "motion": MotionCheckSettings(backend=backend or "coal"),
     }
-    for key, value in (("planner", planner), ("time_limit", time_limit), ("seed", seed)):
+    given = (
+        ("planner", planner),
+        ("time_limit", time_limit),
+        ("seed", seed),
+        ("check_budget", check_budget),
+    )
+    for key, value in given:
         if value is not None:
             kwargs[key] = value
     return PlanSettings(**kwargs)

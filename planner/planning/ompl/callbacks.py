@@ -1,7 +1,8 @@
 """Callbacks handed to OMPL, which never raise.
 
-An exception in a Python callback can abort the whole process with some planners (see
-STACK-NOTES): each callback records the exception, stops the planner, and
+An exception in a Python callback can abort the whole process with some planners (with
+OMPL 2.0.1's PRM, "terminate called without an active exception"): each callback records
+the exception, stops the planner, and
 `Callbacks.raise_pending()` re-raises it after `solve()` returns.
 """
 

@@ -13,7 +13,7 @@ import ompl.geometric as og
 from planner.errors import PlannerFailure
 from planner.planning.ompl.callbacks import Callbacks
 from planner.planning.ompl.seed import ompl_log_level
-from planner.planning.planners import PlannerSettings, allocate
+from planner.planning.planners import PlannerSettings, allocate, planner_spec
 from planner.planning.result import GraphSize
 
 
@@ -92,13 +92,8 @@ class OmplSetup:
         self.callbacks.raise_pending()
 
     def graph_size(self) -> GraphSize:
-        """States and motions of the planner's graph (empty for BIT*).
-
-        BIT*'s `getPlannerData` keeps a reference inside OMPL that nothing releases (a
-        leak nanobind reports at exit; reproduced with BIT* alone on a 2-D space), so its
-        graph is not read.
-        """
-        if self.planner is None or self.planner_name == "BITstar":
+        """States and motions of the planner's graph (empty where `PlannerSpec.graph` is False)."""
+        if self.planner is None or not planner_spec(self.planner_name).graph:
             return GraphSize()
         graph = ob.PlannerData(self.si)
         self.planner.getPlannerData(graph)

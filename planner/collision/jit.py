@@ -1,0 +1,142 @@
+"""Compiled functions whose on-disk caches cannot go stale.
+
+numba's `cache=True` keys a cached function by a hash of its own source file only. A
+function that calls a compiled function of another file compiles the callee into its own
+machine code, so after an edit to the callee the caller's cache keeps running the old
+code until the caller's own file changes (an editable install that pulls, for one).
+
+`compiled` is `numba.njit` with a cache whose freshness stamp is a hash of every source
+file of the package that holds compiled code: an edit to any of them invalidates the
+caches of all of them. The caches live in `$PLANNER_CACHE/numba` (default
+`~/.cache/planner/numba`), so a read-only installation caches too.
+"""
+
+from __future__ import annotations
+
+import functools
+import hashlib
+import os
+import pathlib
+import re
+from collections.abc import Callable
+
+import numba
+from numba.core.caching import CompileResultCacheImpl, FunctionCache, _CacheLocator
+
+# a source file that mentions numba or `compiled` may hold compiled code
+MARKERS = re.compile(rb"numba|@compiled|jit\.compiled")
+
+
+def cache_root() -> pathlib.Path:
+    """`$PLANNER_CACHE`, default `~/.cache/planner`: the project's on-disk caches."""
+    base = os.environ.get("PLANNER_CACHE") or os.path.join(
+        os.path.expanduser("~"), ".cache", "planner"
+    )
+    return pathlib.Path(base)
+
+
+def package_root(py_file: str) -> pathlib.Path:
+    """The folder of the top-level package that holds `py_file`."""
+    folder = pathlib.Path(py_file).resolve().parent
+    while (folder.parent / "__init__.py").exists():
+        folder = folder.parent
+    return folder
+
+
+def _compiled_sources(root: pathlib.Path) -> list[pathlib.Path]:
+    """The package's source files that may hold compiled code, in a fixed order."""
+    return [p for p in sorted(root.rglob("*.py")) if MARKERS.search(p.read_bytes())]
+
+
+def _signature(root: pathlib.Path) -> tuple:
+    """What the stamp of `root` depends on: each compiled source's path, mtime and size."""
+    out = []
+    for p in _compiled_sources(root):
+        st = p.stat()
+        out.append((str(p.relative_to(root)), st.st_mtime_ns, st.st_size))
+    return tuple(out)
+
+
+@functools.lru_cache(maxsize=64)
+def _stamp(root: pathlib.Path, signature: tuple) -> str:
+    h = hashlib.sha256()
+    for rel, _, _ in signature:
+        h.update(rel.encode())
+        h.update(b"\0")
+        h.update((root / rel).read_bytes())
+        h.update(b"\0")
+    return h.hexdigest()
+
+
+def source_stamp(py_file: str) -> str:
+    """A hash of every compiled source of the package holding `py_file` (`_compiled_sources`).
+
+    Re-hashed when a file's mtime or size changes, so a long-lived process sees edits too.
+    """
+    root = package_root(py_file)
+    return _stamp(root, _signature(root))
+
+
+class StampedLocator(_CacheLocator):
+    """Caches under `cache_root()/numba`, fresh only while the package's compiled sources are."""
+
+    def __init__(self, py_func, py_file: str):
+        self._py_file = py_file
+        self._lineno = py_func.__code__.co_firstlineno
+        sub = self.get_suitable_cache_subpath(py_file)
+        self._cache_path = str(cache_root() / "numba" / sub)
+
+    def get_cache_path(self) -> str:
+        """The folder of this function's cache files."""
+        return self._cache_path
+
+    def get_source_stamp(self) -> str:
+        """The package-wide stamp (`source_stamp`), not the function's own file's."""
+        return source_stamp(self._py_file)
+
+    def get_disambiguator(self) -> str:
+        """Tells apart functions of one name in one file."""
+        return str(self._lineno)
+
+    @classmethod
+    def from_function(cls, py_func, py_file: str):
+        """The locator, or None where the cache folder cannot be written (then no cache)."""
+        if not os.path.exists(py_file):
+            return None
+        self = cls(py_func, py_file)
+        try:
+            self.ensure_cache_path()
+        except OSError:
+            return None
+        return self
+
+
+class _StampedImpl(CompileResultCacheImpl):
+    _locator_classes = [StampedLocator]
+
+
+class StampedCache(FunctionCache):
+    """numba's function cache with the package-wide stamp (`StampedLocator`)."""
+
+    _impl_class = _StampedImpl
+
+
+def compiled(fn: Callable | None = None, **options):
+    """`numba.njit(**options)` cached on disk under the package-wide stamp.
+
+    Use as `@compiled` or `@compiled(inline="always")`. Without a writable cache folder
+    the function compiles in every process, as without a cache.
+    """
+
+    def wrap(f: Callable):
+        dispatcher = numba.njit(cache=False, **options)(f)
+        try:
+            dispatcher._cache = StampedCache(dispatcher.py_func)
+        except RuntimeError:  # no locator: no writable cache folder
+            pass
+        return dispatcher
+
+    return wrap(fn) if fn is not None else wrap
+
+
+__all__ = ["StampedCache", "StampedLocator", "cache_root", "compiled", "source_stamp"]
