@@ -24,6 +24,7 @@ MINIMAL = {
     "report": ["r.db", "--out", "out"],
     "view": ["s.yaml"],
     "cartesian": ["s.yaml", "--waypoint", *POSE7],
+    "verify": ["s.yaml", "--path", "p.json"],
 }
 
 

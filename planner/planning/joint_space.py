@@ -96,8 +96,11 @@ def _unsolved(run: Run, sampler: GoalSampler | None) -> PlanResult:
                 pairs = ", ".join(f"{p} ({n}x)" for p, n in st.colliding_links.most_common(4))
                 message = f"every IK solution found for the pose goal is in collision: {pairs}"
             else:
+                cap = sampler.settings.max_attempts
+                spent_attempts = cap is not None and st.attempts >= cap
+                within = f"{cap} IK attempts" if spent_attempts else f"{limit:g} s"
                 message = (
-                    f"no IK solution of the pose goal within {limit:g} s "
+                    f"no IK solution of the pose goal within {within} "
                     f"({st.attempts} attempts; closest {st.best_distance * 1e3:.1f} mm)"
                 )
             return run.result(PlanStatus.NO_GOAL, message=message)
