@@ -189,7 +189,7 @@ def first_collision(
     """The earliest collision along a motion, within `resolution` of its parameter.
 
     `certify(t)` certifies the motion's prefix [0, t]; `verdict` is a collision found on
-    the whole motion. Each round certifies the prefix up to the collision found; a prefix
+    the whole motion. Each pass certifies the prefix up to the collision found; a prefix
     that certifies ends it. A bisection finds *a* colliding state; users asking where a
     path fails want the first.
     """

@@ -1,8 +1,11 @@
 """IK solution families: the pieces of a pose's self-motion manifold that joint limits leave apart.
 
 For a target pose, a redundant arm's solutions form a manifold (a curve for 7 joints and
-a full pose). Notes 000 ("Families of IK Solutions") group the solutions of a 3R arm by
-the signs of their joint angles; for a redundant arm the definition used here is:
+a full pose). For a non-redundant arm the solutions are finitely many postures, told
+apart by the signs of their joint angles (Siciliano et al., "Robotics: Modelling,
+Planning and Control", 2009, Sec. 2.12; Burdick, "On the inverse kinematics of redundant
+manipulators: characterization of the self-motion manifolds", ICRA 1989, for the
+redundant case); for a redundant arm the definition used here is:
 
     Two solutions are in the same family if a self-motion (a path along which the
     target pose is held) joins them without leaving the joint limits and without

@@ -242,7 +242,11 @@ def task_priority_step(tasks: Sequence[Task]) -> np.ndarray:
 
 
 def big_task_vector_step(tasks: Sequence[Task], W: np.ndarray | float = 1e-6) -> np.ndarray:
-    """Notes 002's weighted multi-task step: `dq = -(J^T J + W)^-1 J^T Phi`.
+    """The weighted multi-task least-squares step: `dq = -(J^T J + W)^-1 J^T Phi`.
+
+    The stacked-task form of damped least squares (Nakamura, "Advanced Robotics:
+    Redundancy and Optimization", 1991; Chiaverini, "Singularity-robust task-priority
+    redundancy resolution", IEEE T-RA 1997).
 
     `Phi` stacks `sqrt(rho_i) (phi_i - x_i*) = -sqrt(rho_i) dx_i` and `J` the weighted
     Jacobians `sqrt(rho_i) J_i`: the minimiser of `|dq|_W^2 + sum_i rho_i |J_i dq - dx_i|^2`.
