@@ -51,7 +51,7 @@ def quote(value: Any, limit: int = QUOTE_LIMIT) -> str:
     return clip(_REPR.repr(value), limit)
 
 
-def clip(text: str, limit: int = QUOTE_LIMIT) -> str:
+def clip(text: object, limit: int = QUOTE_LIMIT) -> str:
     """`text` on one line, cut to `limit` characters with a note of how much was left out."""
     text = str(text)
     if "\n" in text or "\r" in text:

@@ -241,7 +241,8 @@ class ResultsDB:
                 setup,
             ),
         )
-        return int(cur.lastrowid)
+        assert cur.lastrowid is not None  # set by every INSERT
+        return cur.lastrowid
 
     def _planner(self, name: str, settings: str) -> int:
         row = self.conn.execute(
@@ -252,7 +253,8 @@ class ResultsDB:
         cur = self.conn.execute(
             "INSERT INTO plannerConfigs (name, settings) VALUES (?, ?)", (name, settings)
         )
-        return int(cur.lastrowid)
+        assert cur.lastrowid is not None  # set by every INSERT
+        return cur.lastrowid
 
     def done_keys(self) -> set[RunKey]:
         """Keys of the runs already recorded (whatever their outcome)."""

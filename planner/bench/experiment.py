@@ -61,7 +61,7 @@ def batches(tasks: list[RunTask], workers: int) -> list[list[RunTask]]:
         by_problem.setdefault(t.problem.problem_set + "/" + t.problem.problem_id, []).append(t)
     groups = list(by_problem.values())
     pieces = max(1, math.ceil(2 * workers / len(groups))) if groups else 1
-    out = []
+    out: list[list[RunTask]] = []
     for g in groups:
         size = math.ceil(len(g) / pieces)
         out.extend(g[i : i + size] for i in range(0, len(g), size))

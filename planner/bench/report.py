@@ -153,7 +153,7 @@ def _boxplot(
     for ax, s in zip(axes, panels, strict=True):
         data = []
         for p in planners:
-            v = [value(r) for r in _select(results, s, p) if r.solved and value(r) is not None]
+            v = [x for r in _select(results, s, p) if r.solved and (x := value(r)) is not None]
             data.append([x for x in v if not log or x > 0] or [np.nan])
         ax.boxplot(data, showfliers=True)
         ax.set_xticks(range(1, len(planners) + 1), planners, rotation=30, ha="right", fontsize=8)

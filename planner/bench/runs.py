@@ -18,7 +18,7 @@ import numpy as np
 
 from planner.bench.problems import ProblemLoader, ProblemRef
 from planner.bench.spec import RecheckSettings
-from planner.collision import CollisionChecker, PairClearance
+from planner.collision import CollisionChecker, PairClearance, backend
 from planner.errors import InputError, JointLimitViolation, StateInCollision
 from planner.model.robot import Robot
 from planner.planning import (
@@ -242,7 +242,7 @@ def _recheck(task: RunTask, loader: ProblemLoader, planned: _Planned) -> bool:
 
 def recheck_motion(task: RunTask) -> MotionCheckSettings:
     """The motion checks of the independent re-check: the spec's backend, exact alone."""
-    return MotionCheckSettings(backend=task.recheck.backend, hierarchy=False)
+    return MotionCheckSettings(backend=backend(task.recheck.backend), hierarchy=False)
 
 
 def smoothness(robot: Robot, path: np.ndarray) -> float:

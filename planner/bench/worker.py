@@ -332,6 +332,8 @@ class WorkerHandle:
             if left <= 0:
                 return Lost.SILENT
             try:
+                if conn is None:  # closed by `close()` before this call
+                    raise EOFError
                 if wait([conn], timeout=min(left, 0.25)):
                     return conn.recv()
             except (EOFError, OSError, ValueError, TypeError):  # died, or closed by `close()`
@@ -346,6 +348,7 @@ class WorkerHandle:
         if self.proc is None:
             self._start()
         t0 = time.perf_counter()
+        assert self.conn is not None  # set with the process by `_start`
         try:
             self.conn.send(task)
         except OSError:
@@ -370,6 +373,7 @@ class WorkerHandle:
         """
         code = None
         if lost is Lost.DIED:
+            assert self.proc is not None  # the worker `run` started
             try:
                 code = self.proc.wait(timeout=10)
             except subprocess.TimeoutExpired:

@@ -22,21 +22,23 @@ token per run keeps concurrent runs apart.
 from __future__ import annotations
 
 import itertools
+from collections.abc import Iterator
 from contextlib import contextmanager
 
 import numba
 import numpy as np
 
+from planner.collision.base import CompiledDecisions
 from planner.collision.jit import compiled
 
 VALID, OPEN_VALID, DISTANCES, EXACT_DISTANCES = 0, 1, 2, 3
 
-_CHECKERS: dict[int, object] = {}
+_CHECKERS: dict[int, CompiledDecisions] = {}
 _TOKENS = itertools.count(1)
 
 
 @contextmanager
-def registered(checker):
+def registered(checker: CompiledDecisions) -> Iterator[int]:
     """A token for `checker` (a `CompiledDecisions`) while the block runs."""
     token = next(_TOKENS)
     _CHECKERS[token] = checker

@@ -239,14 +239,16 @@ def distance_grid(octree: Octree) -> DistanceGrid | None:
     return grid
 
 
-def _octree_entry(o: Obstacle, grid: DistanceGrid | None) -> tuple[int, np.ndarray, np.ndarray]:
-    """(kind, world box lo, hi) of an octree: GRID where its distance grid exists.
+def _octree_entry(
+    octree: Octree, pose: np.ndarray, grid: DistanceGrid | None
+) -> tuple[int, np.ndarray, np.ndarray]:
+    """(kind, world box lo, hi) of an octree at `pose`: GRID where its distance grid exists.
 
     Else BOUNDED: known by its box only (`kernels.point_obstacle` says -inf near it).
     """
-    lo, hi = o.shape.lower, o.shape.upper
-    R = o.pose[:3, :3]
-    centre = R @ (0.5 * (lo + hi)) + o.pose[:3, 3]
+    lo, hi = octree.lower, octree.upper
+    R = pose[:3, :3]
+    centre = R @ (0.5 * (lo + hi)) + pose[:3, 3]
     wlo, whi = _world_box(K.BOX, R, centre, 0.5 * (hi - lo))  # the voxels' oriented box
     return (K.GRID if grid is not None else K.BOUNDED), wlo, whi
 
@@ -304,9 +306,11 @@ def obstacle_table(
     for k, o in enumerate(world.obstacles):
         entry = _OBSTACLE(o.shape, f"obstacle '{o.name}'")
         if entry == K.GRID:
-            grid = distance_grid(o.shape)
-            kind, wlo, whi = _octree_entry(o, grid)
-            half = 0.5 * (o.shape.upper - o.shape.lower)
+            octree = o.shape
+            assert isinstance(octree, Octree)  # the one shape the table maps to GRID
+            grid = distance_grid(octree)
+            kind, wlo, whi = _octree_entry(octree, o.pose, grid)
+            half = 0.5 * (octree.upper - octree.lower)
             _pose_columns(of[k], o.pose[:3, :3], o.pose[:3, 3], half, wlo, whi)
             if grid is not None:
                 of[k, K.OF_GRID_CORNER : K.OF_GRID_CORNER + 3] = grid.corner

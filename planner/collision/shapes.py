@@ -40,7 +40,7 @@ def local_box(geometry: coal.CollisionGeometry) -> tuple[np.ndarray, np.ndarray]
 
 
 def _mesh(shape: Mesh, owner: str) -> coal.CollisionGeometry:
-    if shape.inline:
+    if shape.vertices is not None and shape.triangles is not None:  # inline
         return bvh_mesh(shape.vertices * np.asarray(shape.scale, dtype=float), shape.triangles)
     if not os.path.isfile(shape.path):
         raise MeshNotFound(shape.path, owner)

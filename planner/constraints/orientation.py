@@ -2,9 +2,8 @@
 
 from __future__ import annotations
 
-from collections.abc import Sequence
-
 import numpy as np
+import numpy.typing as npt
 import pinocchio as pin
 
 from planner.constraints.base import Constraint, rotation_matrix
@@ -56,7 +55,7 @@ class OrientationConstraint(Constraint):
         frame: str | int,
         R_world_target,
         *,
-        axis_tolerances: Sequence[float] = (0.0, 0.0, 0.0),  # [rad]
+        axis_tolerances: npt.ArrayLike = (0.0, 0.0, 0.0),  # [rad]
         parameterization: str = "rotation_vector",
         tolerance: float = 1e-3,  # [rad]
         name: str = "",

@@ -37,7 +37,7 @@ class PlaneConstraint(Constraint):
         self.offset = vector3(offset, f"{self.name} offset")
         lo, hi = (float(b) for b in bounds)
         self.dim = 1
-        self.region = Equality(1) if lo == hi == 0 else BoxRegion([lo], [hi])
+        self.region = Equality(1) if lo == hi == 0 else BoxRegion(np.array([lo]), np.array([hi]))
 
     def __repr__(self) -> str:
         return (

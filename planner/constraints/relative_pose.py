@@ -2,9 +2,8 @@
 
 from __future__ import annotations
 
-from collections.abc import Sequence
-
 import numpy as np
+import numpy.typing as npt
 import pinocchio as pin
 
 from planner.constraints.base import Constraint, transform
@@ -34,7 +33,7 @@ class RelativePoseConstraint(Constraint):
         frame_b: str | int,
         T_a_b,
         *,
-        tolerances: Sequence[float] = (0.0,) * 6,  # [m, m, m, rad, rad, rad]
+        tolerances: npt.ArrayLike = (0.0,) * 6,  # [m, m, m, rad, rad, rad]
         tolerance: float = 1e-3,
         name: str = "",
     ):

@@ -20,6 +20,8 @@ class StackedConstraint(Constraint):
     are flattened.
     """
 
+    members: list[Constraint]
+
     def __init__(self, constraints: Sequence[Constraint], *, name: str = ""):
         members: list[Constraint] = []
         for c in constraints:

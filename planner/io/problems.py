@@ -33,7 +33,7 @@ from planner.io.moveit import (
 from planner.io.moveit.problem import robot_in_scene
 from planner.io.scene import load_scene, plan_settings
 from planner.model.robot import Robot
-from planner.planning.problem import Problem
+from planner.planning.problem import JointGoal, Problem
 from planner.planning.settings import PlanSettings
 from planner.trajectory.limits import JointLimitsSpec, check_scaling
 
@@ -134,10 +134,11 @@ def read_problem(
     if format is not None:
         fmt = problem_format(format)
     else:
-        fmt = next((f for f in FORMATS if f.accepts(source)), None)
-        if fmt is None:
+        found = next((f for f in FORMATS if f.accepts(source)), None)
+        if found is None:
             wanted = "; or ".join(f.describe for f in FORMATS if f.describe)
             raise InvalidValue("arguments", f"need {wanted}")
+        fmt = found
     return replace(fmt.read(source, overrides), format=fmt.name)
 
 
@@ -147,13 +148,21 @@ def read_problem(
 SCENE_SUFFIXES = (".yaml", ".yml")
 
 
+def _given(path: str | None, what: str) -> str:
+    """The file `path` of a format's input, or a clear error when the input does not name it."""
+    if path is None:
+        raise InvalidValue("arguments", f"need {what}")
+    return path
+
+
 def _native_accepts(s: ProblemInput) -> bool:
-    alone = bool(s.scene) and not (s.request or s.urdf or s.mbm_root or s.robot)
-    return alone and s.scene.lower().endswith(SCENE_SUFFIXES)
+    if not s.scene or s.request or s.urdf or s.mbm_root or s.robot:
+        return False
+    return s.scene.lower().endswith(SCENE_SUFFIXES)
 
 
 def _native_read(s: ProblemInput, o: Overrides) -> LoadedProblem:
-    spec = load_scene(s.scene)
+    spec = load_scene(_given(s.scene, "a scene file"))
     settings = plan_settings(
         spec,
         planner=o.planner,
@@ -178,6 +187,7 @@ def _robot(s: ProblemInput, request=None) -> Robot:
         if not urdfs:
             raise InvalidValue("robot", f"no URDF in {s.mbm_root}")
         urdf, srdf = urdfs[0], srdfs[0] if srdfs else None
+    urdf = _given(urdf, "a robot (a URDF, an MBM folder or a Robot)")
     dirs = s.package_dirs or ((s.mbm_root,) if s.mbm_root else ())
     if request is not None:
         return robot_for_request(request, urdf, srdf, group=s.group, package_dirs=dirs)
@@ -196,9 +206,10 @@ def _moveit_accepts(s: ProblemInput) -> bool:
 
 
 def _moveit_read(s: ProblemInput, o: Overrides) -> LoadedProblem:
-    request = read_motion_plan_request(s.request)
-    scene = read_planning_scene(s.scene)
-    name = s.name or os.path.basename(s.request)
+    request_file = _given(s.request, "a MotionPlanRequest file")
+    request = read_motion_plan_request(request_file)
+    scene = read_planning_scene(_given(s.scene, "a PlanningScene file"))
+    name = s.name or os.path.basename(request_file)
     problem = problem_from_moveit(_robot(s, request), scene, request, name=name)
     if not o.read_settings:
         return LoadedProblem(problem, PlanSettings())
@@ -217,7 +228,7 @@ def _moveit_read(s: ProblemInput, o: Overrides) -> LoadedProblem:
         acceleration_scaling=_request_scaling(
             request.max_acceleration_scaling_factor, "max_acceleration"
         ),
-        source=s.request,
+        source=request_file,
     )
     return LoadedProblem(problem, settings, scaling=scaling)
 
@@ -228,7 +239,8 @@ def _moveit_scene_accepts(s: ProblemInput) -> bool:
 
 def _moveit_scene_read(s: ProblemInput, o: Overrides) -> LoadedProblem:
     """A scene without a request: its robot state is start and goal (to audit paths in)."""
-    scene = read_planning_scene(s.scene)
+    scene_file = _given(s.scene, "a PlanningScene file")
+    scene = read_planning_scene(scene_file)
     robot = _robot(s)
     start = robot.neutral()
     if scene.joint_names:
@@ -236,8 +248,8 @@ def _moveit_scene_read(s: ProblemInput, o: Overrides) -> LoadedProblem:
             scene.joint_names, scene.joint_positions, "scene robot_state", ignore_unknown=True
         )
     robot = robot_in_scene(robot, scene, None, start)
-    name = s.name or os.path.basename(s.scene)
-    problem = Problem(robot, scene.world, start, start, name=name)
+    name = s.name or os.path.basename(scene_file)
+    problem = Problem(robot, scene.world, start, JointGoal(start), name=name)
     given = (
         ("planner", o.planner),
         ("seed", o.seed),

@@ -15,6 +15,7 @@ import numpy as np
 
 from planner.collision.attached import attach
 from planner.collision.padding import pad
+from planner.constraints.base import Constraint
 from planner.errors import InvalidValue, MissingKey, UnknownName, quote
 from planner.io.constraint_spec import constraints_from_spec
 from planner.io.dh_spec import robot_from_dh_spec
@@ -276,7 +277,8 @@ def _scene(d: Mapping[str, Any], path: str) -> SceneSpec:
     check_keys(planner, PLANNER_KEYS, "planner")
     collision = dict(mapping(d.get("collision") or {}, "collision"))
     check_keys(collision, COLLISION_KEYS, "collision")
-    constraints, constrained = (), None
+    constraints: tuple[Constraint, ...] = ()
+    constrained = None
     if d.get("constraints"):
         cs = constraints_from_spec(robot, d["constraints"])
         constraints, constrained = cs.constraints, cs.settings
@@ -299,7 +301,7 @@ def plan_settings(spec: SceneSpec, **overrides: Any) -> PlanSettings:
     None win (`planner`, `time_limit`, `seed`, `simplify`, `check_budget`, `backend`).
     """
     p, c = spec.planner, spec.collision
-    motion = {k: p[k] for k in ("planning_step", "verify_step") if k in p}
+    motion: dict[str, Any] = {k: p[k] for k in ("planning_step", "verify_step") if k in p}
     motion.update({k: c[k] for k in ("backend", "convex_hulls") if k in c})
     if overrides.get("backend") is not None:
         motion["backend"] = overrides["backend"]

@@ -55,7 +55,8 @@ def _mesh(v: Any, where: str, base: str) -> Mesh:
     if not os.path.isfile(path):
         raise MeshNotFound(v["path"], where, [path])
     size = numbers(scale, 3, f"{where}.mesh.scale")
-    return Mesh(path, tuple(positive(s, f"{where}.mesh.scale") for s in size))
+    sx, sy, sz = (positive(s, f"{where}.mesh.scale") for s in size)
+    return Mesh(path, (sx, sy, sz))
 
 
 def read_shape(d: Mapping[str, Any], where: str, base: str) -> Shape:
@@ -67,7 +68,8 @@ def read_shape(d: Mapping[str, Any], where: str, base: str) -> Shape:
     v = d[kind]
     if kind == "box":
         size = numbers(v, 3, f"{where}.box")
-        return Box(tuple(positive(s, f"{where}.box") for s in size))
+        sx, sy, sz = (positive(s, f"{where}.box") for s in size)
+        return Box((sx, sy, sz))
     if kind == "sphere":
         if isinstance(v, Mapping):
             check_keys(v, {"radius"}, f"{where}.sphere")
@@ -92,7 +94,8 @@ def read_color(d: Mapping[str, Any], where: str) -> tuple[float, float, float, f
     c = numbers(d["color"], None, f"{where}.color")
     if len(c) not in (3, 4) or np.any(c < 0) or np.any(c > 1):
         raise InvalidValue(f"{where}.color", "expected 3 or 4 numbers in [0, 1]")
-    return tuple(float(x) for x in c) + ((1.0,) if len(c) == 3 else ())
+    r, g, b, *alpha = (float(x) for x in c)
+    return (r, g, b, alpha[0] if alpha else 1.0)
 
 
 def _entry_name(d: Any, index: int, what: str, keys: set[str]) -> str:
@@ -115,8 +118,8 @@ def read_obstacle(
             raise InvalidValue(
                 where, "a pointcloud has no other shape and no pose (give pointcloud.sensor.pose)"
             )
-        shape = read_pointcloud(d["pointcloud"], f"{where}.pointcloud", base, robot, start)
-        return Obstacle(name, shape, np.eye(4), color)
+        cloud = read_pointcloud(d["pointcloud"], f"{where}.pointcloud", base, robot, start)
+        return Obstacle(name, cloud, np.eye(4), color)
     shape = read_shape(d, where, base)
     return Obstacle(name, shape, read_pose(d.get("pose"), f"{where}.pose"), color)
 

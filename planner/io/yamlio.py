@@ -61,7 +61,9 @@ FLOAT_PATTERN = re.compile(
 T = TypeVar("T")
 
 
-def _number_resolvers(base: type) -> dict[str | None, list[tuple[str, re.Pattern[str]]]]:
+def _number_resolvers(
+    base: type[yaml.resolver.BaseResolver],
+) -> dict[str | None, list[tuple[str, re.Pattern[str]]]]:
     """`base`'s implicit resolvers with the integers and floats described above, no dates."""
     replaced = (_INT_TAG, _FLOAT_TAG, _TIMESTAMP_TAG)
     table = {

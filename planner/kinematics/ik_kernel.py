@@ -67,9 +67,9 @@ def pose_error(R, p, Rt, pt, e, rows):  # pragma: no cover - compiled
         return
     # E = Rt R^T
     E = np.empty((3, 3))
-    for a in range(3):
-        for b in range(3):
-            E[a, b] = Rt[a, 0] * R[b, 0] + Rt[a, 1] * R[b, 1] + Rt[a, 2] * R[b, 2]
+    for j in range(3):
+        for k in range(3):
+            E[j, k] = Rt[j, 0] * R[k, 0] + Rt[j, 1] * R[k, 1] + Rt[j, 2] * R[k, 2]
     sx = 0.5 * (E[2, 1] - E[1, 2])
     sy = 0.5 * (E[0, 2] - E[2, 0])
     sz = 0.5 * (E[1, 0] - E[0, 1])

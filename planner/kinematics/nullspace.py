@@ -167,7 +167,7 @@ class WeightedSum(Objective):
 
     def gradient(self, q: np.ndarray) -> np.ndarray:
         """The weighted sum of the gradients."""
-        return sum(w * o.gradient(q) for w, o in self.terms)
+        return sum((w * o.gradient(q) for w, o in self.terms), np.zeros(len(q)))
 
     def __repr__(self) -> str:
         return f"WeightedSum({self.terms!r})"
@@ -248,7 +248,7 @@ def big_task_vector_step(tasks: Sequence[Task], W: np.ndarray | float = 1e-6) ->
     Jacobians `sqrt(rho_i) J_i`: the minimiser of `|dq|_W^2 + sum_i rho_i |J_i dq - dx_i|^2`.
     """
     n = _check_stack(tasks)
-    W = np.eye(n) * W if np.isscalar(W) else np.asarray(W, dtype=float)
+    W = np.eye(n) * float(W) if np.isscalar(W) else np.asarray(W, dtype=float)
     if W.shape != (n, n):
         raise InvalidValue("W", f"expected ({n}, {n}), got {W.shape}")
     J = np.vstack([np.sqrt(t.precision) * t.J for t in tasks])
@@ -311,7 +311,7 @@ def null_space_ascent(
         q_new = np.clip(q + Jp @ solver.error(q, T) + (step / peak) * h, robot.lower, robot.upper)
         corrected = solver.correct(q_new, T, s.corrections)
         v_new = -np.inf if corrected is None else objective.value(corrected)
-        if v_new > value:
+        if corrected is not None and v_new > value:
             q, value = corrected, v_new
             step = min(s.max_step, 2 * step)
         else:

@@ -607,7 +607,7 @@ _CACHED = tuple(k for k, v in vars(Robot).items() if isinstance(v, cached_proper
 def _urdf_info_from_model(model: pin.Model, name: str) -> UrdfInfo:
     """The URDF view (links, movable joints) of a model built in code; it has no meshes."""
     bodies = [f for f in model.frames if f.type == pin.FrameType.BODY]
-    link_of = {}
+    link_of: dict[int, str] = {}
     for f in bodies:
         link_of.setdefault(f.parentJoint, f.name)
     joints = {}

@@ -38,6 +38,7 @@ from planner.kinematics.nullspace import (
     ClearanceObjective,
     JointLimitObjective,
     NullSpaceSettings,
+    Objective,
     WeightedSum,
     null_space_ascent,
 )
@@ -131,7 +132,7 @@ class GoalSampler:
         self.goals: list[GoalConfiguration] = []
         self.stats = GoalSamplingStats()
         self._branch = branch_joints(robot)  # the same joints `planner.kinematics.families` reports
-        objective = JointLimitObjective(robot)
+        objective: Objective = JointLimitObjective(robot)
         if checker.world.obstacles:
             clearance = ClearanceObjective(robot, ClearanceQuery(robot, checker.world))
             objective = WeightedSum([(1.0, objective), (1.0, clearance)])

@@ -12,7 +12,7 @@ frame w). `GoalSet` holds alternatives: reaching any one of them is success.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 import pinocchio as pin
@@ -91,7 +91,8 @@ class TSRGoal:
     frame: str
     T_world_w: np.ndarray  # (4, 4) the TSR frame
     bounds: np.ndarray  # (6, 2) [lower, upper] of x, y, z [m], roll, pitch, yaw [rad] of T_w
-    T_w_e: np.ndarray = None  # (4, 4) offset of the frame in the TSR (identity by default)
+    # (4, 4) offset of the frame in the TSR (identity by default, also when given None)
+    T_w_e: np.ndarray = field(default_factory=lambda: np.eye(4))
 
     def __post_init__(self):
         b = np.asarray(self.bounds, dtype=float)

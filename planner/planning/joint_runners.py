@@ -37,7 +37,7 @@ from planner.planning.planners import (
     PlannerSettings,
     RRTConnectSettings,
 )
-from planner.planning.problem import Problem
+from planner.planning.problem import JointGoal, Problem
 from planner.planning.result import GraphSize
 from planner.planning.settings import PlanSettings
 
@@ -65,10 +65,11 @@ class MotionChecks:
         self.checker = checker
         self.planning_step = m.resolved_planning_step(problem)
         self.speed_bounds = point_speed_bounds(robot)
-        certifies = isinstance(checker, MotionCertification)
-        if certifies and m.planning_margins:
+        certifying = checker if isinstance(checker, MotionCertification) else None
+        self.coarse: SegmentValidator | CertifiedSegmentValidator
+        if certifying is not None and m.planning_margins:
             rule = CertificateRule(self.planning_step, exact_margin=m.exact_margin)
-            self.coarse = CertifiedSegmentValidator(robot, checker, rule)
+            self.coarse = CertifiedSegmentValidator(robot, certifying, rule)
         else:
             self.coarse = self.discrete(self.planning_step)
         rrt = (
@@ -86,10 +87,11 @@ class MotionChecks:
             else None
         )
         self.exploration: Exploration = rrt.exploration  # of the compiled RRT-Connect
-        self.certified = bool(certifies and m.certify)
-        if self.certified:
+        self.certified = bool(certifying is not None and m.certify)
+        self.fine: SegmentValidator | CertifiedSegmentValidator
+        if certifying is not None and m.certify:
             rule = CertificateRule(m.certify_tolerance, exact_margin=m.exact_margin)
-            self.fine = CertifiedSegmentValidator(robot, checker, rule)
+            self.fine = CertifiedSegmentValidator(robot, certifying, rule)
             self.verify_step = float(m.certify_tolerance)
         else:
             self.fine = self.discrete(m.verify_step)
@@ -128,6 +130,13 @@ class SolveJob:
     sampler: GoalSampler | None
     planner_settings: PlannerSettings
     reach: float | None = None
+
+    def goal_configuration(self) -> np.ndarray:
+        """The joint goal's configuration (a job without a sampler has a joint goal)."""
+        goal = self.problem.goal
+        if not isinstance(goal, JointGoal):
+            raise TypeError(f"a {type(goal).__name__} is reached through a goal sampler")
+        return goal.q
 
 
 # -- certification, shared by the runners ------------------------------------------------
@@ -240,7 +249,7 @@ class OmplRunner:
         try:
             setup.set_start(problem.start)
             if sampler is None:
-                setup.set_goal_configuration(problem.goal.q)
+                setup.set_goal_configuration(job.goal_configuration())
             else:
                 sampler.initial(deadline=run.deadline)  # IK counts as planning time
                 if not sampler.goals:
@@ -267,7 +276,7 @@ class OmplRunner:
             setup.close()
         raw[0] = problem.start
         if sampler is None:
-            raw[-1] = problem.goal.q
+            raw[-1] = job.goal_configuration()
         else:
             reached = sampler.nearest_goal(raw[-1])
             if reached is not None and np.allclose(reached.q, raw[-1], atol=1e-9):
@@ -331,7 +340,7 @@ class CompiledRRTConnect:
         if job.reach is None:
             return self.ompl.solve(job)
         if job.sampler is None:
-            return _solve_compiled(job, job.reach, job.problem.goal.q[None])
+            return _solve_compiled(job, job.reach, job.goal_configuration()[None])
         return _solve_sampled(job, job.reach, job.sampler)
 
     def certify(self, job: SolveJob, raw: np.ndarray) -> tuple[np.ndarray | None, int]:

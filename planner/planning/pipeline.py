@@ -124,6 +124,8 @@ class Run:
         """The typed result of this request (`planning_done` is implied if not yet called)."""
         if self.planning_time is None:
             self.planning_done()
+        planning_time, planning_checks = self.planning_time, self.planning_checks
+        assert planning_time is not None and planning_checks is not None  # by `planning_done`
         robot = self.problem.robot
         empty = np.zeros((0, robot.dof))
         path = empty if path is None else path
@@ -134,11 +136,11 @@ class Run:
             joint_names=tuple(robot.joint_names),
             path=path,
             raw_path=raw,
-            planning_time=float(self.planning_time),
+            planning_time=float(planning_time),
             simplify_time=self.simplify_time,
             solve_time=self.solve_time,
             validity_checks=self.checks(),
-            planning_checks=int(self.planning_checks),
+            planning_checks=int(planning_checks),
             path_length=path_length(robot, path),
             raw_path_length=path_length(robot, raw),
             planning_step=self.planning_step,

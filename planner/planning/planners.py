@@ -250,7 +250,7 @@ class PlannerSpec:
             return given
         settings = self.settings_type()
         if "range" in {f.name for f in fields(settings)}:
-            settings = replace(settings, range=None)
+            settings = replace(settings, **{"range": None})  # the settings types that have one
         return settings
 
 

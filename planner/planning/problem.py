@@ -50,9 +50,9 @@ class Problem:
         robot = self.robot
         start = robot.as_configuration(self.start, "start")
         object.__setattr__(self, "start", robot.clamp_near_limits(start, "start"))
-        goal = self.goal
+        goal: object = self.goal
         if isinstance(goal, np.ndarray | list | tuple):
-            goal = JointGoal(goal)
+            goal = JointGoal(np.asarray(goal, dtype=float))
         if isinstance(goal, JointGoal):
             q = robot.as_configuration(goal.q, "goal")
             goal = JointGoal(robot.clamp_near_limits(q, "goal"))

@@ -18,7 +18,7 @@ from planner.constraints.base import Constraint
 from planner.errors import InvalidValue
 from planner.model.robot import Robot
 from planner.planning.dispatch import plan
-from planner.planning.problem import Goal, Problem
+from planner.planning.problem import Goal, JointGoal, Problem
 from planner.planning.result import PlanResult
 from planner.planning.settings import MotionCheckSettings, PlanSettings
 from planner.planning.verify import PathCertificate, certify_path
@@ -103,7 +103,11 @@ class PlanningSession:
     ) -> PlanResult:
         """`plan()` from `start` to `goal` in the session's world, with the session's checker."""
         settings = settings or self.settings
-        problem = Problem(self.robot, self._world, start, goal, name=name, constraints=constraints)
+        if isinstance(goal, np.ndarray):
+            goal = JointGoal(goal)
+        problem = Problem(
+            self.robot, self._world, start, goal, name=name, constraints=tuple(constraints)
+        )
         return plan(problem, settings, checker=self.checker(settings.motion))
 
     def plan_problem(self, problem: Problem, settings: PlanSettings | None = None) -> PlanResult:

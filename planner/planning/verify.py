@@ -134,13 +134,16 @@ def _state_failure(robot: Robot, checker: CollisionChecker, q: np.ndarray) -> tu
 
 def _pair(checker: CollisionChecker, q: np.ndarray) -> tuple[str, str] | None:
     pairs = checker.colliding_pairs(q)
-    return tuple(pairs[0]) if pairs else None
+    if not pairs:
+        return None
+    a, b = pairs[0]
+    return a, b
 
 
 def certify_path(
     robot: Robot,
     path: np.ndarray,
-    checker: MotionCertification,
+    checker: CollisionChecker,
     rule: CertificateRule,
 ) -> PathCertificate:
     """Certify every segment of `path` (N, dof) with the certificate planning uses.
@@ -149,8 +152,10 @@ def certify_path(
     first waypoint (`MotionCertification.certify_motion`). Where a segment collides, the
     earliest colliding state found (within the tolerance's share of the segment) is
     reported with a colliding pair. A segment with a waypoint out of its limits is not
-    certified, for that reason.
+    certified, for that reason. The checker must certify motion (`MotionCertification`).
     """
+    if not isinstance(checker, MotionCertification):
+        raise TypeError(f"{type(checker).__name__} does not certify motion")
     path = np.asarray(path, dtype=float)
     states = [_state_failure(robot, checker, q) for q in path]
     segments = []
@@ -184,6 +189,7 @@ def _certify_segment(k, qa, qb, checker, rule, robot) -> SegmentCertificate:
     earliest = first_collision(
         lambda t: checker.certify_motion(qa, qa + t * d, rule), verdict, resolution
     )
+    assert earliest.t is not None and earliest.state is not None  # a collision's
     return _collision(k, float(earliest.t), earliest.state, checker)
 
 

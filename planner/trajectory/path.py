@@ -18,6 +18,7 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
+import numpy.typing as npt
 
 from planner.errors import InvalidValue
 from planner.model.robot import Robot
@@ -51,7 +52,7 @@ class Arc:
         """Arc length [rad]."""
         return self.radius * self.angle
 
-    def position(self, sigma: np.ndarray) -> np.ndarray:
+    def position(self, sigma: npt.ArrayLike) -> np.ndarray:
         """Q (K, dof) at arc lengths `sigma` (K,) from the arc's start."""
         phi = np.asarray(sigma, dtype=float)[:, None] / self.radius
         return self.centre + self.radius * (self.x * np.cos(phi) + self.y * np.sin(phi))

@@ -161,11 +161,13 @@ def _cut(path: BlendedPath, limits: Limits) -> _Intervals:
         node_cap.extend([np.inf] * len(s))
         prev = None
     node_cap[-1] = 0.0
-    cols = [np.concatenate([part[i] for part in parts]) for i in range(8)]
+    s, L, is_line, line_A, line_V, P, Q, cap = (
+        np.concatenate([part[i] for part in parts]) for i in range(8)
+    )
     nodes = np.array(node_cap)
-    nodes[:-1] = np.minimum(nodes[:-1], cols[7])
-    nodes[1:] = np.minimum(nodes[1:], cols[7])
-    return _Intervals(*cols, nodes)
+    nodes[:-1] = np.minimum(nodes[:-1], cap)
+    nodes[1:] = np.minimum(nodes[1:], cap)
+    return _Intervals(s, L, is_line, line_A, line_V, P, Q, cap, nodes)
 
 
 def _speeds(iv: _Intervals) -> np.ndarray:
@@ -241,6 +243,7 @@ def jerk_limited_law(path: BlendedPath, limits: Limits) -> TimeLaw:
     ph = _Phases()
     s = 0.0
     for ln in path.pieces:
+        assert isinstance(ln, Line)  # no arcs: checked above
         V = line_bounds(ln.u, limits.velocity)
         A = line_bounds(ln.u, limits.acceleration)
         J = line_bounds(ln.u, limits.jerk)

@@ -18,7 +18,7 @@ import hashlib
 import json
 import os
 import re
-from collections.abc import Mapping, Sequence
+from collections.abc import Iterable, Mapping, Sequence
 from typing import Any
 
 from planner.errors import PlannerError
@@ -258,7 +258,7 @@ def inject_page_script(page: str, defaults: Mapping[str, Any]) -> str:
     return page.replace(_VIEWER_STATEMENT, _VIEWER_STATEMENT + script, 1)
 
 
-def static_page(page: str, *, target: Sequence[float], name: str = "") -> str:
+def static_page(page: str, *, target: Iterable[float], name: str = "") -> str:
     """A meshcat `static_html()` page made self-running: commands inlined, options, title.
 
     `target` [m] is the world point the camera looks at unless the URL says otherwise;

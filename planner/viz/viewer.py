@@ -347,7 +347,9 @@ class Viewer:
         for n, T in zip(visual.names, visual.poses(q), strict=True):
             self.root["robot"][n].set_transform(T)
 
-    def set_camera(self, camera: Sequence[float], target: Sequence[float] | None = None) -> None:
+    def set_camera(
+        self, camera: Sequence[float] | np.ndarray, target: Sequence[float] | np.ndarray | None = None
+    ) -> None:
         """Move the camera to `camera` [m] (world); the page script aims it at `target`."""
         self.camera = np.asarray(camera, dtype=float).reshape(3)
         if target is not None:
@@ -400,7 +402,7 @@ def _ghosts(
     robot: Robot, start: Any, markers: GoalMarkers, labelled: Sequence[tuple[str, np.ndarray]]
 ) -> list[tuple[str, np.ndarray, tuple[float, ...]]]:
     """(node, q (dof,), rgba) of each ghost: start, goal, goal and result configurations."""
-    ghosts = []
+    ghosts: list[tuple[str, np.ndarray, tuple[float, ...]]] = []
     if start is not None:
         ghosts.append(("start", robot.as_configuration(start, "start"), START_RGBA))
     if markers.q is not None:

@@ -184,7 +184,7 @@ def _joint(robot: Robot, d: Any, where: str) -> Constraint:
         lambda q: q[i : i + 1],
         lambda q: row,
         1,
-        region=BoxRegion([lo], [hi]),
+        region=BoxRegion(np.array([lo]), np.array([hi])),
         name=f"joint {joint}",
     )
 

@@ -268,7 +268,7 @@ def _part_names(oid: str, n: int) -> list[str]:
 
 def _object_colors(v: Any, where: str) -> dict[str, tuple[float, float, float, float]]:
     """`object_colors`: id -> RGBA (`moveit_msgs/ObjectColor`)."""
-    colors = {}
+    colors: dict[str, tuple[float, float, float, float]] = {}
     for i, c in enumerate(sequence(v, where)):
         cw = f"{where}[{i}]"
         c = _mapping(c, cw)
@@ -276,7 +276,8 @@ def _object_colors(v: Any, where: str) -> dict[str, tuple[float, float, float, f
         col = _mapping(c.get("color") or {}, f"{cw}.color")
         _check_keys(col, {"r", "g", "b", "a"}, f"{cw}.color")
         rgba = [number(col.get(k, 0.5 if k != "a" else 1), f"{cw}.color.{k}") for k in "rgba"]
-        colors[name(c.get("id"), f"{cw}.id")] = tuple(min(max(x, 0.0), 1.0) for x in rgba)
+        r, g, b, a = (min(max(x, 0.0), 1.0) for x in rgba)
+        colors[name(c.get("id"), f"{cw}.id")] = (r, g, b, a)
     return colors
 
 

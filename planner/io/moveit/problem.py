@@ -18,8 +18,10 @@ from typing import Any
 
 import numpy as np
 
+from planner.collision import backend as backend_named
 from planner.collision.attached import attach
 from planner.collision.padding import pad
+from planner.constraints.base import Constraint
 from planner.errors import GroupNotFound, InvalidValue, SceneFileError, warn
 from planner.io.moveit.constraints import constraints_from_moveit, fixed_frame_pose, vector3
 from planner.io.moveit.messages import MoveItAttached, MoveItRequest, MoveItScene, read_primitive
@@ -30,7 +32,7 @@ from planner.model.robot import Robot
 from planner.model.urdf import read_urdf
 from planner.planning.goals import GoalSet, PoseGoal, TaskGoal
 from planner.planning.planners import PLANNERS
-from planner.planning.problem import JointGoal, Problem
+from planner.planning.problem import Goal, JointGoal, Problem
 from planner.planning.settings import MotionCheckSettings, PlanSettings
 from planner.world.attached import AttachedBody
 from planner.world.shapes import Box, Sphere
@@ -67,6 +69,7 @@ def problem_from_moveit(robot, scene: MoveItScene, request: MoveItRequest, name:
         base=base,
         ignore_unknown=True,
     )
+    goal: Goal
     if not request.joint_goals:
         goal = pose_goal_from_moveit(robot, request.pose_goals)
     else:
@@ -77,9 +80,9 @@ def problem_from_moveit(robot, scene: MoveItScene, request: MoveItRequest, name:
             )
         )
     robot = robot_in_scene(robot, scene, request, start)
-    constraints = []
+    constraints: tuple[Constraint, ...] = ()
     if request.path_constraints:
-        constraints = constraints_from_moveit(robot, request.path_constraints)
+        constraints = tuple(constraints_from_moveit(robot, request.path_constraints))
     return Problem(robot, scene.world, start, goal, name=name, constraints=constraints)
 
 
@@ -282,7 +285,7 @@ def request_settings(
         warn(f"motion plan request: ignoring {'; '.join(ignored)}")
     kwargs: dict[str, Any] = {
         "simplify": simplify,
-        "motion": MotionCheckSettings(backend=backend or "coal"),
+        "motion": MotionCheckSettings(backend=backend_named(backend or "coal")),
     }
     given = (
         ("planner", planner),

@@ -75,15 +75,18 @@ class MotionValidator(ob.MotionValidator):
         super().__init__(si)
         self._to_array = to_array
         self.segments = segments  # has .check(qa, qb)
-        self._callbacks = callbacks
+        self._callbacks: Callbacks | None = callbacks
 
     def checkMotion(self, s1, s2, *args) -> bool:  # noqa: N802 - OMPL's name
-        """True if the straight motion s1 -> s2 is valid (s1 assumed valid)."""
+        """True if the straight motion s1 -> s2 is valid (s1 assumed valid; False once released)."""
+        callbacks = self._callbacks
+        if callbacks is None:
+            return False
         try:
-            self._callbacks.between_checks()
+            callbacks.between_checks()
             return bool(self.segments.check(self._to_array(s1), self._to_array(s2)))
         except BaseException as e:  # noqa: BLE001 - must not propagate into OMPL
-            self._callbacks.fail(e)
+            callbacks.fail(e)
             return False
 
     def release(self) -> None:

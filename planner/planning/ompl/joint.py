@@ -30,22 +30,28 @@ class JointSpaceSetup(OmplSetup):
         ss = og.SimpleSetup(js.space)
         si = ss.getSpaceInformation()
         super().__init__(ss, si, callbacks)
-        self.js = js
+        self.js: JointSpace | None = js
         ss.setStateValidityChecker(validity_function(js.to_array, is_valid, callbacks))
-        self.motion_validator = MotionValidator(si, js.to_array, segments, callbacks)
-        si.setMotionValidator(self.motion_validator)
+        validator = MotionValidator(si, js.to_array, segments, callbacks)
+        self.motion_validator: MotionValidator | None = validator
+        si.setMotionValidator(validator)
         si.setup()
-        self.on_close(self.motion_validator.release)
+        self.on_close(validator.release)
+
+    def _space(self) -> JointSpace:
+        if self.js is None:
+            raise RuntimeError("the OMPL setup is closed")
+        return self.js
 
     def set_start(self, q: np.ndarray) -> None:
         """The start configuration (dof,)."""
-        state = self.js.new_state(q)
+        state = self._space().new_state(q)
         self.keep(state)
         self.ss.setStartState(state)
 
     def set_goal_configuration(self, q: np.ndarray) -> None:
         """A single goal configuration (dof,)."""
-        state = self.js.new_state(q)
+        state = self._space().new_state(q)
         self.keep(state)
         self.ss.setGoalState(state)
 
@@ -56,7 +62,7 @@ class JointSpaceSetup(OmplSetup):
 
     def path(self) -> np.ndarray:
         """The solution path as (N, dof)."""
-        return self.js.path_to_array(self.solution())
+        return self._space().path_to_array(self.solution())
 
     def close(self) -> None:
         """Release as `OmplSetup.close`; the motion validator and the space go too."""
