@@ -149,8 +149,10 @@ _EXPAND = {"moveit": _moveit_sets, "scenes": _scene_sets}
 
 def tip_pose_goal(problem: Problem) -> PoseGoal:
     """The robot's tip frame pose at the problem's goal configuration (default tolerances)."""
-    robot = problem.robot
-    T_world_tip = Kinematics(robot).frame_pose(problem.goal.q, robot.tip_frame)
+    robot, goal = problem.robot, problem.goal
+    if not isinstance(goal, JointGoal):
+        raise InvalidValue("goal", f"problem {problem.name} has a {type(goal).__name__}")
+    T_world_tip = Kinematics(robot).frame_pose(goal.q, robot.tip_frame)
     return PoseGoal(robot.tip_frame, T_world_tip)
 
 

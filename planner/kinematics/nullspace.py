@@ -248,7 +248,8 @@ def big_task_vector_step(tasks: Sequence[Task], W: np.ndarray | float = 1e-6) ->
     Jacobians `sqrt(rho_i) J_i`: the minimiser of `|dq|_W^2 + sum_i rho_i |J_i dq - dx_i|^2`.
     """
     n = _check_stack(tasks)
-    W = np.eye(n) * float(W) if np.isscalar(W) else np.asarray(W, dtype=float)
+    weights = np.asarray(W, dtype=float)
+    W = np.eye(n) * weights if np.isscalar(W) else weights
     if W.shape != (n, n):
         raise InvalidValue("W", f"expected ({n}, {n}), got {W.shape}")
     J = np.vstack([np.sqrt(t.precision) * t.J for t in tasks])

@@ -256,7 +256,7 @@ class OmplRunner:
                     return None
                 region = SampledGoalRegion(
                     setup.si,
-                    setup.js,
+                    job.js,
                     sampler,
                     setup.callbacks,
                     period=sampler.settings.background_period,
