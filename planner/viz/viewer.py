@@ -348,7 +348,9 @@ class Viewer:
             self.root["robot"][n].set_transform(T)
 
     def set_camera(
-        self, camera: Sequence[float] | np.ndarray, target: Sequence[float] | np.ndarray | None = None
+        self,
+        camera: Sequence[float] | np.ndarray,
+        target: Sequence[float] | np.ndarray | None = None,
     ) -> None:
         """Move the camera to `camera` [m] (world); the page script aims it at `target`."""
         self.camera = np.asarray(camera, dtype=float).reshape(3)
