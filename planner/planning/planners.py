@@ -250,7 +250,7 @@ class PlannerSpec:
             return given
         settings = self.settings_type()
         if "range" in {f.name for f in fields(settings)}:
-            settings = replace(settings, **{"range": None})  # the settings types that have one
+            settings = replace(settings, **{"range": None})  # a field of some settings types only
         return settings
 
 
