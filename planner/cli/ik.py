@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import argparse
 from dataclasses import replace
+from typing import Any
 
 import numpy as np
 
@@ -156,7 +157,7 @@ def _run_targets(args: argparse.Namespace, robot: Robot, settings: IkSettings) -
     """Every target of the file, one solve each from the mid-range seed, in one process."""
     poses = read_ik_targets(args.targets)
     solver = IkSolver(robot, args.frame, settings)
-    results = []
+    results: list[dict[str, Any]] = []
     for T in poses:
         res = solver.solve(T[:3, 3] if args.position_only else T)
         results.append(
