@@ -9,6 +9,12 @@ code until the caller's own file changes (an editable install that pulls, for on
 file of the package that holds compiled code: an edit to any of them invalidates the
 caches of all of them. The caches live in `$PLANNER_CACHE/numba` (default
 `~/.cache/planner/numba`), so a read-only installation caches too.
+
+A compiled function is specialised on the types of its arguments, never on their literal
+values: `f(x, True)` and `f(x, False)` called from compiled code share one machine code
+(numba's default compiles the whole callee once per constant), which halves the first
+compile of the collision kernels. The first cache miss of a process prints one line on
+stderr (`COMPILE_NOTICE`), so a first run does not look hung.
 """
 
 from __future__ import annotations
@@ -18,10 +24,12 @@ import hashlib
 import os
 import pathlib
 import re
+import sys
 from collections.abc import Callable
 
-import numba
+from numba.core import types
 from numba.core.caching import CompileResultCacheImpl, FunctionCache, _CacheLocator
+from numba.core.registry import CPUDispatcher
 
 # a source file that mentions numba or `compiled` may hold compiled code
 MARKERS = re.compile(rb"numba|@compiled|jit\.compiled")
@@ -115,10 +123,42 @@ class _StampedImpl(CompileResultCacheImpl):
     _locator_classes = [StampedLocator]
 
 
+# [s] a first compile of what `planner plan` runs, measured on a 2-core machine
+FIRST_COMPILE_SECONDS = 25
+COMPILE_NOTICE = "planner: compiling collision kernels once: about {seconds} s (cached in {path})"
+_noticed = False
+
+
+def _notice_compiling(path: str) -> None:
+    """Print `COMPILE_NOTICE` on stderr, once per process."""
+    global _noticed
+    if _noticed:
+        return
+    _noticed = True
+    print(COMPILE_NOTICE.format(seconds=FIRST_COMPILE_SECONDS, path=path), file=sys.stderr)
+
+
 class StampedCache(FunctionCache):
     """numba's function cache with the package-wide stamp (`StampedLocator`)."""
 
     _impl_class = _StampedImpl
+
+    def load_overload(self, sig, target_context):
+        """The cached machine code of `sig`, or None (then, once, `COMPILE_NOTICE`)."""
+        cres = super().load_overload(sig, target_context)
+        if cres is None:
+            _notice_compiling(str(cache_root() / "numba"))
+        return cres
+
+
+class TypeDispatcher(CPUDispatcher):
+    """numba's dispatcher, specialising calls from compiled code on types, not literals."""
+
+    def get_call_template(self, args, kws):
+        """The call template of `args` with each literal type widened to its type."""
+        args = tuple(types.unliteral(a) for a in args)
+        kws = {k: types.unliteral(v) for k, v in kws.items()}
+        return super().get_call_template(args, kws)
 
 
 def compiled(fn: Callable | None = None, **options):
@@ -129,7 +169,9 @@ def compiled(fn: Callable | None = None, **options):
     """
 
     def wrap(f: Callable):
-        dispatcher = numba.njit(cache=False, **options)(f)
+        dispatcher = TypeDispatcher(
+            py_func=f, locals={}, targetoptions={"nopython": True, **options}
+        )
         try:
             dispatcher._cache = StampedCache(dispatcher.py_func)
         except RuntimeError:  # no locator: no writable cache folder
@@ -139,4 +181,12 @@ def compiled(fn: Callable | None = None, **options):
     return wrap(fn) if fn is not None else wrap
 
 
-__all__ = ["StampedCache", "StampedLocator", "cache_root", "compiled", "source_stamp"]
+__all__ = [
+    "COMPILE_NOTICE",
+    "StampedCache",
+    "StampedLocator",
+    "TypeDispatcher",
+    "cache_root",
+    "compiled",
+    "source_stamp",
+]
