@@ -25,6 +25,7 @@ import os
 import pathlib
 import re
 import sys
+import time
 from collections.abc import Callable
 
 from numba.core import types
@@ -51,18 +52,64 @@ def package_root(py_file: str) -> pathlib.Path:
     return folder
 
 
+@functools.lru_cache(maxsize=4096)
+def _may_hold_compiled_code(path: pathlib.Path, mtime_ns: int, size: int) -> bool:
+    """Whether the file mentions `MARKERS`; read once per (path, mtime, size)."""
+    return MARKERS.search(path.read_bytes()) is not None
+
+
+def _sources(root: pathlib.Path) -> list[tuple[pathlib.Path, int, int]]:
+    """The package's source files that may hold compiled code with their mtime and size."""
+    out = []
+    for folder, dirs, files in os.walk(root):
+        dirs[:] = [d for d in dirs if d != "__pycache__"]
+        for name in files:
+            if name.endswith(".py"):
+                p = pathlib.Path(folder, name)
+                st = os.stat(p)
+                if _may_hold_compiled_code(p, st.st_mtime_ns, st.st_size):
+                    out.append((p, st.st_mtime_ns, st.st_size))
+    return sorted(out)
+
+
 def _compiled_sources(root: pathlib.Path) -> list[pathlib.Path]:
     """The package's source files that may hold compiled code, in a fixed order."""
-    return [p for p in sorted(root.rglob("*.py")) if MARKERS.search(p.read_bytes())]
+    return [p for p, _, _ in _sources(root)]
+
+
+RESCAN_SECONDS = 1.0  # [s] how often a process looks for files that became compiled sources
+_scans: dict[pathlib.Path, tuple[float, list[pathlib.Path]]] = {}
 
 
 def _signature(root: pathlib.Path) -> tuple:
-    """What the stamp of `root` depends on: each compiled source's path, mtime and size."""
-    out = []
-    for p in _compiled_sources(root):
-        st = p.stat()
-        out.append((str(p.relative_to(root)), st.st_mtime_ns, st.st_size))
-    return tuple(out)
+    """What the stamp of `root` depends on: each compiled source's path, mtime and size.
+
+    The known compiled sources are re-stat'ed on every call; the whole package is walked
+    again (for a file that started to hold compiled code) at most every `RESCAN_SECONDS`,
+    so that the functions of one import do not walk it once each.
+    """
+    now = time.monotonic()
+    scanned = _scans.get(root)
+    if scanned is None or now - scanned[0] > RESCAN_SECONDS:
+        found = _sources(root)
+        _scans[root] = (now, [p for p, _, _ in found])
+    else:
+        found = []
+        for p in scanned[1]:
+            try:
+                st = os.stat(p)
+            except FileNotFoundError:
+                return _rescanned(root)
+            if not _may_hold_compiled_code(p, st.st_mtime_ns, st.st_size):
+                return _rescanned(root)
+            found.append((p, st.st_mtime_ns, st.st_size))
+    return tuple((str(p.relative_to(root)), m, n) for p, m, n in found)
+
+
+def _rescanned(root: pathlib.Path) -> tuple:
+    """`_signature` after forgetting the last walk of `root`."""
+    _scans.pop(root, None)
+    return _signature(root)
 
 
 @functools.lru_cache(maxsize=64)
