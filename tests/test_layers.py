@@ -27,9 +27,15 @@ LAYERS = (
     "planner.cli",
 )
 PACKAGE = pathlib.Path(__file__).resolve().parent.parent / "planner"
-# Imports deferred on purpose: heavy optional dependencies, loaded only when asked for, and
-# the sphere-cover generator (trimesh and scipy: most of a second), needed on a cache miss.
-DEFERRED = {"ray", "matplotlib", "matplotlib.pyplot", "planner.collision.sphere_cover"}
+# Imports deferred on purpose: heavy optional dependencies, loaded only when asked for; the
+# sphere-cover generator (trimesh and scipy: most of a second), needed on a cache miss; scipy
+# (distance grids of occupancy maps); the viewer (meshcat, IPython, tornado: half a second),
+# needed by `planner plan` only for --html or --velocity-plot. A module and its submodules.
+DEFERRED = {"ray", "matplotlib", "planner.collision.sphere_cover", "scipy", "planner.viz"}
+
+
+def _deferred(name: str) -> bool:
+    return any(name == d or name.startswith(d + ".") for d in DEFERRED)
 
 
 @pytest.fixture(scope="module")
@@ -67,7 +73,7 @@ def _local_imports(path: pathlib.Path) -> list[str]:
                 names = [node.module or ""]
             else:
                 continue
-            if not all(n in DEFERRED or n.split(".")[0] in DEFERRED for n in names):
+            if not all(_deferred(n) for n in names):
                 found.append(f"{path.relative_to(PACKAGE.parent)}:{node.lineno} {', '.join(names)}")
     return found
 

@@ -87,14 +87,27 @@ def one_line(text: object, limit: int = MESSAGE_LIMIT) -> str:
     return flat if len(flat) <= limit else flat[: limit - 3] + "..."
 
 
-def build_parser() -> argparse.ArgumentParser:
-    """The argument parser with every available sub-command."""
+def chosen_command(argv: list[str]) -> str | None:
+    """The sub-command `argv` names (its first word that is not an option), if one of ours."""
+    for word in argv:
+        if word.startswith("-"):
+            continue
+        return word if word in COMMANDS else None
+    return None
+
+
+def build_parser(command: str | None = None) -> argparse.ArgumentParser:
+    """The argument parser with every available sub-command, or with `command` only.
+
+    Each sub-command's module imports what its command runs (the viewer, the bench, plots),
+    so `planner plan` parses with the `plan` module alone and imports nothing else.
+    """
     parser = _Parser(prog="planner", description="Motion planning for redundant robot arms.")
     parser.add_argument("--version", action="version", version=f"planner {__version__}")
     debug_help = "on an internal error, print the traceback"
     parser.add_argument("--debug", action="store_true", help=debug_help)
     sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
-    for name in COMMANDS:
+    for name in COMMANDS if command is None else (command,):
         try:
             module = importlib.import_module(f"planner.cli.{name}")
         except ModuleNotFoundError as e:
@@ -121,7 +134,8 @@ def _warning_printer(prog: str):
 
 def main(argv: list[str] | None = None) -> int:
     """Entry point of the `planner` command."""
-    args = build_parser().parse_args(argv)
+    words = sys.argv[1:] if argv is None else argv
+    args = build_parser(chosen_command(words)).parse_args(words)
     prog = f"planner {args.command}"
     with warnings.catch_warnings():
         warnings.simplefilter("always", PlannerWarning)  # every input's warnings, every run

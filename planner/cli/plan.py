@@ -11,7 +11,6 @@ from planner.collision.padding import geometry_report
 from planner.errors import InvalidValue
 from planner.io.problems import LoadedProblem, Overrides, ProblemInput, read_problem
 from planner.planning import plan
-from planner.viz import save_html
 
 # Files `planner plan` may write: each is checked before planning, so a bad path loses no result.
 OUTPUT_OPTIONS = ("--json", "--html", "--moveit-trajectory", "--velocity-plot")
@@ -124,6 +123,8 @@ def run(args: argparse.Namespace) -> int:
         data["collision"] = geometry_report(problem.robot)
         write_json(args.json, data)
     if args.html:
+        from planner.viz import save_html  # the viewer (meshcat) only for --html
+
         save_html(problem, result, args.html)
         print(f"wrote {args.html}", file=sys.stderr)
     return 0 if result.solved else 1

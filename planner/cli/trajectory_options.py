@@ -23,7 +23,6 @@ from planner.planning.result import PlanResult
 from planner.trajectory import JointLimitsSpec, Method, TrajectorySettings, time_parameterize
 from planner.trajectory.result import TimedPlanResult
 from planner.trajectory.trajectory import DEFAULT_SAMPLE_DT, Trajectory
-from planner.viz.plots import save_velocity_plot
 
 
 def _scaling(text: str) -> float:
@@ -150,6 +149,8 @@ def write_outputs(args: argparse.Namespace, traj: Trajectory) -> None:
         write_robot_trajectory(args.moveit_trajectory, traj, sample_dt=args.sample_dt)
         print(f"wrote {args.moveit_trajectory}", file=sys.stderr)
     if args.velocity_plot:
+        from planner.viz.plots import save_velocity_plot  # the viewer only for a plot
+
         save_velocity_plot(traj, args.velocity_plot)
         print(f"wrote {args.velocity_plot}", file=sys.stderr)
 

@@ -29,7 +29,6 @@ from dataclasses import dataclass, field
 
 import coal
 import numpy as np
-from scipy import ndimage
 
 from planner.collision import callback
 from planner.collision import kernels as K
@@ -233,6 +232,8 @@ def distance_grid(octree: Octree) -> DistanceGrid | None:
         free = np.ones(tuple(dims), dtype=bool)
         k = keys - lo
         free[k[:, 0], k[:, 1], k[:, 2]] = False
+        from scipy import ndimage  # scipy only for occupancy grids
+
         d = ndimage.distance_transform_edt(free, sampling=h)
         grid = DistanceGrid(lo * h, h, dims, np.ascontiguousarray(d, dtype=float).reshape(-1))
     _GRIDS[octree] = grid
