@@ -146,7 +146,10 @@ class Robot:
         self.srdf: SrdfInfo = read_srdf(self.srdf_path) if self.srdf_path else SrdfInfo()
         self.name = name or self.urdf.name
         try:
-            full, collision, visual = pin.buildModelsFromUrdf(urdf, package_dirs=self.package_dirs)
+            full = pin.buildModelFromUrdf(urdf)
+            collision = pin.buildGeomFromUrdf(
+                full, urdf, pin.COLLISION, package_dirs=self.package_dirs
+            )
         except (RuntimeError, ValueError) as e:
             raise SceneFileError(urdf, f"Pinocchio cannot build the model ({e})") from None
         self.full_model = full
@@ -155,14 +158,46 @@ class Robot:
         self.locked, lock_ids, q_ref = _locked_configuration(
             full, group_names, dict(locked or {}), self.urdf
         )
+        self._reduction = (lock_ids, q_ref)
         if lock_ids:
-            self.model, (self.collision_model, self.visual_model) = pin.buildReducedModel(
-                full, [collision, visual], lock_ids, q_ref
+            self.model, (self.collision_model,) = pin.buildReducedModel(
+                full, [collision], lock_ids, q_ref
             )
         else:
-            self.model, self.collision_model, self.visual_model = full, collision, visual
+            self.model, self.collision_model = full, collision
         self._set_joints(group_names, "planning group")
         self._no_extra_geometry()
+
+    @property
+    def visual_model(self) -> pin.GeometryModel:
+        """The visual geometry (display meshes), loaded on first use.
+
+        Planning never reads it, and loading it is most of the cost of building a robot
+        (the Panda's visual meshes: about 0.9 s of 1 s).
+        """
+        visual = self.__dict__.get("_visual_model")
+        if visual is None:
+            visual = self._load_visual_model()
+            self.__dict__["_visual_model"] = visual
+        return visual
+
+    @visual_model.setter
+    def visual_model(self, visual: pin.GeometryModel) -> None:
+        self.__dict__["_visual_model"] = visual
+
+    def _load_visual_model(self) -> pin.GeometryModel:
+        """The URDF's visual geometry on `self.model` (reduced as the collision geometry is)."""
+        urdf = self.urdf_path
+        try:
+            visual = pin.buildGeomFromUrdf(
+                self.full_model, urdf, pin.VISUAL, package_dirs=self.package_dirs
+            )
+        except (RuntimeError, ValueError) as e:
+            raise SceneFileError(urdf, f"Pinocchio cannot build the model ({e})") from None
+        lock_ids, q_ref = self._reduction
+        if lock_ids:
+            _, (visual,) = pin.buildReducedModel(self.full_model, [visual], lock_ids, q_ref)
+        return visual
 
     def _group_joints(
         self, full: pin.Model, group: str | None, joints: Sequence[str] | None
