@@ -30,8 +30,9 @@ PACKAGE = pathlib.Path(__file__).resolve().parent.parent / "planner"
 # Imports deferred on purpose: heavy optional dependencies, loaded only when asked for; the
 # sphere-cover generator (trimesh and scipy: most of a second), needed on a cache miss; scipy
 # (distance grids of occupancy maps); the viewer (meshcat, IPython, tornado: half a second),
-# needed by `planner plan` only for --html or --velocity-plot. A module and its submodules.
-DEFERRED = {"ray", "matplotlib", "planner.collision.sphere_cover", "scipy", "planner.viz"}
+# needed by `planner plan` only for --html or --velocity-plot; pypcd4 (half a second), only
+# for .pcd clouds. A module and its submodules.
+DEFERRED = {"ray", "matplotlib", "planner.collision.sphere_cover", "scipy", "planner.viz", "pypcd4"}
 
 
 def _deferred(name: str) -> bool:

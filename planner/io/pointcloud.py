@@ -14,7 +14,6 @@ from typing import TextIO
 
 import numpy as np
 import plyfile
-import pypcd4
 
 from planner.errors import SceneFileError, clip
 from planner.world.octomap import voxel_centres
@@ -35,6 +34,8 @@ def _ply(path: str) -> np.ndarray:
 
 
 def _pcd(path: str) -> np.ndarray:
+    import pypcd4  # half a second to import, only for .pcd files
+
     cloud = pypcd4.PointCloud.from_path(path)
     missing = [k for k in "xyz" if k not in cloud.fields]
     if missing:
@@ -109,6 +110,8 @@ def write_ply(path: str, points: np.ndarray, *, text: bool = False) -> None:
 
 def write_pcd(path: str, points: np.ndarray, *, text: bool = False) -> None:
     """Write points (N, 3) as a PCD file (binary, or ASCII)."""
+    import pypcd4  # half a second to import, only for .pcd files
+
     cloud = pypcd4.PointCloud.from_xyz_points(np.asarray(points, dtype=np.float32))
     cloud.save(path, encoding=pypcd4.Encoding.ASCII if text else pypcd4.Encoding.BINARY)
 
