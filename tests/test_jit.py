@@ -98,3 +98,47 @@ def test_a_compiled_function_runs_without_a_writable_cache(tmp_path, monkeypatch
     monkeypatch.setenv("PLANNER_CACHE", str(blocked))
     f = jit.compiled(lambda x: x + 1)
     assert f(1) == 2
+
+
+FLAGGED = """\
+from planner.collision.jit import compiled
+
+
+@compiled
+def scaled(x, flag):
+    return x * 2.0 if flag else x
+
+
+@compiled
+def both(x):
+    return scaled(x, True) + scaled(x, False)
+"""
+
+RUN_FLAGGED = "import kpkg.flagged as f; print(f.both(1.0)); print(len(f.scaled.signatures))"
+
+
+def test_a_callee_is_compiled_once_for_every_constant_it_is_called_with(package, tmp_path):
+    """Calls from compiled code specialise on types: one machine code for True and False."""
+    (package / "kpkg" / "flagged.py").write_text(FLAGGED)
+    env = {**os.environ, "PLANNER_CACHE": str(tmp_path / "cache")}
+    env["PYTHONPATH"] = os.pathsep.join([str(package), str(PACKAGE.parent)])
+    out = subprocess.run(
+        [sys.executable, "-c", RUN_FLAGGED], env=env, capture_output=True, text=True, check=True
+    ).stdout.split()
+    assert (float(out[0]), int(out[1])) == (3.0, 1)
+
+
+def test_a_compile_prints_one_line_on_stderr_and_a_cache_hit_none(package, tmp_path):
+    env = {**os.environ, "PLANNER_CACHE": str(tmp_path / "cache")}
+    env["PYTHONPATH"] = os.pathsep.join([str(package), str(PACKAGE.parent)])
+
+    def stderr() -> list[str]:
+        done = subprocess.run(
+            [sys.executable, "-c", RUN], env=env, capture_output=True, text=True, check=True
+        )
+        return done.stderr.splitlines()
+
+    first = stderr()
+    assert len(first) == 1 and first[0].startswith("planner: compiling collision kernels once")
+    assert str(tmp_path / "cache") in first[0]
+    assert stderr() == []

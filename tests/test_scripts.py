@@ -7,6 +7,7 @@ import os
 import subprocess
 import sys
 
+from planner.collision.jit import cache_root
 from tests.conftest import CHECK_BUDGET, MBM, ROOT, needs_mbm
 
 
@@ -136,3 +137,17 @@ def test_bench_pages_measures_a_page_against_its_meshes(tmp_path):
     # the ghosts repeat the meshes; the page holds each once (base64: 4/3 of the bytes)
     assert row["scene"] == "xarm7_divider" and row["instances_mb"] > 2 * row["distinct_mb"]
     assert row["page_mb"] < 1.4 * row["distinct_mb"] + 1.5
+
+
+def test_bench_startup_times_a_warm_run_and_its_phases(tmp_path):
+    """Warm runs only (a cold one compiles every kernel): on this process's cache."""
+    out = str(tmp_path / "s.json")
+    cmd = [sys.executable, os.path.join(ROOT, "scripts", "bench_startup.py")]
+    cmd += ["--cold", "0", "--repeats", "1", "--warm-cache", str(cache_root()), "--json", out]
+    done = subprocess.run(cmd, capture_output=True, text=True, timeout=600, check=False)
+    assert done.returncode == 0, done.stderr[-2000:]
+    with open(out) as f:
+        report = json.load(f)
+    assert report["cold"] == [] and "solved in" in report["warm"][0]["line"]
+    (phases,) = report["phases"]
+    assert phases["solved"] is True and phases["plan call"] >= phases["  of which planning"]
