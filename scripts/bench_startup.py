@@ -92,7 +92,8 @@ def main() -> int:
     ap.add_argument(
         "--warm-cache",
         default=None,
-        help="the warm runs' $PLANNER_CACHE (default: a temporary one, filled by one run)",
+        help="the warm runs' $PLANNER_CACHE (default: the last cold run's, else a temporary "
+        "one filled by one run)",
     )
     ap.add_argument("--json", default=None, help="write the results here")
     args = ap.parse_args()
@@ -100,7 +101,11 @@ def main() -> int:
 
     with tempfile.TemporaryDirectory(prefix="bench-startup-") as tmp:
         pycache = os.path.join(tmp, "pycache")
-        warm_env = _env(args.warm_cache or os.path.join(tmp, "warm-cache"), pycache)
+        # the warm runs reuse the last cold run's cache: one compile fewer
+        warm_cache = args.warm_cache or os.path.join(tmp, f"cold-{args.cold - 1}")
+        if not args.warm_cache and args.cold < 1:
+            warm_cache = os.path.join(tmp, "warm-cache")
+        warm_env = _env(warm_cache, pycache)
         _timed([sys.executable, "-c", BASELINE], warm_env)  # bytecode of the libraries
         cold = []
         for k in range(args.cold):
