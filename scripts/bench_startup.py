@@ -43,7 +43,11 @@ from planner.cli import build_parser
 from planner.cli.plan import load_problem
 from planner.planning import plan
 mark("command-line modules")
-args = build_parser("plan").parse_args(["plan", sys.argv[1]])
+try:
+    parser = build_parser("plan")
+except TypeError:  # a command line that builds every command's parser
+    parser = build_parser()
+args = parser.parse_args(["plan", sys.argv[1]])
 loaded = load_problem(args)
 mark("scene and robot")
 result = plan(loaded.problem, loaded.settings)
