@@ -170,8 +170,8 @@ class _StampedImpl(CompileResultCacheImpl):
     _locator_classes = [StampedLocator]
 
 
-# [s] a first compile of what `planner plan` runs, measured on a 2-core machine
-FIRST_COMPILE_SECONDS = 25
+# [s] the first compile of what `planner plan` runs (panda_shelf), on an idle 2-core machine
+FIRST_COMPILE_SECONDS = 45
 COMPILE_NOTICE = "planner: compiling collision kernels once: about {seconds} s (cached in {path})"
 _noticed = False
 
