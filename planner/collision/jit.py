@@ -9,6 +9,12 @@ code until the caller's own file changes (an editable install that pulls, for on
 file of the package that holds compiled code: an edit to any of them invalidates the
 caches of all of them. The caches live in `$PLANNER_CACHE/numba` (default
 `~/.cache/planner/numba`), so a read-only installation caches too.
+
+A compiled function is specialised on the types of its arguments, never on their literal
+values: `f(x, True)` and `f(x, False)` called from compiled code share one machine code
+(numba's default compiles the whole callee once per constant), which halves the first
+compile of the collision kernels. The first cache miss of a process prints one line on
+stderr (`COMPILE_NOTICE`), so a first run does not look hung.
 """
 
 from __future__ import annotations
@@ -18,10 +24,13 @@ import hashlib
 import os
 import pathlib
 import re
+import sys
+import time
 from collections.abc import Callable
 
-import numba
+from numba.core import types
 from numba.core.caching import CompileResultCacheImpl, FunctionCache, _CacheLocator
+from numba.core.registry import CPUDispatcher
 
 # a source file that mentions numba or `compiled` may hold compiled code
 MARKERS = re.compile(rb"numba|@compiled|jit\.compiled")
@@ -43,18 +52,64 @@ def package_root(py_file: str) -> pathlib.Path:
     return folder
 
 
+@functools.lru_cache(maxsize=4096)
+def _may_hold_compiled_code(path: pathlib.Path, mtime_ns: int, size: int) -> bool:
+    """Whether the file mentions `MARKERS`; read once per (path, mtime, size)."""
+    return MARKERS.search(path.read_bytes()) is not None
+
+
+def _sources(root: pathlib.Path) -> list[tuple[pathlib.Path, int, int]]:
+    """The package's source files that may hold compiled code with their mtime and size."""
+    out = []
+    for folder, dirs, files in os.walk(root):
+        dirs[:] = [d for d in dirs if d != "__pycache__"]
+        for name in files:
+            if name.endswith(".py"):
+                p = pathlib.Path(folder, name)
+                st = os.stat(p)
+                if _may_hold_compiled_code(p, st.st_mtime_ns, st.st_size):
+                    out.append((p, st.st_mtime_ns, st.st_size))
+    return sorted(out)
+
+
 def _compiled_sources(root: pathlib.Path) -> list[pathlib.Path]:
     """The package's source files that may hold compiled code, in a fixed order."""
-    return [p for p in sorted(root.rglob("*.py")) if MARKERS.search(p.read_bytes())]
+    return [p for p, _, _ in _sources(root)]
+
+
+RESCAN_SECONDS = 1.0  # [s] how often a process looks for files that became compiled sources
+_scans: dict[pathlib.Path, tuple[float, list[pathlib.Path]]] = {}
 
 
 def _signature(root: pathlib.Path) -> tuple:
-    """What the stamp of `root` depends on: each compiled source's path, mtime and size."""
-    out = []
-    for p in _compiled_sources(root):
-        st = p.stat()
-        out.append((str(p.relative_to(root)), st.st_mtime_ns, st.st_size))
-    return tuple(out)
+    """What the stamp of `root` depends on: each compiled source's path, mtime and size.
+
+    The known compiled sources are re-stat'ed on every call; the whole package is walked
+    again (for a file that started to hold compiled code) at most every `RESCAN_SECONDS`,
+    so that the functions of one import do not walk it once each.
+    """
+    now = time.monotonic()
+    scanned = _scans.get(root)
+    if scanned is None or now - scanned[0] > RESCAN_SECONDS:
+        found = _sources(root)
+        _scans[root] = (now, [p for p, _, _ in found])
+    else:
+        found = []
+        for p in scanned[1]:
+            try:
+                st = os.stat(p)
+            except FileNotFoundError:
+                return _rescanned(root)
+            if not _may_hold_compiled_code(p, st.st_mtime_ns, st.st_size):
+                return _rescanned(root)
+            found.append((p, st.st_mtime_ns, st.st_size))
+    return tuple((str(p.relative_to(root)), m, n) for p, m, n in found)
+
+
+def _rescanned(root: pathlib.Path) -> tuple:
+    """`_signature` after forgetting the last walk of `root`."""
+    _scans.pop(root, None)
+    return _signature(root)
 
 
 @functools.lru_cache(maxsize=64)
@@ -115,10 +170,42 @@ class _StampedImpl(CompileResultCacheImpl):
     _locator_classes = [StampedLocator]
 
 
+# [s] the first compile of what `planner plan` runs (panda_shelf), on an idle 2-core machine
+FIRST_COMPILE_SECONDS = 45
+COMPILE_NOTICE = "planner: compiling collision kernels once: about {seconds} s (cached in {path})"
+_noticed = False
+
+
+def _notice_compiling(path: str) -> None:
+    """Print `COMPILE_NOTICE` on stderr, once per process."""
+    global _noticed
+    if _noticed:
+        return
+    _noticed = True
+    print(COMPILE_NOTICE.format(seconds=FIRST_COMPILE_SECONDS, path=path), file=sys.stderr)
+
+
 class StampedCache(FunctionCache):
     """numba's function cache with the package-wide stamp (`StampedLocator`)."""
 
     _impl_class = _StampedImpl
+
+    def load_overload(self, sig, target_context):
+        """The cached machine code of `sig`, or None (then, once, `COMPILE_NOTICE`)."""
+        cres = super().load_overload(sig, target_context)
+        if cres is None:
+            _notice_compiling(str(cache_root() / "numba"))
+        return cres
+
+
+class TypeDispatcher(CPUDispatcher):
+    """numba's dispatcher, specialising calls from compiled code on types, not literals."""
+
+    def get_call_template(self, args, kws):
+        """The call template of `args` with each literal type widened to its type."""
+        args = tuple(types.unliteral(a) for a in args)
+        kws = {k: types.unliteral(v) for k, v in kws.items()}
+        return super().get_call_template(args, kws)
 
 
 def compiled(fn: Callable | None = None, **options):
@@ -129,7 +216,9 @@ def compiled(fn: Callable | None = None, **options):
     """
 
     def wrap(f: Callable):
-        dispatcher = numba.njit(cache=False, **options)(f)
+        dispatcher = TypeDispatcher(
+            py_func=f, locals={}, targetoptions={"nopython": True, **options}
+        )
         try:
             dispatcher._cache = StampedCache(dispatcher.py_func)
         except RuntimeError:  # no locator: no writable cache folder
@@ -139,4 +228,12 @@ def compiled(fn: Callable | None = None, **options):
     return wrap(fn) if fn is not None else wrap
 
 
-__all__ = ["StampedCache", "StampedLocator", "cache_root", "compiled", "source_stamp"]
+__all__ = [
+    "COMPILE_NOTICE",
+    "StampedCache",
+    "StampedLocator",
+    "TypeDispatcher",
+    "cache_root",
+    "compiled",
+    "source_stamp",
+]
