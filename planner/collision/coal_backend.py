@@ -9,6 +9,9 @@ from __future__ import annotations
 from functools import cached_property
 from typing import Any
 
+import warnings
+
+import coal
 import numpy as np
 import pinocchio as pin
 
@@ -21,6 +24,29 @@ from planner.world.world import World
 # penetrations of a few micrometres either way, depending on its starting guess
 # (measured: 2 of 5090 near-contact Fetch states, hull said apart at -3.7 um)
 HULL_TOLERANCE = 1e-4
+
+# [m] the security margin of every collision request: GJK stops within its tolerance
+# (coal's default 1e-6 m) of the distance, so a penetration shallower than that can read
+# free (measured: sliding Baxter finger-tip cylinder on a shelf board, 5 of 27 contacts
+# missed at 1e-6 m deep, 1 at 1e-5 m; none with this margin). A pair closer than it
+# collides: the verdict errs towards collision, by at most GJK's own error.
+GJK_SECURITY = 1e-6
+
+
+def fresh_guess(data: pin.GeometryData) -> pin.GeometryData:
+    """`data` with every query starting from coal's default GJK guess: verdicts of the state alone.
+
+    Pinocchio enables coal's cached GJK guess: each query starts from the separating
+    direction of the query before it, so a state's verdict depends on the state asked
+    before it (measured: Baxter finger-tip cylinder on a shelf board, 27 contacts 0.1 um
+    deep, 17 read colliding from a fresh start and 13 after a free neighbour).
+    """
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", DeprecationWarning)  # the flag coal still reads
+        for r in list(data.collisionRequests) + list(data.distanceRequests):
+            r.enable_cached_gjk_guess = False
+            r.gjk_initial_guess = coal.GJKInitialGuess.DefaultGuess
+    return data
 
 
 class CoalChecker(CollisionChecker, PairClearance):
@@ -47,7 +73,7 @@ class CoalChecker(CollisionChecker, PairClearance):
         gm = geometry_model(robot, world, self.pairs, convex_hulls=convex_hulls)
         self.geometry_model = gm
         self._n_robot = robot.collision_model.ngeoms
-        self.geometry_data = pin.GeometryData(gm)
+        self.geometry_data = fresh_guess(pin.GeometryData(gm))
         self._model = robot.model
         self._data = robot.model.createData()
         ng = gm.ngeoms
@@ -55,9 +81,10 @@ class CoalChecker(CollisionChecker, PairClearance):
         ib = np.array([p.b + self._n_robot if p.b_is_obstacle else p.b for p in self.pairs])
         self._margin_flat = ia * ng + ib  # upper triangle: ia < ib for every pair
         self._margins = np.zeros((ng, ng))
-        # the pairs' padding (`CollisionChecker.padding`): a security margin in every query
+        # the pairs' padding (`CollisionChecker.padding`) and `GJK_SECURITY`: the security
+        # margin of every query
         self._padded = bool(self.padding.any())
-        self._set_padding(gm, self.geometry_data)
+        self._set_margins(gm, self.geometry_data, self.padding)
         # The dynamic AABB tree: its array variant and SaP miss collisions here (measured:
         # 80 % and 99.97 % agreement with the all-pairs check on 3000 random Panda states).
         self._manager = pin.BroadPhaseManager_DynamicAABBTreeCollisionManager(
@@ -72,8 +99,8 @@ class CoalChecker(CollisionChecker, PairClearance):
         self._hull_model = (
             gm if convex_hulls else geometry_model(robot, world, self.pairs, convex_hulls=True)
         )
-        self._hull_data = pin.GeometryData(self._hull_model)
-        self._set_padding(self._hull_model, self._hull_data)
+        self._hull_data = fresh_guess(pin.GeometryData(self._hull_model))
+        self._set_margins(self._hull_model, self._hull_data, self.padding)
         self._hull_manager = pin.BroadPhaseManager_DynamicAABBTreeCollisionManager(
             self._model, self._hull_model, self._hull_data
         )
@@ -81,7 +108,7 @@ class CoalChecker(CollisionChecker, PairClearance):
     @cached_property
     def _margin_query(self) -> tuple[pin.GeometryData, Any]:
         """(data, broad phase) of margin queries on the hulls: built on first use."""
-        data = pin.GeometryData(self._hull_model)
+        data = fresh_guess(pin.GeometryData(self._hull_model))
         manager = pin.BroadPhaseManager_DynamicAABBTreeCollisionManager(
             self._model, self._hull_model, data
         )
@@ -93,7 +120,7 @@ class CoalChecker(CollisionChecker, PairClearance):
 
         A hand's hull spans the gap between its fingers, where grasped objects sit.
         """
-        data = pin.GeometryData(self.geometry_model)
+        data = fresh_guess(pin.GeometryData(self.geometry_model))
         manager = pin.BroadPhaseManager_DynamicAABBTreeCollisionManager(
             self._model, self.geometry_model, data
         )
@@ -102,16 +129,14 @@ class CoalChecker(CollisionChecker, PairClearance):
     @cached_property
     def _pair_hull_data(self) -> pin.GeometryData:
         """Hull data whose pairs count as touching within `HULL_TOLERANCE` (`pairs_valid`)."""
-        data = pin.GeometryData(self._hull_model)
-        self._margins.flat[self._margin_flat] = self.padding + HULL_TOLERANCE
-        data.setSecurityMargins(self._hull_model, self._margins, True, False)
+        data = fresh_guess(pin.GeometryData(self._hull_model))
+        self._set_margins(self._hull_model, data, self.padding + HULL_TOLERANCE)
         return data
 
-    def _set_padding(self, model: pin.GeometryModel, data: pin.GeometryData) -> None:
-        """Security margins of the padding on `data` (nothing to do without padding)."""
-        if self._padded:
-            self._margins.flat[self._margin_flat] = self.padding
-            data.setSecurityMargins(model, self._margins, True, False)
+    def _set_margins(self, model: pin.GeometryModel, data: pin.GeometryData, m: np.ndarray) -> None:
+        """Security margins `m` (P,) [m] of the pairs on `data`, each plus `GJK_SECURITY`."""
+        self._margins.flat[self._margin_flat] = m + GJK_SECURITY
+        data.setSecurityMargins(model, self._margins, True, False)
 
     def is_valid(self, q: np.ndarray) -> bool:
         """True if `q` is collision-free (hulls first, the exact geometry where they touch)."""
@@ -134,12 +159,11 @@ class CoalChecker(CollisionChecker, PairClearance):
         (cheap, conservative), or on the exact geometry with `exact=True`.
         """
         self.checks += 1
-        self._margins.flat[self._margin_flat] = margins + self.padding if self._padded else margins
         if exact:
             (data, manager), model = self._exact_margin_query, self.geometry_model
         else:
             (data, manager), model = self._margin_query, self._hull_model
-        data.setSecurityMargins(model, self._margins, True, False)
+        self._set_margins(model, data, margins + self.padding if self._padded else margins)
         return not pin.computeCollisions(self._model, self._data, manager, self._q_pin(q), True)
 
     def pairs_valid(self, q: np.ndarray, pairs: np.ndarray) -> bool:
