@@ -182,6 +182,16 @@ def _direction(rng: np.random.Generator, dof: int, *away: np.ndarray) -> np.ndar
     return v / np.abs(v).max()
 
 
+def _around(rng: np.random.Generator, x: np.ndarray, v: np.ndarray, half: float):
+    """A segment of length 2 half along v through x, x anywhere in its middle 80 %.
+
+    Never at the middle by construction: a bisecting certificate asks the middle first.
+    """
+    a = half * rng.uniform(0.2, 1.8)
+    qa, qb = x - a * v, x + (2.0 * half - a) * v
+    return (qb, qa) if rng.random() < 0.5 else (qa, qb)
+
+
 def contact_motions(scene: Scene, kind: str):
     """A `graze` or `near` motion at a fresh contact, or None where none was found."""
     found = scene.contact()
@@ -200,9 +210,7 @@ def contact_motions(scene: Scene, kind: str):
         half = rng.uniform(0.005, 0.03)
     x = q + (t - gap / slope) * d
     v = _direction(rng, scene.robot.dof, scene.gradient(x, k))
-    qa, qb = x - half * v, x + half * v
-    if rng.random() < 0.5:
-        qa, qb = qb, qa
+    qa, qb = _around(rng, x, v, half)
     if not (scene.free(qa) and scene.free(qb)):
         scene.misses["ends collide"] += 1
         return None
@@ -242,7 +250,7 @@ def plate_motion(scene: Scene, q: np.ndarray, h: float):
     """A motion through state q (a plate through a body there), ends free."""
     v = _direction(scene.rng, scene.robot.dof)
     half = scene.rng.uniform(0.05, 0.25)
-    qa, qb = q - half * v, q + half * v
+    qa, qb = _around(scene.rng, q, v, half)
     if not (scene.free(qa) and scene.free(qb)):
         scene.misses["ends collide"] += 1
         return None
@@ -422,6 +430,8 @@ def audit_robot(robot_name: str, args, rule, log) -> dict | None:
             continue
         audit_motion(scene, m, rule, args.step, tallies, args.fcl_share, log)
         made += 1
+        if made % 500 == 0:
+            print(f"{robot_name}: {made} motions", file=sys.stderr, flush=True)
     made_plates = 0
     while made_plates < n_plate and tries < 100 * args.n:
         tries += 1
