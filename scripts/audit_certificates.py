@@ -106,7 +106,9 @@ class Scene:
     def distance(self, q: np.ndarray, k: int) -> float:
         """The exact distance [m] of pair k at q (coal, negative when penetrating)."""
         gm = self.coal.geometry_model
-        pin.updateGeometryPlacements(self.robot.model, self._data, gm, self._gd, self.robot.q_pin(q))
+        pin.updateGeometryPlacements(
+            self.robot.model, self._data, gm, self._gd, self.robot.q_pin(q)
+        )
         return float(pin.computeDistance(gm, self._gd, k).min_distance) - self.coal.padding[k]
 
     def free(self, q: np.ndarray) -> bool:
@@ -277,11 +279,13 @@ def dense_truth(scene: Scene, m: Motion, step: float, *, full: bool) -> Truth:
     worst, pair = 0.0, None
     runs = np.split(np.array(bad), np.flatnonzero(np.diff(bad) > 1) + 1)
     for run in runs:
-        lo, hi = _edge(scene, m.qa, d, ts[run[0] - 1], ts[run[0]]), None
+        lo = _edge(scene, m.qa, d, ts[run[0] - 1], ts[run[0]])
         hi = _edge(scene, m.qa, d, ts[run[-1] + 1], ts[run[-1]])
         mid = m.qa + ts[run[len(run) // 2]] * d
         k = scene.colliding_pair(mid)
-        rate = float(scene.W[k] @ np.abs(d)) if k is not None else float((scene.W @ np.abs(d)).max())
+        rate = (
+            float(scene.W[k] @ np.abs(d)) if k is not None else float((scene.W @ np.abs(d)).max())
+        )
         if rate * (hi - lo) >= worst:
             worst = rate * (hi - lo)
             pair = scene.coal.pairs[k].names if k is not None else None
@@ -329,7 +333,9 @@ class Tally:
     by_kind: dict = field(default_factory=lambda: {k: [0, 0, 0] for k in KINDS})
 
 
-def audit_motion(scene: Scene, m: Motion, rule: CertificateRule, step: float, tallies, fcl_share, log):
+def audit_motion(
+    scene: Scene, m: Motion, rule: CertificateRule, step: float, tallies, fcl_share, log
+):
     """Certify `m` with both checkers, compare with the dense check; update the tallies."""
     verdicts = {}
     for name in CHECKERS:
@@ -342,8 +348,17 @@ def audit_motion(scene: Scene, m: Motion, rule: CertificateRule, step: float, ta
     fcl_checked = scene.rng.random() < fcl_share
     fcl_hit = fcl_dense(scene, m, step) if fcl_checked or (passed and truth.collides) else None
     if fcl_hit is not None and fcl_hit != truth.collides:
-        log.append({"event": "dense coal and python-fcl disagree", "kind": m.kind, "scene": scene.name,
-                    "coal": truth.collides, "fcl": fcl_hit, "qa": m.qa.tolist(), "qb": m.qb.tolist()})
+        log.append(
+            {
+                "event": "dense coal and python-fcl disagree",
+                "kind": m.kind,
+                "scene": scene.name,
+                "coal": truth.collides,
+                "fcl": fcl_hit,
+                "qa": m.qa.tolist(),
+                "qb": m.qb.tolist(),
+            }
+        )
     near = m.kind == "near" and not truth.collides and m.gap <= NEAR
     for name, v in verdicts.items():
         t = tallies[name]
@@ -360,19 +375,38 @@ def audit_motion(scene: Scene, m: Motion, rule: CertificateRule, step: float, ta
                 t.worst_stretch = max(t.worst_stretch, truth.stretch_motion)
                 beyond = truth.stretch_motion > rule.tolerance
                 t.certified_but_collides_beyond_tolerance += beyond
-                log.append({"event": "certified but collides", "checker": name, "kind": m.kind,
-                            "scene": scene.name, "stretch_motion": truth.stretch_motion,
-                            "beyond_tolerance": bool(beyond), "pair": truth.pair,
-                            "fcl_collides": fcl_hit, "qa": m.qa.tolist(), "qb": m.qb.tolist()})
+                log.append(
+                    {
+                        "event": "certified but collides",
+                        "checker": name,
+                        "kind": m.kind,
+                        "scene": scene.name,
+                        "stretch_motion": truth.stretch_motion,
+                        "beyond_tolerance": bool(beyond),
+                        "pair": truth.pair,
+                        "fcl_collides": fcl_hit,
+                        "qa": m.qa.tolist(),
+                        "qb": m.qb.tolist(),
+                    }
+                )
         elif v.collides:
             t.found_collision += 1
             if not truth.collides:
                 checker = scene.hierarchy if name == "hierarchy" else scene.coal
                 if scene.fcl.is_valid(v.state) and scene.coal.is_valid(v.state):
                     t.collides_but_free += 1
-                    log.append({"event": "collides but free", "checker": name, "kind": m.kind,
-                                "scene": scene.name, "t": v.t, "qa": m.qa.tolist(),
-                                "qb": m.qb.tolist(), "pairs": checker.colliding_pairs(v.state)})
+                    log.append(
+                        {
+                            "event": "collides but free",
+                            "checker": name,
+                            "kind": m.kind,
+                            "scene": scene.name,
+                            "t": v.t,
+                            "qa": m.qa.tolist(),
+                            "qb": m.qb.tolist(),
+                            "pairs": checker.colliding_pairs(v.state),
+                        }
+                    )
                 else:
                     t.missed_collision_confirmed_by_dense += 1
         else:
@@ -382,7 +416,7 @@ def audit_motion(scene: Scene, m: Motion, rule: CertificateRule, step: float, ta
             t.near_free_certified += v.certified
 
 
-def robot_scenes(robot_name: str, args, rng):
+def robot_scenes(robot_name: str, args):
     """[(name, robot, world)] of a robot: its scenes, the empty world, a world of plates."""
     out = []
     if robot_name == "panda":
@@ -408,12 +442,14 @@ def robot_scenes(robot_name: str, args, rng):
 
 def audit_robot(robot_name: str, args, rule, log) -> dict | None:
     rng = np.random.default_rng(args.seed)
-    scenes = robot_scenes(robot_name, args, rng)
+    scenes = robot_scenes(robot_name, args)
     if not scenes:
         return None
     robot = scenes[0][1]
     worlds = [Scene(n, r, w, rng) for n, r, w in scenes]
-    worlds.append(Scene("no obstacles (self contacts)", robot, World((), scenes[0][2].allowed), rng))
+    worlds.append(
+        Scene("no obstacles (self contacts)", robot, World((), scenes[0][2].allowed), rng)
+    )
     n_plate = max(1, round(args.n * 0.2))
     n_contact = args.n - n_plate
     pw, seeds = plate_world(robot, scenes[0][2], rng, min(6, n_plate))
@@ -443,29 +479,43 @@ def audit_robot(robot_name: str, args, rule, log) -> dict | None:
         made_plates += 1
     for w in [*worlds, plates]:
         print(f"{robot_name}: {w.name}: constructions that failed: {w.misses}", flush=True)
-    return {"robot": robot_name, "dof": robot.dof, "scenes": [w.name for w in worlds] + [plates.name],
-            "checkers": {k: asdict(v) for k, v in tallies.items()}}
+    return {
+        "robot": robot_name,
+        "dof": robot.dof,
+        "scenes": [w.name for w in worlds] + [plates.name],
+        "checkers": {k: asdict(v) for k, v in tallies.items()},
+    }
 
 
 def report(rows: list[dict], log: list[dict], rule: CertificateRule, step: float) -> dict:
     """Print the table of `rows` and return the totals."""
     print(f"certificate tolerance {rule.tolerance:g} m, dense step {step:g} rad per joint")
-    head = (f"{'robot':8s}{'checker':11s}{'motions':>8s}{'collide':>8s}{'certif':>8s}"
-            f"{'cert+coll':>10s}{'>tol':>6s}{'coll+free':>10s}{'other':>7s}"
-            f"{'near cert':>13s}{'self':>6s}{'worst um':>9s}{'ms/motion':>10s}")
+    head = (
+        f"{'robot':8s}{'checker':11s}{'motions':>8s}{'collide':>8s}{'certif':>8s}"
+        f"{'cert+coll':>10s}{'>tol':>6s}{'coll+free':>10s}{'other':>7s}"
+        f"{'near cert':>13s}{'self':>6s}{'worst um':>9s}{'ms/motion':>10s}"
+    )
     print(head)
-    total = {"motions": 0, "failures": 0, "certified_but_collides": 0, "collides_but_free": 0,
-             "near_free": 0, "near_free_certified": 0}
+    total = {
+        "motions": 0,
+        "failures": 0,
+        "certified_but_collides": 0,
+        "collides_but_free": 0,
+        "near_free": 0,
+        "near_free_certified": 0,
+    }
     for r in rows:
         for name, t in r["checkers"].items():
             share = t["near_free_certified"] / max(t["near_free"], 1)
-            print(f"{r['robot']:8s}{name:11s}{t['motions']:>8d}{t['colliding']:>8d}"
-                  f"{t['certified']:>8d}{t['certified_but_collides']:>10d}"
-                  f"{t['certified_but_collides_beyond_tolerance']:>6d}{t['collides_but_free']:>10d}"
-                  f"{t['uncertified_other']:>7d}"
-                  f"{t['near_free_certified']:>6d}/{t['near_free']:<4d}{100 * share:>3.0f}%"
-                  f"{t['self_motions']:>6d}{1e6 * t['worst_stretch']:>9.2f}"
-                  f"{1e3 * t['seconds'] / max(t['motions'], 1):>10.2f}")
+            print(
+                f"{r['robot']:8s}{name:11s}{t['motions']:>8d}{t['colliding']:>8d}"
+                f"{t['certified']:>8d}{t['certified_but_collides']:>10d}"
+                f"{t['certified_but_collides_beyond_tolerance']:>6d}{t['collides_but_free']:>10d}"
+                f"{t['uncertified_other']:>7d}"
+                f"{t['near_free_certified']:>6d}/{t['near_free']:<4d}{100 * share:>3.0f}%"
+                f"{t['self_motions']:>6d}{1e6 * t['worst_stretch']:>9.2f}"
+                f"{1e3 * t['seconds'] / max(t['motions'], 1):>10.2f}"
+            )
             if name == "hierarchy":
                 total["motions"] += t["motions"]
             total["failures"] += t["certified_but_collides_beyond_tolerance"]
@@ -474,11 +524,13 @@ def report(rows: list[dict], log: list[dict], rule: CertificateRule, step: float
             total["near_free"] += t["near_free"]
             total["near_free_certified"] += t["near_free_certified"]
     total["near_free_certified_share"] = total["near_free_certified"] / max(total["near_free"], 1)
-    print(f"total: {total['motions']} motions per checker; certified but colliding beyond the "
-          f"tolerance: {total['failures']} (within it: "
-          f"{total['certified_but_collides'] - total['failures']}); found colliding but free: "
-          f"{total['collides_but_free']}; near-contact free certified: "
-          f"{100 * total['near_free_certified_share']:.1f} %")
+    print(
+        f"total: {total['motions']} motions per checker; certified but colliding beyond the "
+        f"tolerance: {total['failures']} (within it: "
+        f"{total['certified_but_collides'] - total['failures']}); found colliding but free: "
+        f"{total['collides_but_free']}; near-contact free certified: "
+        f"{100 * total['near_free_certified_share']:.1f} %"
+    )
     fcl_disagree = sum(1 for e in log if e["event"].startswith("dense coal"))
     print(f"dense coal vs python-fcl disagreements: {fcl_disagree}")
     total["fcl_disagreements"] = fcl_disagree
@@ -493,10 +545,17 @@ def main() -> int:
     ap.add_argument("--fetch", default=os.path.join(ROOT, "..", "shared", "mbm", "fetch"))
     ap.add_argument("--mbm", default=None, help="MBM Panda folder (as --panda)")
     ap.add_argument("--step", type=float, default=2e-4, help="dense check step per joint [rad]")
-    ap.add_argument("--fcl-share", type=float, default=0.02, help="motions re-checked by python-fcl")
+    ap.add_argument(
+        "--fcl-share", type=float, default=0.02, help="motions re-checked by python-fcl"
+    )
     ap.add_argument("--seed", type=int, default=0)
-    ap.add_argument("--merge", nargs="*", default=None, metavar="JSON",
-                    help="print the table of earlier runs' --json files together (no audit)")
+    ap.add_argument(
+        "--merge",
+        nargs="*",
+        default=None,
+        metavar="JSON",
+        help="print the table of earlier runs' --json files together (no audit)",
+    )
     ap.add_argument("--json", default=None, metavar="OUT")
     args = ap.parse_args()
     if args.mbm:
@@ -517,8 +576,17 @@ def main() -> int:
     total = report(rows, log, rule, args.step)
     if args.json:
         with open(args.json, "w", encoding="utf-8") as f:
-            json.dump({"tolerance": rule.tolerance, "step": args.step, "robots": rows,
-                       "total": total, "events": log}, f, indent=1)
+            json.dump(
+                {
+                    "tolerance": rule.tolerance,
+                    "step": args.step,
+                    "robots": rows,
+                    "total": total,
+                    "events": log,
+                },
+                f,
+                indent=1,
+            )
             f.write("\n")
     return 0
 

@@ -6,10 +6,9 @@ broad phase, narrow phase), about 15 us for the Panda among ten boxes.
 
 from __future__ import annotations
 
+import warnings
 from functools import cached_property
 from typing import Any
-
-import warnings
 
 import coal
 import numpy as np
