@@ -450,41 +450,51 @@ def audit_robot(robot_name: str, args, rule, log) -> dict | None:
     worlds.append(
         Scene("no obstacles (self contacts)", robot, World((), scenes[0][2].allowed), rng)
     )
-    n_plate = max(1, round(args.n * 0.2))
-    n_contact = args.n - n_plate
-    pw, seeds = plate_world(robot, scenes[0][2], rng, min(6, n_plate))
+    pw, seeds = plate_world(robot, scenes[0][2], rng, 6)
     plates = Scene(f"{scenes[0][0]} + {len(seeds)} plates", robot, pw, rng)
     tallies = {name: Tally() for name in CHECKERS}
-    made, tries = 0, 0
-    while made < n_contact and tries < 50 * args.n:
+
+    def row() -> dict:
+        return {
+            "robot": robot_name,
+            "dof": robot.dof,
+            "scenes": [w.name for w in worlds] + [plates.name],
+            "checkers": {k: asdict(v) for k, v in tallies.items()},
+        }
+
+    made, contacts, tries = 0, 0, 0
+    while made < args.n and tries < 50 * args.n:
         tries += 1
-        kind = "graze" if made % 2 == 0 else "near"
-        # a quarter of the contacts in the world without obstacles: self contacts
-        scene = worlds[-1] if made % 8 >= 6 else worlds[(made // 2) % (len(worlds) - 1)]
-        m = contact_motions(scene, kind)
+        if made % 5 == 4:  # a fifth of the motions cross plates
+            q, h = seeds[(made // 5) % len(seeds)]
+            scene, m = plates, plate_motion(plates, q, h)
+        else:
+            kind = "graze" if contacts % 2 == 0 else "near"
+            # a quarter of the contacts in the world without obstacles: self contacts
+            i = (contacts // 2) % (len(worlds) - 1)
+            scene = worlds[-1] if contacts % 8 >= 6 else worlds[i]
+            m = contact_motions(scene, kind)
         if m is None:
             continue
         audit_motion(scene, m, rule, args.step, tallies, args.fcl_share, log)
         made += 1
+        contacts += m.kind != "plate"
+        if made % 100 == 0 and args.json:  # a run cut short still reports what it did
+            _write(args.json + ".partial", rule, args.step, [row()], log)
         if made % 500 == 0:
             print(f"{robot_name}: {made} motions", file=sys.stderr, flush=True)
-    made_plates = 0
-    while made_plates < n_plate and tries < 100 * args.n:
-        tries += 1
-        q, h = seeds[made_plates % len(seeds)]
-        m = plate_motion(plates, q, h)
-        if m is None:
-            continue
-        audit_motion(plates, m, rule, args.step, tallies, args.fcl_share, log)
-        made_plates += 1
     for w in [*worlds, plates]:
         print(f"{robot_name}: {w.name}: constructions that failed: {w.misses}", flush=True)
-    return {
-        "robot": robot_name,
-        "dof": robot.dof,
-        "scenes": [w.name for w in worlds] + [plates.name],
-        "checkers": {k: asdict(v) for k, v in tallies.items()},
-    }
+    return row()
+
+
+def _write(path: str, rule: CertificateRule, step: float, rows: list[dict], log, total=None):
+    with open(path, "w", encoding="utf-8") as f:
+        out = {"tolerance": rule.tolerance, "step": step, "robots": rows, "events": log}
+        if total is not None:
+            out["total"] = total
+        json.dump(out, f, indent=1)
+        f.write("\n")
 
 
 def report(rows: list[dict], log: list[dict], rule: CertificateRule, step: float) -> dict:
@@ -575,19 +585,7 @@ def main() -> int:
         rows = [r for name in args.robots if (r := audit_robot(name, args, rule, log)) is not None]
     total = report(rows, log, rule, args.step)
     if args.json:
-        with open(args.json, "w", encoding="utf-8") as f:
-            json.dump(
-                {
-                    "tolerance": rule.tolerance,
-                    "step": args.step,
-                    "robots": rows,
-                    "total": total,
-                    "events": log,
-                },
-                f,
-                indent=1,
-            )
-            f.write("\n")
+        _write(args.json, rule, args.step, rows, log, total)
     return 0
 
 
