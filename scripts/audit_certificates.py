@@ -228,7 +228,13 @@ def plate_world(robot: Robot, world: World, rng: np.random.Generator, count: int
     gm = robot.collision_model
     gd = pin.GeometryData(gm)
     data = robot.model.createData()
-    moving = [i for i, g in enumerate(gm.geometryObjects) if g.parentJoint > 0]
+    placed = []
+    for q in (robot.random_configuration(rng), robot.random_configuration(rng)):
+        pin.framesForwardKinematics(robot.model, data, robot.q_pin(q))
+        pin.updateGeometryPlacements(robot.model, data, gm, gd)
+        placed.append(np.array([M.translation for M in gd.oMg]))
+    # the bodies the planning joints move (not a fixed torso or head)
+    moving = np.flatnonzero(np.linalg.norm(placed[0] - placed[1], axis=1) > 1e-6)
     obstacles, seeds = list(world.obstacles), []
     while len(seeds) < count:
         q = robot.random_configuration(rng)
@@ -466,7 +472,7 @@ def audit_robot(robot_name: str, args, rule, log) -> dict | None:
     while made < args.n and tries < 50 * args.n:
         tries += 1
         if made % 5 == 4:  # a fifth of the motions cross plates
-            q, h = seeds[(made // 5) % len(seeds)]
+            q, h = seeds[tries % len(seeds)]
             scene, m = plates, plate_motion(plates, q, h)
         else:
             kind = "graze" if contacts % 2 == 0 else "near"
