@@ -1,9 +1,10 @@
 """The exact check's verdict on a state is the state's alone: no GJK guess carried between queries.
 
 Sliding contact of Baxter's right finger tip (a cylinder) on a shelf board: states just
-past the contact, found by bisection of the pair's distance along random motions. Coal's
-cached GJK guess (which Pinocchio enables) made such states read free or colliding
-depending on the state asked before them, and penetrations below GJK's tolerance free.
+past the contact, found by bisection of the pair's distance along random motions. With
+coal's cached GJK guess (which Pinocchio enables) such states read free or colliding
+depending on the state asked before them, and penetrations below GJK's tolerance read
+free; the checker starts every query from the default guess, with `GJK_SECURITY`.
 """
 
 from __future__ import annotations
