@@ -249,7 +249,12 @@ def plate_world(robot: Robot, world: World, rng: np.random.Generator, count: int
         T = np.eye(4)
         T[:3, :3], T[:3, 3] = R, p
         h = float(rng.uniform(1e-3, 5e-3))
-        obstacles.append(Obstacle(f"plate_{len(seeds)}", Box((0.08, 0.08, h)), T))
+        plate = Obstacle(f"plate_{len(seeds)}", Box((0.08, 0.08, h)), T)
+        # not through a body the planning joints do not move: some state clears it
+        alone = CoalChecker(robot, World((plate,), world.allowed))
+        if not any(alone.is_valid(robot.random_configuration(rng)) for _ in range(20)):
+            continue
+        obstacles.append(plate)
         seeds.append((q, h))
     return World(tuple(obstacles), world.allowed), seeds
 
