@@ -250,9 +250,11 @@ def plate_world(robot: Robot, world: World, rng: np.random.Generator, count: int
         T[:3, :3], T[:3, 3] = R, p
         h = float(rng.uniform(1e-3, 5e-3))
         plate = Obstacle(f"plate_{len(seeds)}", Box((0.08, 0.08, h)), T)
-        # not through a body the planning joints do not move: some state clears it
+        # a body short motions move clear of it (not a fixed one, nor one that only the
+        # torso lift carries): some of 20 motions through q end clear of the plate
         alone = CoalChecker(robot, World((plate,), world.allowed))
-        if not any(alone.is_valid(robot.random_configuration(rng)) for _ in range(20)):
+        ends = (_around(rng, q, _direction(rng, robot.dof), 0.15) for _ in range(20))
+        if not any(alone.is_valid(a) and alone.is_valid(b) for a, b in ends):
             continue
         obstacles.append(plate)
         seeds.append((q, h))
