@@ -516,7 +516,7 @@ def report(rows: list[dict], log: list[dict], rule: CertificateRule, step: float
     head = (
         f"{'robot':8s}{'checker':11s}{'motions':>8s}{'collide':>8s}{'certif':>8s}"
         f"{'cert+coll':>10s}{'>tol':>6s}{'coll+free':>10s}{'other':>7s}"
-        f"{'near cert':>13s}{'self':>6s}{'worst um':>9s}{'ms/motion':>10s}"
+        f"{'near cert':>16s}{'self':>6s}{'worst um':>9s}{'ms/motion':>10s}"
     )
     print(head)
     total = {
@@ -535,7 +535,7 @@ def report(rows: list[dict], log: list[dict], rule: CertificateRule, step: float
                 f"{t['certified']:>8d}{t['certified_but_collides']:>10d}"
                 f"{t['certified_but_collides_beyond_tolerance']:>6d}{t['collides_but_free']:>10d}"
                 f"{t['uncertified_other']:>7d}"
-                f"{t['near_free_certified']:>6d}/{t['near_free']:<4d}{100 * share:>3.0f}%"
+                f"{t['near_free_certified']:>6d}/{t['near_free']:<5d}{100 * share:>4.0f}%"
                 f"{t['self_motions']:>6d}{1e6 * t['worst_stretch']:>9.2f}"
                 f"{1e3 * t['seconds'] / max(t['motions'], 1):>10.2f}"
             )
