@@ -19,9 +19,10 @@ from planner.collision.shapes import geometry_model
 from planner.model.robot import Robot
 from planner.world.world import World
 
-# [m] a hull pair this close counts as touching in `pairs_valid`: coal's GJK answers
-# penetrations of a few micrometres either way, depending on its starting guess
-# (measured: 2 of 5090 near-contact Fetch states, hull said apart at -3.7 um)
+# [m] a hull pair this close counts as touching in `pairs_valid`, so a hull answer never
+# clears a pair on GJK's last micrometres (measured with the cached guess Pinocchio
+# enables: 2 of 5090 near-contact Fetch states, hull said apart at -3.7 um; every
+# request now starts from the default guess, and the margin stays as a safety factor)
 HULL_TOLERANCE = 1e-4
 
 # [m] the security margin of every collision request: GJK stops within its tolerance

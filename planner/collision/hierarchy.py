@@ -342,6 +342,16 @@ def obstacle_table(
     return of, ot, og, solid, diameter
 
 
+def _writable(a: np.ndarray) -> np.ndarray:
+    """`a` as a writable float array (a copy only if needed).
+
+    numba compiles a kernel once per array type and a read-only array is another type:
+    the compiled planner passes writable fractions, so the Python side does too.
+    """
+    a = np.asarray(a, dtype=float)
+    return a if a.flags.writeable else a.copy()
+
+
 class HierarchicalChecker(CollisionChecker, PairClearance, CompiledDecisions):
     """Sphere covers first, the exact coal check (`CoalChecker`) only for what they leave open.
 
@@ -414,9 +424,7 @@ class HierarchicalChecker(CollisionChecker, PairClearance, CompiledDecisions):
         """
         q = self.robot.neutral()
         self.decide_states(np.vstack([q, q]))
-        ts = np.array([1.0, 0.5])
-        ts.flags.writeable = False  # as motion checks pass their fractions (`motion`)
-        self.motion_states_valid(q, np.zeros_like(q), ts)
+        self.motion_states_valid(q, np.zeros_like(q), np.array([1.0, 0.5]))
         self.clearance_bounds(q)
         self.certify_motion(q, q, CertificateRule())
         callback.warm_up(self)
@@ -490,7 +498,7 @@ class HierarchicalChecker(CollisionChecker, PairClearance, CompiledDecisions):
         done, m = K.decide_motion(
             np.asarray(qa, dtype=float),
             np.asarray(d, dtype=float),
-            ts,
+            _writable(ts),
             self._zero,
             *self._args,
             self.pr,

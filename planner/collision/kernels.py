@@ -438,15 +438,24 @@ def bounds(q, need, cap, jf, ji, sp, ix, of, ot, og, pr, wf, wb, out):  # pragma
 
 @compiled
 def _grow_rows(a, n):  # pragma: no cover - compiled
+    """A copy of the rows of `a` in an array of n rows (the rest uninitialised).
+
+    Copied element by element: a slice assignment makes numba compile its broadcast
+    checks and their error messages, seconds of the first compile.
+    """
     out = np.empty((n, a.shape[1]), dtype=a.dtype)
-    out[: a.shape[0]] = a
+    for i in range(a.shape[0]):
+        for j in range(a.shape[1]):
+            out[i, j] = a[i, j]
     return out
 
 
 @compiled
 def _grow(a, n):  # pragma: no cover - compiled
+    """A copy of `a` in an array of n entries (the rest uninitialised)."""
     out = np.empty(n, dtype=a.dtype)
-    out[: a.shape[0]] = a
+    for i in range(a.shape[0]):
+        out[i] = a[i]
     return out
 
 
