@@ -30,6 +30,7 @@ import os
 import sys
 import time
 from dataclasses import asdict, dataclass, replace
+from itertools import product
 
 import numpy as np
 
@@ -72,7 +73,12 @@ class Run:
     min_clearance: float | None  # [m] hull distance, moving links to obstacles
     recheck: bool | None
     path_length: float | None
+    delta: str = "default"  # OMPL's geodesic step: "default" (the space's) or a number [rad]
     within_tolerance: bool | None = None
+    unconstrained_length: float | None = None  # [rad] the same problem without the constraint
+    length_ratio: float | None = None  # path_length / unconstrained_length
+    infeasible: bool = False  # unsolved, and the planner proved no constrained path exists
+    evidence: str = ""  # what separates start and goal (unsolved runs), if found
     error: str = ""
 
 
@@ -140,9 +146,21 @@ def interior_clearance(query: MovingClearanceQuery, robot, path: np.ndarray) -> 
     return float(min((c.distance for c in found if c is not None), default=np.inf))
 
 
-def run_one(scene, problem, settings, cset, checker, query) -> Run:
+def unconstrained_length(problem: Problem, settings: PlanSettings, checker) -> float | None:
+    """Path length [rad] of the same problem planned without its constraints (same seed)."""
+    free = Problem(problem.robot, problem.world, problem.start, problem.goal.q, name=problem.name)
+    try:
+        r = plan(free, replace(settings, constrained=ConstrainedSettings()), checker=checker)
+    except PlannerError:
+        return None
+    return r.path_length if r.solved else None
+
+
+def run_one(scene, problem, settings, cset, checker, query, delta="default", free=None) -> Run:
     robot = problem.robot
     run = dict(
+        delta=delta,
+        unconstrained_length=free,
         scene=scene,
         space=cset.space,
         projection=cset.projection,
@@ -165,7 +183,10 @@ def run_one(scene, problem, settings, cset, checker, query) -> Run:
     wall = time.perf_counter() - t0
     run.update(planning_time=r.planning_time, simplify_time=r.simplify_time)
     if not r.solved:
-        return Run(**run, error=r.message)
+        c = r.constrained
+        infeasible = bool(c is not None and c.infeasible)
+        evidence = c.evidence if c is not None and c.evidence else ""
+        return Run(**run, infeasible=infeasible, evidence=evidence, error=r.message)
     run.update(
         solved=True,
         time=wall,
@@ -173,6 +194,7 @@ def run_one(scene, problem, settings, cset, checker, query) -> Run:
         min_clearance=interior_clearance(query, robot, r.path),
         recheck=recheck_path(robot, problem.world, r.path, step=0.005).valid,
         path_length=r.path_length,
+        length_ratio=r.path_length / free if free else None,
     )
     return Run(**run, within_tolerance=r.constrained.within_tolerance)
 
@@ -184,7 +206,10 @@ def summarise(runs: list[Run]) -> dict:
         "scene": runs[0].scene,
         "space": runs[0].space,
         "projection": runs[0].projection,
+        "delta": runs[0].delta,
         "runs": len(runs),
+        "infeasible": sum(r.infeasible for r in runs),
+        "unsolved": sum(not r.solved and not r.infeasible for r in runs),
         "solved": len(solved),
         "success_rate": len(solved) / len(runs),
         "median_time": float(np.median(times)),
@@ -197,7 +222,13 @@ def summarise(runs: list[Run]) -> dict:
         "recheck_passed": sum(bool(r.recheck) for r in solved),
         "within_tolerance": all(bool(r.within_tolerance) for r in solved),
         "median_path_length": float(np.median([r.path_length for r in solved])) if solved else None,
+        "median_length_ratio": _median([r.length_ratio for r in solved]),
     }
+
+
+def _median(values: list[float | None]) -> float | None:
+    kept = [v for v in values if v is not None]
+    return float(np.median(kept)) if kept else None
 
 
 def main() -> int:
@@ -213,6 +244,17 @@ def main() -> int:
         nargs="*",
         default=[p.value for p in Projection],
         help="projection variants",
+    )
+    ap.add_argument(
+        "--deltas",
+        nargs="*",
+        default=["default"],
+        help="OMPL geodesic steps [rad] to compare; 'default': the space's (constrained.DELTA)",
+    )
+    ap.add_argument(
+        "--no-unconstrained",
+        action="store_true",
+        help="skip planning each problem without its constraint (no length ratio)",
     )
     ap.add_argument("--time-limit", type=float, default=10.0, help="[s] per run")
     ap.add_argument(
@@ -245,9 +287,10 @@ def main() -> int:
 
     records, all_runs = [], []
     header = (
-        f"{'scene':20s} {'space':13s} {'projection':10s} {'solved':>7s} {'median s':>9s} "
+        f"{'scene':20s} {'space':13s} {'projection':10s} {'delta':>7s} {'solved':>7s} "
+        f"{'infeas':>6s} {'unsolv':>6s} {'median s':>9s} "
         f"{'p95 s':>7s} {'max resid':>10s} {'min clear mm':>12s} {'med clear mm':>12s} "
-        f"{'recheck':>8s} {'length':>7s}"
+        f"{'recheck':>8s} {'length':>7s} {'/free':>6s}"
     )
     print(header)
     print("-" * len(header))
@@ -255,40 +298,57 @@ def main() -> int:
         robot = problems[0].robot
         checkers = {id(p.world): make_checker(robot, p.world) for p in problems}
         queries = {id(p.world): MovingClearanceQuery(robot, p.world) for p in problems}
-        for space in args.spaces:
-            for projection in args.projections:
-                cset = ConstrainedSettings(
-                    space=space, projection=projection, shortcut_attempts=args.shortcut_attempts
-                )
-                runs = []
-                for k in range(args.seeds):
-                    p = problems[k % len(problems)]
-                    settings = replace(base, seed=k)  # base carries --time-limit
-                    runs.append(
-                        run_one(
-                            name, p, settings, cset, checkers[id(p.world)], queries[id(p.world)]
-                        )
+        free: dict[int, float | None] = {}
+        if not args.no_unconstrained:
+            for k in range(args.seeds):
+                p = problems[k % len(problems)]
+                free[k] = unconstrained_length(p, replace(base, seed=k), checkers[id(p.world)])
+        for space, projection, delta in product(args.spaces, args.projections, args.deltas):
+            cset = ConstrainedSettings(
+                space=space,
+                projection=projection,
+                shortcut_attempts=args.shortcut_attempts,
+                delta=None if delta == "default" else float(delta),
+            )
+            runs = []
+            for k in range(args.seeds):
+                p = problems[k % len(problems)]
+                settings = replace(base, seed=k)  # base carries --time-limit
+                runs.append(
+                    run_one(
+                        name,
+                        p,
+                        settings,
+                        cset,
+                        checkers[id(p.world)],
+                        queries[id(p.world)],
+                        delta,
+                        free.get(k),
                     )
-                rec = summarise(runs)
-                records.append(rec)
-                all_runs += runs
-                mr = "-" if rec["max_residual"] is None else f"{rec['max_residual']:.2e}"
-                mc = "-" if rec["min_clearance"] is None else f"{1e3 * rec['min_clearance']:.1f}"
-                md = (
-                    "-"
-                    if rec["median_min_clearance"] is None
-                    else f"{1e3 * rec['median_min_clearance']:.1f}"
                 )
-                ln = rec["median_path_length"]
-                print(
-                    f"{name:20s} {space:13s} {projection:10s} "
-                    f"{rec['solved']:>3d}/{rec['runs']:<3d} "
-                    f"{rec['median_time']:9.3f} {rec['p95_time']:7.3f} {mr:>10s} "
-                    f"{mc:>12s} {md:>12s} "
-                    f"{rec['recheck_passed']:>4d}/{rec['solved']:<3d} "
-                    f"{'-' if ln is None else f'{ln:.2f}':>7s}",
-                    flush=True,
-                )
+            rec = summarise(runs)
+            records.append(rec)
+            all_runs += runs
+            mr = "-" if rec["max_residual"] is None else f"{rec['max_residual']:.2e}"
+            mc = "-" if rec["min_clearance"] is None else f"{1e3 * rec['min_clearance']:.1f}"
+            md = (
+                "-"
+                if rec["median_min_clearance"] is None
+                else f"{1e3 * rec['median_min_clearance']:.1f}"
+            )
+            ln = rec["median_path_length"]
+            ratio = rec["median_length_ratio"]
+            print(
+                f"{name:20s} {space:13s} {projection:10s} {delta:>7s} "
+                f"{rec['solved']:>3d}/{rec['runs']:<3d} "
+                f"{rec['infeasible']:>6d} {rec['unsolved']:>6d} "
+                f"{rec['median_time']:9.3f} {rec['p95_time']:7.3f} {mr:>10s} "
+                f"{mc:>12s} {md:>12s} "
+                f"{rec['recheck_passed']:>4d}/{rec['solved']:<3d} "
+                f"{'-' if ln is None else f'{ln:.2f}':>7s} "
+                f"{'-' if ratio is None else f'{ratio:.2f}':>6s}",
+                flush=True,
+            )
     if args.json:
         with open(args.json, "w", encoding="utf-8") as f:
             json.dump({"records": records, "runs": [asdict(r) for r in all_runs]}, f, indent=1)

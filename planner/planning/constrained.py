@@ -60,9 +60,29 @@ from planner.planning.result import (
     PlanResult,
     PlanStatus,
 )
+from planner.planning.separation import explore_separation
 from planner.planning.settings import ConstrainedSettings, PlanSettings, Projection, Space
 
 RESIDUAL_STEP = 0.005  # [rad] the step of the reported `max_residual` (as verify.recheck_path)
+
+# [rad] OMPL's geodesic step while planning, per space, when the settings give none.
+# OMPL's `interpolate()` on a constrained space walks the whole geodesic to the sampled
+# state before taking the planner's range of it, and every step of that walk is a Python
+# projection (Projected) or chart Newton solve (Atlas); in a cluttered scene at 0.1 rad
+# the trees grew to 40-90 states in 5 s and Projected and Atlas timed out. At 0.5 rad
+# (MBM shelf upright, 20 problems, 5 s) Projected solved 19, Atlas 20, TangentBundle 19
+# (scripts/bench_constrained.py, docs/constraints.md). TangentBundle walks its charts
+# lazily (no projection per step) and keeps 0.1: on the glass scene, where the held glass
+# leaves centimetres of room, 0.5 solved 7/10 against 10/10 at 0.1. Motions are checked
+# only at these states while planning; the returned path is densified at `densify_step`,
+# certified, and a failing segment is re-planned, so the coarse step costs repairs, never
+# correctness.
+REPAIR_DELTA = 0.1  # [rad] the largest geodesic step of a re-planned segment
+DELTA: dict[Space, float] = {
+    Space.PROJECTED: 0.5,
+    Space.ATLAS: 0.5,
+    Space.TANGENT_BUNDLE: 0.1,
+}
 
 
 def _use_slack(constraint: Constraint, space: Space) -> bool:
@@ -130,7 +150,7 @@ class _Manifold:
         )
         m = settings.motion
         self.planning_step = m.resolved_planning_step(problem)
-        self.delta = float(cset.delta)
+        self.delta = float(cset.delta if cset.delta is not None else DELTA[cset.space])
         self.step = min(cset.densify_step, self.delta)
         self.fine = CertifiedSegmentValidator(
             robot, checker, CertificateRule(m.certify_tolerance, exact_margin=m.exact_margin)
@@ -352,10 +372,11 @@ def plan_constrained(
     run.constrained = ConstrainedReport(cset.space.value, cset.projection.value, ctx.delta)
     raw, X = _solve(ctx, run, xs, xg)
     if raw is None:
-        return run.result(
-            PlanStatus.TIMEOUT,
-            message=f"no path on the constraint manifold within {settings.time_limit:g} s",
-        )
+        message = f"no path on the constraint manifold within {settings.time_limit:g} s"
+        with run.simplifying():
+            evidence = _separation(ctx, xs, xg, settings)
+        run.constrained = replace(run.constrained, evidence=evidence.message())
+        return run.result(PlanStatus.TIMEOUT, message=f"{message}; {evidence.message()}")
     dense, bad = ctx.densify(X)
     if bad:
         dense = _repair(ctx, run, dense, bad)
@@ -377,6 +398,22 @@ def plan_constrained(
     path = dense[:, :n]
     run.constrained = _report(ctx, run.constrained, path)
     return run.result(PlanStatus.SOLVED, path=path, raw_path=raw[:, :n], repaired=len(bad))
+
+
+def _separation(ctx: _Manifold, xs: np.ndarray, xg: np.ndarray, settings: PlanSettings):
+    """Evidence of what separates start and goal, within the simplification budget."""
+    deadline = time.perf_counter() + settings.simplify_time
+    return explore_separation(
+        ctx.projector,
+        xs,
+        xg,
+        valid=ctx.valid,
+        segment_valid=lambda qa, qb: ctx.coarse_margin.check(qa, qb),
+        colliding=ctx.checker.colliding_pairs,
+        joint_names=list(ctx.robot.joint_names),
+        seed=settings.seed,
+        expired=lambda: time.perf_counter() > deadline,
+    )
 
 
 def _solve(
@@ -421,12 +458,17 @@ def _repair(ctx: _Manifold, run: Run, dense: np.ndarray, bad: list[int]) -> np.n
 
 
 def _replan(ctx: _Manifold, xa: np.ndarray, xb: np.ndarray, time_limit: float) -> np.ndarray | None:
-    """A verified dense path xa -> xb, planned in `repair_space` at delta / 2."""
+    """A verified dense path xa -> xb, planned in `repair_space` at `repair_delta`.
+
+    A segment that failed at the planning step is re-planned at a finer one: at most
+    delta / 2 and at most `REPAIR_DELTA` (repairs are short, so the fine step is cheap).
+    """
     n = ctx.n
     ends = ctx.ends
     ctx.ends = [*ends, xa[:n].copy(), xb[:n].copy()]  # states of a checked path: plain validity
     try:
-        setup = ctx.setup(ctx.settings.repair_space, ctx.delta / 2, "RRTConnect", None)
+        delta = min(ctx.delta / 2, REPAIR_DELTA)
+        setup = ctx.setup(ctx.settings.repair_space, delta, "RRTConnect", None)
         try:
             if not setup.solve_between(xa, xb, time_limit):
                 return None
@@ -520,4 +562,4 @@ def _report(ctx: _Manifold, report: ConstrainedReport, path: np.ndarray) -> Cons
     )
 
 
-__all__ = ["RESIDUAL_STEP", "plan_constrained"]
+__all__ = ["DELTA", "RESIDUAL_STEP", "plan_constrained"]

@@ -99,6 +99,8 @@ class ConstrainedReport:
     within_tolerance: bool | None = None
     inserted_midpoints: int = 0
     clearance_queries: int | None = None
+    infeasible: bool = False  # unsolved, and `evidence` proves no constrained path exists
+    evidence: str = ""  # unsolved: what was found to separate start and goal, or why unsure
 
     def to_dict(self) -> dict[str, Any]:
         """Flat JSON keys (`space`, `max_residual`, `constraint_residuals`, ...)."""

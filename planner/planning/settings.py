@@ -160,12 +160,13 @@ class Projection(enum.StrEnum):
 class ConstrainedSettings:
     """How a constrained problem is planned; `None` fields are chosen from the problem."""
 
-    space: Space = Space.TANGENT_BUNDLE
+    space: Space = Space.ATLAS  # solved every shelf-upright problem (docs/constraints.md)
     projection: Projection = Projection.NULLSPACE
     projection_tolerance: float | None = None  # on |F| of returned states; None: tolerance / 10
     planning_tolerance: float | None = None  # on |F| while planning (OMPL); None: tolerance / 2
     max_iterations: int = 30  # Newton iterations per projection
-    delta: float = 0.1  # [rad] OMPL's geodesic step: motions are checked at these states
+    delta: float | None = None  # [rad] OMPL's geodesic step while planning; None: the space's
+    # default (constrained.DELTA); returned paths are re-checked at `densify_step`
     lambda_: float = 2.0  # OMPL: a geodesic may be at most lambda x the chord
     atlas_rho: float | None = None  # Atlas/TangentBundle chart radius; None: 0.2 x manifold dim
     atlas_epsilon: float = 0.05  # chart-to-manifold distance before a new chart (OMPL's)
