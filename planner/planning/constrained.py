@@ -380,14 +380,30 @@ def plan_constrained(
     dense, bad = ctx.densify(X)
     if bad:
         dense = _repair(ctx, run, dense, bad)
+    remaining = run.deadline - time.perf_counter()
+    if dense is None and ctx.delta > REPAIR_DELTA and remaining > 0:
+        # the coarse step let the path cross thin obstacles: plan again, checked finely
+        ctx.delta = REPAIR_DELTA
+        run.constrained = replace(run.constrained, delta=REPAIR_DELTA)
+        raw_fine, X = _solve(ctx, run, xs, xg, remaining)
+        if raw_fine is not None:
+            raw = raw_fine
+            dense, bad = ctx.densify(X)
+            if bad:
+                dense = _repair(ctx, run, dense, bad)
     run.planning_done()
     n = ctx.n
     if dense is None:
+        with run.simplifying():
+            evidence = _separation(ctx, xs, xg, settings)
+        run.constrained = replace(run.constrained, evidence=evidence.message())
         return run.result(
             PlanStatus.INVALID_PATH,
             raw_path=raw[:, :n],
             repaired=len(bad),
-            message="the planner's path failed verification and could not be repaired in time",
+            message="the planner's path (checked every delta = "
+            f"{ctx.delta:g} rad) failed verification and could not be repaired in time; "
+            f"{evidence.message()}; a smaller `delta` checks motions more finely while planning",
         )
     with run.simplifying():
         budget = run.t0 + run.planning_time + settings.simplify_time
@@ -417,7 +433,7 @@ def _separation(ctx: _Manifold, xs: np.ndarray, xg: np.ndarray, settings: PlanSe
 
 
 def _solve(
-    ctx: _Manifold, run: Run, xs: np.ndarray, xg: np.ndarray
+    ctx: _Manifold, run: Run, xs: np.ndarray, xg: np.ndarray, time_limit: float | None = None
 ) -> tuple[np.ndarray | None, np.ndarray | None]:
     """Solve, OMPL-simplify, and walk the geodesics: (raw waypoints, geodesic states), or Nones."""
     settings = run.settings
@@ -426,7 +442,9 @@ def _solve(
     try:
         setup.callbacks.exhausted = run.budget_spent()
         with run.solving():
-            found = setup.solve_between(xs, xg, settings.time_limit)
+            found = setup.solve_between(
+                xs, xg, settings.time_limit if time_limit is None else time_limit
+            )
         run.graph = setup.graph_size()
         if not found:
             return None, None

@@ -39,9 +39,8 @@ class EndExploration:
             f"{cause} {100 * k / total:.0f}%"
             for cause, k in sorted(self.blocked.items(), key=lambda kv: -kv[1])[:3]
         )
-        return (
-            f"from the {self.end} {self.reached} states within {self.spread:.2f} rad"
-            + (f", blocked by {causes}" if causes else "")
+        return f"from the {self.end} {self.reached} states within {self.spread:.2f} rad" + (
+            f", blocked by {causes}" if causes else ""
         )
 
 
