@@ -17,12 +17,15 @@ inequality's bounds is left where it is (nothing drags it to the boundary):
   full rank even where the inequality is inactive (the rows of `-I`); its dimension is
   that of the joint space minus the equality rows, so charts span the region's interior.
 
-The projection is the notes' Jacobian method (notes 000, "Using the Jacobian for IK";
-"Damped Least Squares"): Newton steps `dx = -J_F^T (J_F J_F^T + lambda^2 I)^-1 F`, damped
+The projection is Newton's method on the constraint with damped least-squares steps
+(Siciliano, Sciavicco, Villani and Oriolo, "Robotics: Modelling, Planning and Control",
+Springer 2009, Sec. 3.7; Kingston, Moll and Kavraki, "Exploring implicit spaces for
+constrained sampling-based planning", IJRR 2019, for its use in constrained spaces): steps `dx = -J_F^T (J_F J_F^T + lambda^2 I)^-1 F`, damped
 only near a singularity, joints and slacks kept in their bounds by an active set (a
 coordinate that would leave its bound stops there and the others take the rest of the
-correction). Once on the manifold, an optional null-space motion (notes 000, "The
-Null-space of Jacobian") climbs an objective without leaving it:
+correction). Once on the manifold, an optional null-space motion (the gradient
+projection of Liegeois, "Automatic supervisory control of the configuration and behavior
+of multibody mechanisms", IEEE Trans. SMC 1977) climbs an objective without leaving it:
 `dx = beta (I - J_F^+ J_F) h` with `h = grad w(q)` (for clearance: the hull distance to
 the nearest obstacle, through its witness point and point Jacobian, plus the joint-range
 cost; `planner.kinematics.clearance`), then Newton again to remove the second-order drift.
