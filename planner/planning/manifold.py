@@ -20,7 +20,8 @@ inequality's bounds is left where it is (nothing drags it to the boundary):
 The projection is Newton's method on the constraint with damped least-squares steps
 (Siciliano, Sciavicco, Villani and Oriolo, "Robotics: Modelling, Planning and Control",
 Springer 2009, Sec. 3.7; Kingston, Moll and Kavraki, "Exploring implicit spaces for
-constrained sampling-based planning", IJRR 2019, for its use in constrained spaces): steps `dx = -J_F^T (J_F J_F^T + lambda^2 I)^-1 F`, damped
+constrained sampling-based planning", IJRR 2019, for its use in constrained spaces):
+steps `dx = -J_F^T (J_F J_F^T + lambda^2 I)^-1 F`, damped
 only near a singularity, joints and slacks kept in their bounds by an active set (a
 coordinate that would leave its bound stops there and the others take the rest of the
 correction). Once on the manifold, an optional null-space motion (the gradient
