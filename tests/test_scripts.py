@@ -136,3 +136,36 @@ def test_bench_pages_measures_a_page_against_its_meshes(tmp_path):
     # the ghosts repeat the meshes; the page holds each once (base64: 4/3 of the bytes)
     assert row["scene"] == "xarm7_divider" and row["instances_mb"] > 2 * row["distinct_mb"]
     assert row["page_mb"] < 1.4 * row["distinct_mb"] + 1.5
+
+
+def test_bench_constrained_reports_variants_failures_and_the_length_ratio(tmp_path):
+    out = str(tmp_path / "k.json")
+    cmd = [
+        sys.executable,
+        os.path.join(ROOT, "scripts", "bench_constrained.py"),
+        "--scenes",
+        "panda_table_slide",
+        "--seeds",
+        "1",
+        "--spaces",
+        "Atlas",
+        "--projections",
+        "plain",
+        "--deltas",
+        "default",
+        "0.2",
+        "--json",
+        out,
+    ]
+    done = subprocess.run(cmd, capture_output=True, text=True, timeout=600, check=False)
+    assert done.returncode == 0, done.stderr[-2000:]
+    with open(out) as f:
+        report = json.load(f)
+    assert [r["delta"] for r in report["records"]] == ["default", "0.2"]
+    for rec in report["records"]:
+        assert rec["solved"] + rec["infeasible"] + rec["unsolved"] == rec["runs"] == 1
+        assert "median_length_ratio" in rec and "p95_time" in rec
+    for run in report["runs"]:
+        assert run["unconstrained_length"] is None or run["unconstrained_length"] > 0
+        if run["solved"]:
+            assert run["length_ratio"] == run["path_length"] / run["unconstrained_length"]
