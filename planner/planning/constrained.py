@@ -77,7 +77,7 @@ RESIDUAL_STEP = 0.005  # [rad] the step of the reported `max_residual` (as verif
 # only at these states while planning; the returned path is densified at `densify_step`,
 # certified, and a failing segment is re-planned, so the coarse step costs repairs, never
 # correctness.
-REPAIR_DELTA = 0.1  # [rad] the largest geodesic step of a re-planned segment
+REPAIR_DELTA = 0.1  # [rad] the step of a whole re-plan after a coarse path failed
 DELTA: dict[Space, float] = {
     Space.PROJECTED: 0.5,
     Space.ATLAS: 0.5,
@@ -476,17 +476,12 @@ def _repair(ctx: _Manifold, run: Run, dense: np.ndarray, bad: list[int]) -> np.n
 
 
 def _replan(ctx: _Manifold, xa: np.ndarray, xb: np.ndarray, time_limit: float) -> np.ndarray | None:
-    """A verified dense path xa -> xb, planned in `repair_space` at `repair_delta`.
-
-    A segment that failed at the planning step is re-planned at a finer one: at most
-    delta / 2 and at most `REPAIR_DELTA` (repairs are short, so the fine step is cheap).
-    """
+    """A verified dense path xa -> xb, planned in `repair_space` at delta / 2."""
     n = ctx.n
     ends = ctx.ends
     ctx.ends = [*ends, xa[:n].copy(), xb[:n].copy()]  # states of a checked path: plain validity
     try:
-        delta = min(ctx.delta / 2, REPAIR_DELTA)
-        setup = ctx.setup(ctx.settings.repair_space, delta, "RRTConnect", None)
+        setup = ctx.setup(ctx.settings.repair_space, ctx.delta / 2, "RRTConnect", None)
         try:
             if not setup.solve_between(xa, xb, time_limit):
                 return None
