@@ -151,3 +151,36 @@ def test_bench_startup_times_a_warm_run_and_its_phases(tmp_path):
     assert report["cold"] == [] and "solved in" in report["warm"][0]["line"]
     (phases,) = report["phases"]
     assert phases["solved"] is True and phases["plan call"] >= phases["  of which planning"]
+
+
+def test_bench_constrained_reports_variants_failures_and_the_length_ratio(tmp_path):
+    out = str(tmp_path / "k.json")
+    cmd = [
+        sys.executable,
+        os.path.join(ROOT, "scripts", "bench_constrained.py"),
+        "--scenes",
+        "panda_table_slide",
+        "--seeds",
+        "1",
+        "--spaces",
+        "Atlas",
+        "--projections",
+        "plain",
+        "--deltas",
+        "default",
+        "0.2",
+        "--json",
+        out,
+    ]
+    done = subprocess.run(cmd, capture_output=True, text=True, timeout=600, check=False)
+    assert done.returncode == 0, done.stderr[-2000:]
+    with open(out) as f:
+        report = json.load(f)
+    assert [r["delta"] for r in report["records"]] == ["default", "0.2"]
+    for rec in report["records"]:
+        assert rec["solved"] + rec["infeasible"] + rec["unsolved"] == rec["runs"] == 1
+        assert "median_length_ratio" in rec and "p95_time" in rec
+    for run in report["runs"]:
+        assert run["unconstrained_length"] is None or run["unconstrained_length"] > 0
+        if run["solved"]:
+            assert run["length_ratio"] == run["path_length"] / run["unconstrained_length"]

@@ -60,9 +60,29 @@ from planner.planning.result import (
     PlanResult,
     PlanStatus,
 )
+from planner.planning.separation import explore_separation
 from planner.planning.settings import ConstrainedSettings, PlanSettings, Projection, Space
 
 RESIDUAL_STEP = 0.005  # [rad] the step of the reported `max_residual` (as verify.recheck_path)
+
+# [rad] OMPL's geodesic step while planning, per space, when the settings give none.
+# OMPL's `interpolate()` on a constrained space walks the whole geodesic to the sampled
+# state before taking the planner's range of it, and every step of that walk is a Python
+# projection (Projected) or chart Newton solve (Atlas); in a cluttered scene at 0.1 rad
+# the trees grew to 40-90 states in 5 s and Projected and Atlas timed out. At 0.5 rad
+# (MBM shelf upright, 20 problems, 5 s) Projected solved 19, Atlas 20, TangentBundle 19
+# (scripts/bench_constrained.py, docs/constraints.md). TangentBundle walks its charts
+# lazily (no projection per step) and keeps 0.1: on the glass scene, where the held glass
+# leaves centimetres of room, 0.5 solved 7/10 against 10/10 at 0.1. Motions are checked
+# only at these states while planning; the returned path is densified at `densify_step`,
+# certified, and a failing segment is re-planned, so the coarse step costs repairs, never
+# correctness.
+REPAIR_DELTA = 0.1  # [rad] the step of a whole re-plan after a coarse path failed
+DELTA: dict[Space, float] = {
+    Space.PROJECTED: 0.5,
+    Space.ATLAS: 0.5,
+    Space.TANGENT_BUNDLE: 0.1,
+}
 
 
 def _use_slack(constraint: Constraint, space: Space) -> bool:
@@ -130,7 +150,7 @@ class _Manifold:
         )
         m = settings.motion
         self.planning_step = m.resolved_planning_step(problem)
-        self.delta = float(cset.delta)
+        self.delta = float(cset.delta if cset.delta is not None else DELTA[cset.space])
         self.step = min(cset.densify_step, self.delta)
         self.fine = CertifiedSegmentValidator(
             robot, checker, CertificateRule(m.certify_tolerance, exact_margin=m.exact_margin)
@@ -352,21 +372,38 @@ def plan_constrained(
     run.constrained = ConstrainedReport(cset.space.value, cset.projection.value, ctx.delta)
     raw, X = _solve(ctx, run, xs, xg)
     if raw is None:
-        return run.result(
-            PlanStatus.TIMEOUT,
-            message=f"no path on the constraint manifold within {settings.time_limit:g} s",
-        )
+        message = f"no path on the constraint manifold within {settings.time_limit:g} s"
+        with run.simplifying():
+            evidence = _separation(ctx, xs, xg, settings)
+        run.constrained = replace(run.constrained, evidence=evidence.message())
+        return run.result(PlanStatus.TIMEOUT, message=f"{message}; {evidence.message()}")
     dense, bad = ctx.densify(X)
     if bad:
         dense = _repair(ctx, run, dense, bad)
+    remaining = run.deadline - time.perf_counter()
+    if dense is None and ctx.delta > REPAIR_DELTA and remaining > 0:
+        # the coarse step let the path cross thin obstacles: plan again, checked finely
+        ctx.delta = REPAIR_DELTA
+        run.constrained = replace(run.constrained, delta=REPAIR_DELTA)
+        raw_fine, X = _solve(ctx, run, xs, xg, remaining)
+        if raw_fine is not None:
+            raw = raw_fine
+            dense, bad = ctx.densify(X)
+            if bad:
+                dense = _repair(ctx, run, dense, bad)
     run.planning_done()
     n = ctx.n
     if dense is None:
+        with run.simplifying():
+            evidence = _separation(ctx, xs, xg, settings)
+        run.constrained = replace(run.constrained, evidence=evidence.message())
         return run.result(
             PlanStatus.INVALID_PATH,
             raw_path=raw[:, :n],
             repaired=len(bad),
-            message="the planner's path failed verification and could not be repaired in time",
+            message="the planner's path (checked every delta = "
+            f"{ctx.delta:g} rad) failed verification and could not be repaired in time; "
+            f"{evidence.message()}; a smaller `delta` checks motions more finely while planning",
         )
     with run.simplifying():
         budget = run.t0 + run.planning_time + settings.simplify_time
@@ -379,8 +416,24 @@ def plan_constrained(
     return run.result(PlanStatus.SOLVED, path=path, raw_path=raw[:, :n], repaired=len(bad))
 
 
+def _separation(ctx: _Manifold, xs: np.ndarray, xg: np.ndarray, settings: PlanSettings):
+    """Evidence of what separates start and goal, within the simplification budget."""
+    deadline = time.perf_counter() + settings.simplify_time
+    return explore_separation(
+        ctx.projector,
+        xs,
+        xg,
+        valid=ctx.valid,
+        segment_valid=lambda qa, qb: ctx.coarse_margin.check(qa, qb),
+        colliding=ctx.checker.colliding_pairs,
+        joint_names=list(ctx.robot.joint_names),
+        seed=settings.seed,
+        expired=lambda: time.perf_counter() > deadline,
+    )
+
+
 def _solve(
-    ctx: _Manifold, run: Run, xs: np.ndarray, xg: np.ndarray
+    ctx: _Manifold, run: Run, xs: np.ndarray, xg: np.ndarray, time_limit: float | None = None
 ) -> tuple[np.ndarray | None, np.ndarray | None]:
     """Solve, OMPL-simplify, and walk the geodesics: (raw waypoints, geodesic states), or Nones."""
     settings = run.settings
@@ -389,7 +442,9 @@ def _solve(
     try:
         setup.callbacks.exhausted = run.budget_spent()
         with run.solving():
-            found = setup.solve_between(xs, xg, settings.time_limit)
+            found = setup.solve_between(
+                xs, xg, settings.time_limit if time_limit is None else time_limit
+            )
         run.graph = setup.graph_size()
         if not found:
             return None, None
@@ -520,4 +575,4 @@ def _report(ctx: _Manifold, report: ConstrainedReport, path: np.ndarray) -> Cons
     )
 
 
-__all__ = ["RESIDUAL_STEP", "plan_constrained"]
+__all__ = ["DELTA", "RESIDUAL_STEP", "plan_constrained"]
