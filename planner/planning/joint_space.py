@@ -10,7 +10,8 @@ The pipeline (`planner.planning.pipeline`) in joint space:
 3. certify every segment of the path (`CertifiedSegmentValidator`, or discrete checks at
    `verify_step` without certificates); a segment that fails is re-planned lazily at
    half the step (only path segments pay the fine check, not the thousands of tree edges);
-4. simplify (shortcuts and corner cutting), every new motion passing both checks.
+4. simplify (shortcuts and corner cutting), every new motion passing both checks;
+   compiled next to the kernels where the checker's decisions are (`shortcut`).
 """
 
 from __future__ import annotations
@@ -26,7 +27,7 @@ from planner.planning.planners import planner_spec
 from planner.planning.problem import JointGoal, Problem
 from planner.planning.result import PlanResult, PlanStatus
 from planner.planning.settings import PlanSettings
-from planner.planning.simplify import SimplifySettings, simplify_path
+from planner.planning.simplify import CompiledChecks, SimplifySettings, simplify_path
 
 
 def plan_joint_space(
@@ -53,6 +54,9 @@ def plan_joint_space(
     checks = MotionChecks(problem, settings, checker, planner_settings)
     if isinstance(checker, CompiledDecisions):
         rrt_connect.warm_up(checker)  # outside the clock: loads the compiled planner
+    compiled = CompiledChecks.of(checks) if settings.simplify else None
+    if compiled is not None:
+        compiled.warm_up()  # outside the clock, as the planner
     run = Run(
         problem, settings, checker, checks.planning_step, checks.verify_step, checks.certified
     )
@@ -81,6 +85,7 @@ def plan_joint_space(
                 checks.fine.check,
                 seed=settings.seed,
                 settings=SimplifySettings(time_limit=settings.simplify_time),
+                compiled=compiled,
             )
     return run.result(PlanStatus.SOLVED, path=path, raw_path=verified, repaired=repaired)
 

@@ -1,6 +1,9 @@
 """Path simplification: shortcutting and corner smoothing, every new segment checked.
 
-A candidate segment is first checked coarsely (bisection order at the planning step:
+With a checker whose decisions are compiled (`CompiledDecisions`, with `PairClearance`
+for the certificates) and certified paths, the whole simplification runs compiled
+(`planner.planning.shortcut`), its work set by path quality. Otherwise, in Python: a
+candidate segment is first checked coarsely (bisection order at the planning step:
 most failing shortcuts are rejected after a few checks), then by the fine (certified)
 validator; only segments that pass both enter the path. Randomness comes from a
 numpy generator seeded by the plan's seed, so simplification is deterministic.
@@ -14,8 +17,14 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from planner.collision import CertificateRule, CompiledDecisions, PairClearance
+from planner.collision.hierarchy import HierarchySettings
 from planner.model.robot import Robot
+from planner.planning import shortcut as compiled_shortcut
+from planner.planning.joint_runners import MotionChecks
+from planner.planning.motion import CertifiedSegmentValidator, SegmentValidator
 from planner.planning.pipeline import ShortcutChoice, shortcut
+from planner.planning.shortcut import ShortcutSettings
 
 SegmentCheck = Callable[..., bool]  # check(qa, qb, *, deadline=None) -> bool
 
@@ -143,6 +152,41 @@ def _smooth(
     return path
 
 
+@dataclass(frozen=True)
+class CompiledChecks:
+    """What the compiled simplification checks with: the checker's tiers, the coarse step, the rule."""
+
+    checker: CompiledDecisions  # with PairClearance
+    rule: CertificateRule
+    step: float  # [m] of point motion between coarse checks
+    speed_bounds: np.ndarray
+    refine_cap: float = HierarchySettings().refine_cap  # [m] the certificates' sphere refinement
+
+    @staticmethod
+    def of(checks: MotionChecks) -> CompiledChecks | None:
+        """The compiled checks of a request, or None where simplification stays in Python.
+
+        Compiled where segments are certified, the coarse check is discrete and the
+        checker has compiled decisions and pair clearance on a robot with bounded joints
+        (`MotionChecks.compiled`).
+        """
+        checker = checks.compiled
+        fine, coarse = checks.fine, checks.coarse
+        if (
+            checker is None
+            or not isinstance(checker, PairClearance)
+            or not checks.certified
+            or not isinstance(fine, CertifiedSegmentValidator)
+            or not isinstance(coarse, SegmentValidator)
+        ):
+            return None
+        return CompiledChecks(checker, fine.rule, coarse.step, checks.speed_bounds)
+
+    def warm_up(self) -> None:
+        """Load (or compile) the compiled simplifier, outside any timed call."""
+        compiled_shortcut.warm_up(self.checker, self.rule, self.refine_cap)
+
+
 def simplify_path(
     robot: Robot,
     path: np.ndarray,
@@ -151,11 +195,28 @@ def simplify_path(
     *,
     seed: int = 0,
     settings: SimplifySettings | None = None,
+    compiled: CompiledChecks | None = None,
+    shortcut_settings: ShortcutSettings | None = None,
 ) -> np.ndarray:
     """A shorter, smoother path between the same end points; every new segment passes both checks.
 
-    `path` (N, dof) must already be valid segment by segment under `fine`.
+    `path` (N, dof) must already be valid segment by segment under `fine`. With
+    `compiled`, the compiled simplification (`shortcut.simplify`, by `shortcut_settings`)
+    replaces the Python one; its work is bounded by path quality, not by
+    `settings.time_limit`.
     """
+    if compiled is not None:
+        out, _ = compiled_shortcut.simplify(
+            compiled.checker,
+            path,
+            compiled.rule,
+            speed_bounds=compiled.speed_bounds,
+            step=compiled.step,
+            refine_cap=compiled.refine_cap,
+            seed=seed,
+            settings=shortcut_settings,
+        )
+        return robot.wrap(out)
     settings = settings or SimplifySettings()
     ok = _Checks(coarse, fine, time.perf_counter() + settings.time_limit)
     rng = np.random.default_rng(seed)

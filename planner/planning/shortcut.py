@@ -1,0 +1,492 @@
+"""Path shortcutting and smoothing compiled next to the kernels: no Python call per candidate.
+
+The same steps as `planner.planning.simplify` (greedy vertex reduction, random
+shortcuts between points anywhere on the path, Chaikin corner cutting), with each
+candidate segment checked without leaving compiled code:
+
+- coarsely first, as the compiled RRT-Connect checks its motions (`rrt_connect`: the
+  spheres decide the states at the planning step in bisection order, the exact check
+  the states they leave open); most failing candidates stop here after a few states;
+- then certified by the kernels' conservative advancement (`kernels.certify_motion`,
+  the rule of `planner.collision.certificate`, with the request's `CertificateRule`).
+
+What the certificates already know is reused: a segment certified once is never
+certified again (only chords between two points of the path are new, the pieces of old
+segments on either side stay proven), and the certificate of a candidate may spend at
+most `exact_budget` queries of the exact level. A chord that grazes an obstacle needs
+hundreds of exact distances to certify down to the tolerance; giving it up for the next
+candidate costs little length, and a candidate given up is only rejected, never
+accepted, so every segment returned is certified by the rule in full.
+
+The work is set by path quality, not by the clock: a random shortcut is checked only
+if it would shorten the path by at least `min_gain` of its length, and the shortcuts stop
+once `patience` attempts in a row have not, or after `max_attempts` (Geraerts and Overmars, "Creating high-quality
+paths for motion planning", IJRR 2007, for shortcuts between points anywhere on the
+path; Chaikin 1974 for the corner cutting). Random numbers are numba's generator seeded
+by the plan's seed: the same seed gives the same path.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from planner.collision import CertificateRule, CompiledDecisions, PairClearance, callback
+from planner.collision import kernels as K
+from planner.collision.jit import compiled
+from planner.planning.rrt_connect import CHECKS, _motion
+
+# counters (int64 array) the compiled loop keeps, after rrt_connect's three
+# (CHECKS, FREE, COLLIDING): certificates asked, certificates given up at the budget
+CERTIFICATES, GIVEN_UP, COARSE, CERTIFIED_STATES = 3, 4, 5, 6
+NCOUNTERS = 7
+GIVEN_UP_STATUS = 2  # a certificate stopped at its budget (neither FREE nor COLLIDES)
+EPS = 1e-9  # [rad] a shortcut shorter by less than this is no gain
+
+
+@dataclass(frozen=True)
+class ShortcutSettings:
+    """Knobs of the compiled simplification (`simplify`)."""
+
+    max_attempts: int = 200  # random shortcuts at most
+    patience: int = 30  # stop after this many attempts in a row that gained nothing
+    min_gain: float = 0.002  # of the path's length: a shortcut gaining less is not checked
+    smoothing_passes: int = 2  # Chaikin passes (each doubles the interior vertices)
+    min_segment: float = 0.02  # [rad] corners closer than this to a neighbour are not cut
+    exact_budget: int = 16  # exact queries one candidate's certificate may spend
+    state_budget: int = 256  # states one candidate's certificate may bound
+
+    def __post_init__(self):
+        for name in (
+            "max_attempts",
+            "patience",
+            "smoothing_passes",
+            "exact_budget",
+            "state_budget",
+        ):
+            v = getattr(self, name)
+            if isinstance(v, bool) or not isinstance(v, int) or v < 0:
+                raise ValueError(f"shortcut {name} must be an integer >= 0, got {v!r}")
+        for name in ("min_gain", "min_segment"):
+            v = getattr(self, name)
+            if isinstance(v, bool) or not isinstance(v, int | float) or not v >= 0:
+                raise ValueError(f"shortcut {name} must be a number >= 0, got {v!r}")
+
+
+class _BudgetedExact:
+    """The checker's exact level for one certificate at a time, refusing once `left[0]` is spent.
+
+    Refusing is conservative: a state query answers "collides" and a distance query
+    the lower bound 0, so an exhausted certificate ends uncertified, never certified.
+    """
+
+    def __init__(self, checker: CompiledDecisions, left: np.ndarray):
+        self.checker = checker
+        self.left = left
+
+    def exact_query(self, kind: int, q: np.ndarray, marks: np.ndarray) -> int:
+        """The checker's answer while the budget lasts (`CompiledDecisions.exact_query`)."""
+        if self.left[0] <= 0:
+            if kind == callback.DISTANCES or kind == callback.EXACT_DISTANCES:
+                marks[marks > 0.0] = 0.0
+                return 1
+            return 0
+        self.left[0] -= 1
+        return self.checker.exact_query(kind, q, marks)
+
+
+# -- the checks of one candidate -------------------------------------------------------
+
+
+@compiled
+def _certificate(  # noqa: C901
+    qa, d, W, tol, handoff, cap, ka, token, exact_margin, left, max_states
+):  # pragma: no cover - compiled
+    """`kernels.certify_motion`'s rule step by step, stopping once a budget is spent.
+
+    The same intervals, midpoints, needs and exact queries in the same order, so a
+    certificate that runs to its end has the kernel's verdict; one that has bounded
+    `max_states` states, or spent the exact queries `left[0]` allows, stops and
+    returns GIVEN_UP_STATUS (not certified). Returns (status, states bounded).
+    """
+    jf, ji, sp, ix, of, ot, og, pr, wf, wb, _, _ = ka
+    P = pr.shape[0]
+    n = qa.shape[0]
+    bfull = np.zeros(P)
+    for k in range(P):
+        for i in range(n):
+            bfull[k] += W[k, i] * abs(d[i])
+    C = np.empty((max_states + 2, P))
+    marks = np.empty(P)
+    qm = np.empty(n)
+    K.bounds(qa, bfull, cap, jf, ji, sp, ix, of, ot, og, pr, wf, wb, C[0])
+    np.maximum(C[0], 0.0, C[0])
+    for i in range(n):
+        qm[i] = qa[i] + d[i]
+    v = K.bounds(qm, bfull, cap, jf, ji, sp, ix, of, ot, og, pr, wf, wb, C[1])
+    if v == K.COLLIDES or (v == K.UNDECIDED and not K.open_valid(qm, bfull, C[1], marks, token)):
+        return K.COLLIDES, 2
+    np.maximum(C[1], 0.0, C[1])
+    nrows = 2
+    it = np.empty((2 * max_states + 2, 2))  # queue of intervals (ta, tb)
+    ir = np.empty((2 * max_states + 2, 2), dtype=np.int64)  # their ends' rows of C
+    it[0, 0], it[0, 1], ir[0, 0], ir[0, 1] = 0.0, 1.0, 0, 1
+    head, tail = 0, 1
+    need = np.empty(P)
+    while head < tail:
+        ta, tb, ra, rb = it[head, 0], it[head, 1], ir[head, 0], ir[head, 1]
+        head += 1
+        span = tb - ta
+        bmax = 0.0
+        certified = True
+        for k in range(P):
+            bk = bfull[k] * span
+            bmax = max(bmax, bk)
+            if C[ra, k] + C[rb, k] < bk:
+                certified = False
+        if certified or bmax <= tol:
+            continue
+        if nrows >= max_states + 2 or left[0] <= 0:
+            return GIVEN_UP_STATUS, nrows
+        tm = 0.5 * (ta + tb)
+        for i in range(n):
+            qm[i] = qa[i] + tm * d[i]
+        rm = nrows
+        nrows += 1
+        for k in range(P):
+            half = 0.5 * bfull[k] * span
+            lo, hi = min(C[ra, k], C[rb, k]), max(C[ra, k], C[rb, k])
+            if lo + hi >= 2.0 * half and hi - half > K.PROVEN:
+                C[rm, k] = hi - half
+                need[k] = -1.0
+            else:
+                need[k] = max(half - lo, 0.0)
+        v = K.bounds(qm, need, cap, jf, ji, sp, ix, of, ot, og, pr, wf, wb, C[rm])
+        if v == K.COLLIDES:
+            return K.COLLIDES, nrows
+        if bmax <= handoff:
+            if K.finish(qm, need, C[rm], marks, token, exact_margin) == K.COLLIDES:
+                return K.COLLIDES, nrows
+        elif v == K.UNDECIDED and not K.open_valid(qm, need, C[rm], marks, token):
+            return K.COLLIDES, nrows
+        np.maximum(C[rm], 0.0, C[rm])
+        it[tail, 0], it[tail, 1], ir[tail, 0], ir[tail, 1] = ta, tm, ra, rm
+        it[tail + 1, 0], it[tail + 1, 1], ir[tail + 1, 0], ir[tail + 1, 1] = tm, tb, rm, rb
+        tail += 2
+    return K.FREE, nrows
+
+
+@compiled
+def _certified(qa, qb, fine, counters):  # pragma: no cover - compiled
+    """True if qa -> qb is certified (`_certificate`) within the budgets.
+
+    `fine` = (W, tol, handoff, cap, ka, token, exact_margin, left, budget, max_states):
+    the pair motion weights, the rule, the refinement cap, the kernels' arrays
+    (`decide_arrays`), the budgeted exact level's token, its counter, the exact queries
+    and the states one certificate may spend.
+    """
+    W, tol, handoff, cap, ka, token, exact_margin, left, budget, max_states = fine
+    d = qb - qa
+    left[0] = budget
+    status, states = _certificate(
+        qa, d, W, tol, handoff, cap, ka, token, exact_margin, left, max_states
+    )
+    counters[CHECKS] += states
+    counters[CERTIFIED_STATES] += states
+    counters[CERTIFICATES] += 1
+    if status == GIVEN_UP_STATUS:
+        counters[GIVEN_UP] += 1
+    return status == K.FREE
+
+
+@compiled
+def _ok(qa, qb, coarse, work, fine, counters):  # pragma: no cover - compiled
+    """The coarse check (`rrt_connect._motion`), then the certificate."""
+    counters[COARSE] += 1
+    if not _motion(qa, qb, coarse, work):
+        return False
+    return _certified(qa, qb, fine, counters)
+
+
+# -- path geometry -----------------------------------------------------------------------
+
+
+@compiled
+def _length(a, b):  # pragma: no cover - compiled
+    s = 0.0
+    for i in range(a.shape[0]):
+        e = b[i] - a[i]
+        s += e * e
+    return np.sqrt(s)
+
+
+@compiled
+def _arc(path, n):  # pragma: no cover - compiled
+    """Cumulative arc lengths (n,) of path[:n]."""
+    cum = np.zeros(n)
+    for k in range(1, n):
+        cum[k] = cum[k - 1] + _length(path[k - 1], path[k])
+    return cum
+
+
+@compiled
+def _point_at(path, cum, n, s, out):  # pragma: no cover - compiled
+    """The segment k holding arc length s of path[:n]; out = the point there."""
+    k = np.searchsorted(cum[:n], s, side="right") - 1
+    k = min(max(k, 0), n - 2)
+    seg = cum[k + 1] - cum[k]
+    t = 0.0 if seg <= 0.0 else (s - cum[k]) / seg
+    for i in range(path.shape[1]):
+        out[i] = path[k, i] + t * (path[k + 1, i] - path[k, i])
+    return k
+
+
+@compiled
+def _deduplicated(path, n):  # pragma: no cover - compiled
+    """path[:n] without repeats of the state before; returns the new count.
+
+    Only exact repeats go: a segment between two kept states is then exactly one that
+    was certified. A path of one repeated state keeps two.
+    """
+    m = 1
+    for k in range(1, n):
+        if _length(path[m - 1], path[k]) > 0.0:
+            path[m] = path[k]
+            m += 1
+    if m == 1:
+        path[1] = path[0]
+        m = 2
+    return m
+
+
+# -- the steps -------------------------------------------------------------------------
+
+
+@compiled
+def _reduce_vertices(path, n, coarse, work, fine, counters):  # pragma: no cover - compiled
+    """Greedy: from each kept vertex, jump to the farthest vertex it reaches directly."""
+    out = np.empty_like(path)
+    out[0] = path[0]
+    m = 1
+    i = 0
+    while i < n - 1:
+        j = n - 1
+        while j > i + 1:
+            if _ok(path[i], path[j], coarse, work, fine, counters):
+                break
+            j -= 1
+        out[m] = path[j]
+        m += 1
+        i = j
+    path[:m] = out[:m]
+    return m
+
+
+@compiled
+def _shortcuts(path, n, opts, coarse, work, fine, counters):  # pragma: no cover - compiled
+    """Random shortcuts between two points of the path, until they stop paying.
+
+    The pieces p1 -> path[k1 + 1] and path[k2] -> p2 lie on certified segments: only the
+    chord p1 -> p2 is new. Returns (path, count).
+    """
+    max_attempts, patience, min_gain = int(opts[0]), int(opts[1]), opts[2]
+    dof = path.shape[1]
+    p1, p2 = np.empty(dof), np.empty(dof)
+    stall = 0
+    for _ in range(max_attempts):
+        if n < 3 or stall >= patience:
+            break
+        cum = _arc(path, n)
+        total = cum[n - 1]
+        if total <= 0.0:
+            break
+        a, b = np.random.random() * total, np.random.random() * total
+        s1, s2 = min(a, b), max(a, b)
+        k1 = _point_at(path, cum, n, s1, p1)
+        k2 = _point_at(path, cum, n, s2, p2)
+        stall += 1
+        if k2 <= k1:  # both points on one segment: nothing to gain
+            continue
+        old = _length(p1, path[k1 + 1]) + (cum[k2] - cum[k1 + 1]) + _length(path[k2], p2)
+        chord = _length(p1, p2)
+        if chord >= old - EPS or old - chord < min_gain * total:
+            continue  # not worth its checks
+        if not _ok(p1, p2, coarse, work, fine, counters):
+            continue
+        stall = 0
+        # path[: k1 + 1], p1, p2, path[k2 + 1 :]
+        tail = path[k2 + 1 : n].copy()
+        m = k1 + 1
+        path[m] = p1
+        path[m + 1] = p2
+        m += 2
+        path[m : m + tail.shape[0]] = tail
+        n = _deduplicated(path, m + tail.shape[0])
+    return path, n
+
+
+@compiled
+def _smooth(path, n, passes, min_segment, coarse, work, fine, counters):  # pragma: no cover
+    """Chaikin corner cutting: a corner becomes two points at 1/4 and 3/4 of its edges.
+
+    out[-1] -> a and b -> next lie on the old edges: only a -> b is new. Returns
+    (path, count).
+    """
+    dof = path.shape[1]
+    a, b = np.empty(dof), np.empty(dof)
+    for _ in range(passes):
+        if n < 3:
+            break
+        out = np.empty((2 * n, dof))
+        out[0] = path[0]
+        m = 1
+        for i in range(1, n - 1):
+            for j in range(dof):
+                a[j] = path[i, j] + 0.25 * (path[i - 1, j] - path[i, j])
+                b[j] = path[i, j] + 0.25 * (path[i + 1, j] - path[i, j])
+            short = min(_length(a, path[i]), _length(b, path[i])) < 0.25 * min_segment
+            if not short and _ok(a, b, coarse, work, fine, counters):
+                out[m] = a
+                out[m + 1] = b
+                m += 2
+            else:
+                out[m] = path[i]
+                m += 1
+        out[m] = path[n - 1]
+        m += 1
+        path, n = out, m
+    return path, n
+
+
+@compiled
+def run(path, opts, seed, coarse, work, fine, counters):  # pragma: no cover - compiled
+    """Vertex reduction, random shortcuts, smoothing (see the module); returns the path.
+
+    `opts` = (max_attempts, patience, min_gain, smoothing_passes, min_segment).
+    """
+    np.random.seed(seed)
+    n = path.shape[0]
+    buf = np.empty((n + int(opts[0]) + 2, path.shape[1]))  # a shortcut adds a state at most
+    buf[:n] = path
+    path = buf
+    n = _reduce_vertices(path, n, coarse, work, fine, counters)
+    path, n = _shortcuts(path, n, opts, coarse, work, fine, counters)
+    path, n = _smooth(path, n, int(opts[3]), opts[4], coarse, work, fine, counters)
+    return path[:n].copy()
+
+
+@dataclass(frozen=True)
+class ShortcutReport:
+    """What one compiled simplification spent."""
+
+    checks: int  # states checked, coarse and certified
+    coarse: int  # candidates checked coarsely
+    certificates: int  # candidates certified (or given up)
+    given_up: int  # certificates that spent their exact budget
+    certified_states: int  # states the certificates bounded
+
+
+def _seed32(seed: int) -> int:
+    return int((seed ^ (seed >> 32)) & 0xFFFFFFFF)
+
+
+def simplify(
+    checker: CompiledDecisions,
+    path: np.ndarray,
+    rule: CertificateRule,
+    *,
+    speed_bounds: np.ndarray,
+    step: float,
+    refine_cap: float,
+    seed: int,
+    settings: ShortcutSettings | None = None,
+) -> tuple[np.ndarray, ShortcutReport]:
+    """A shorter, smoother path between the same end points, every new segment certified.
+
+    `checker` offers compiled decisions and pair clearance (its `motion_weights`); the
+    robot has no continuous joints. `path` (N, dof) must be certified segment by segment
+    under `rule`; `step` [m] of point motion is the coarse check's (`speed_bounds` as for
+    `rrt_connect.solve`), `refine_cap` the sphere refinement cap of the checker's
+    certificates. The checker's counters count the checks.
+    """
+    if not isinstance(checker, PairClearance):
+        raise TypeError(f"{type(checker).__name__} offers no pair clearance")
+    settings = settings or ShortcutSettings()
+    robot = checker.robot
+    path = np.array(path, dtype=float)  # writeable: numba compiles read-only arrays as other types
+    r = np.array(speed_bounds, dtype=float)
+    counters = np.zeros(NCOUNTERS, dtype=np.int64)
+    # no chord moves a point farther than the whole path does (triangle inequality)
+    motion = float(np.sum(np.abs(np.diff(path, axis=0)) @ r))
+    nb = int(np.ceil(motion / step)) + 2
+    npairs = len(checker.pairs)
+    dof = robot.dof
+    work = (
+        np.empty(nb),
+        np.empty(5 * nb, dtype=np.int64),
+        np.empty(dof),
+        np.empty(dof),
+        np.empty(dof),
+        np.empty((nb, npairs)),
+    )
+    left = np.zeros(1, dtype=np.int64)
+    handoff = rule.handoff if rule.finishes else 0.0
+    opts = np.array(
+        [
+            settings.max_attempts,
+            settings.patience,
+            settings.min_gain,
+            settings.smoothing_passes,
+            settings.min_segment,
+        ],
+        dtype=float,
+    )
+    budgeted = _BudgetedExact(checker, left)
+    with callback.registered(checker) as token, callback.registered(budgeted) as fine_token:
+        coarse = (
+            np.zeros(dof, dtype=np.bool_),
+            r,
+            float(step),
+            token,
+            checker.decide_arrays,
+            counters,
+            np.arange(dof, dtype=np.int64),
+        )
+        fine = (
+            checker.motion_weights,
+            float(rule.tolerance),
+            float(handoff),
+            float(refine_cap),
+            checker.decide_arrays,
+            fine_token,
+            float(rule.exact_margin),
+            left,
+            int(settings.exact_budget),
+            int(settings.state_budget),
+        )
+        out = run(path, opts, _seed32(seed), coarse, work, fine, counters)
+    checker.checks += int(counters[CHECKS])
+    checker.decided_free += int(counters[1])
+    checker.decided_colliding += int(counters[2])
+    report = ShortcutReport(
+        int(counters[CHECKS]),
+        int(counters[COARSE]),
+        int(counters[CERTIFICATES]),
+        int(counters[GIVEN_UP]),
+        int(counters[CERTIFIED_STATES]),
+    )
+    return out, report
+
+
+def warm_up(checker: CompiledDecisions, rule: CertificateRule, refine_cap: float) -> None:
+    """Load (or compile) the simplifier once, outside any timed call."""
+    q = checker.robot.neutral()
+    counts = checker.checks, checker.decided_free, checker.decided_colliding, checker.exact_checks
+    path = np.vstack([q, q, q])
+    r = np.ones(len(q))
+    simplify(checker, path, rule, speed_bounds=r, step=0.05, refine_cap=refine_cap, seed=0)
+    checker.checks, checker.decided_free, checker.decided_colliding, checker.exact_checks = counts
+
+
+__all__ = ["ShortcutReport", "ShortcutSettings", "simplify", "warm_up"]
