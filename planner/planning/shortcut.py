@@ -50,9 +50,9 @@ class ShortcutSettings:
     """Knobs of the compiled simplification (`simplify`)."""
 
     max_attempts: int = 200  # random shortcuts at most
-    patience: int = 30  # stop after this many attempts in a row that gained nothing
-    min_gain: float = 0.002  # of the path's length: a shortcut gaining less is not checked
-    smoothing_passes: int = 2  # Chaikin passes (each doubles the interior vertices)
+    patience: int = 20  # stop after this many attempts in a row that gained nothing
+    min_gain: float = 0.003  # of the path's length: a shortcut gaining less is not checked
+    smoothing_passes: int = 0  # Chaikin passes (each doubles the interior vertices)
     min_segment: float = 0.02  # [rad] corners closer than this to a neighbour are not cut
     exact_budget: int = 16  # exact queries one candidate's certificate may spend
     state_budget: int = 256  # states one candidate's certificate may bound
