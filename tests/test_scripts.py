@@ -136,3 +136,18 @@ def test_bench_pages_measures_a_page_against_its_meshes(tmp_path):
     # the ghosts repeat the meshes; the page holds each once (base64: 4/3 of the bytes)
     assert row["scene"] == "xarm7_divider" and row["instances_mb"] > 2 * row["distinct_mb"]
     assert row["page_mb"] < 1.4 * row["distinct_mb"] + 1.5
+
+
+@needs_mbm
+def test_bench_peers_rechecks_both_planners(tmp_path):
+    import pytest
+
+    python = os.environ.get("ROBOPLAN_PYTHON", "/work/venvs/roboplan/bin/python")
+    if not os.path.exists(python):
+        pytest.skip("RoboPlan's venv is not installed (pip install roboplan==0.7.0)")
+    out = str(tmp_path / "peers.json")
+    args = ["--per-scene", "1", "--scenes", "table_pick_panda", "--roboplan-python", python]
+    report = _run("bench_peers.py", *args, out=out)
+    assert report["ours"]["problems"] == report["roboplan"]["problems"] == 1
+    assert report["ours"]["valid"] == 1  # ours is re-checked and must pass
+    assert {r["planner"] for r in report["runs"]} == {"ours", "roboplan"}
