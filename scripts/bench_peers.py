@@ -15,6 +15,7 @@ Prints a table; `--json OUT` writes the summary and every run.
 from __future__ import annotations
 
 import argparse
+import functools
 import json
 import os
 import subprocess
@@ -63,6 +64,11 @@ def _obstacles(world) -> list[dict]:
             raise ValueError(f"obstacle {o.name}: {type(s).__name__} is not sent to RoboPlan")
         out.append({"name": o.name, "kind": kind, "size": size, "pose": o.pose.tolist()})
     return out
+
+
+def _valid(world, checker, step: float, path: np.ndarray) -> bool:
+    """The independent re-check of a path (python-fcl, exact meshes)."""
+    return recheck_path(checker.robot, world, path, step=step, checker=checker).valid
 
 
 class RoboPlan:
@@ -128,12 +134,7 @@ def main() -> int:
         for index in suite.indices(scene)[: args.per_scene]:
             problem = suite.problem(scene, index)
             fcl = make_checker(robot, problem.world, "python-fcl")
-
-            def valid(path: np.ndarray) -> bool:
-                return recheck_path(
-                    robot, problem.world, path, step=args.recheck_step, checker=fcl
-                ).valid
-
+            valid = functools.partial(_valid, problem.world, fcl, args.recheck_step)
             res = plan(problem, settings)
             ours = Run(
                 "ours",

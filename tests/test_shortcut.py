@@ -1,4 +1,4 @@
-"""The compiled simplification: certified, shorter, deterministic; its certificate is the kernel's."""
+"""Compiled simplification: certified, shorter, deterministic; its certificate is the kernel's."""
 
 from __future__ import annotations
 

@@ -13,17 +13,17 @@ candidate segment checked without leaving compiled code:
 What the certificates already know is reused: a segment certified once is never
 certified again (only chords between two points of the path are new, the pieces of old
 segments on either side stay proven), and the certificate of a candidate may spend at
-most `exact_budget` queries of the exact level. A chord that grazes an obstacle needs
-hundreds of exact distances to certify down to the tolerance; giving it up for the next
-candidate costs little length, and a candidate given up is only rejected, never
+most `exact_budget` queries of the exact level and bound at most `state_budget` states.
+A chord that grazes an obstacle needs hundreds of exact distances to certify down to the
+tolerance; giving it up for the next candidate costs little length, and a candidate given up is only rejected, never
 accepted, so every segment returned is certified by the rule in full.
 
 The work is set by path quality, not by the clock: a random shortcut is checked only
-if it would shorten the path by at least `min_gain` of its length, and the shortcuts stop
-once `patience` attempts in a row have not, or after `max_attempts` (Geraerts and Overmars, "Creating high-quality
-paths for motion planning", IJRR 2007, for shortcuts between points anywhere on the
-path; Chaikin 1974 for the corner cutting). Random numbers are numba's generator seeded
-by the plan's seed: the same seed gives the same path.
+if it would shorten the path by at least `min_gain` of its length, and the shortcuts
+stop once `patience` attempts in a row have not, or after `max_attempts` (shortcuts
+between points anywhere on the path: Geraerts and Overmars, "Creating high-quality paths
+for motion planning", IJRR 2007; corner cutting: Chaikin 1974). Random numbers are
+numba's generator seeded by the plan's seed: the same seed gives the same path.
 """
 
 from __future__ import annotations

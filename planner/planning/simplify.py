@@ -154,7 +154,7 @@ def _smooth(
 
 @dataclass(frozen=True)
 class CompiledChecks:
-    """What the compiled simplification checks with: the checker's tiers, the coarse step, the rule."""
+    """What the compiled simplification checks with: the checker, the coarse step, the rule."""
 
     checker: CompiledDecisions  # with PairClearance
     rule: CertificateRule
