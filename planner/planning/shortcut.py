@@ -15,8 +15,9 @@ certified again (only chords between two points of the path are new, the pieces 
 segments on either side stay proven), and the certificate of a candidate may spend at
 most `exact_budget` queries of the exact level and bound at most `state_budget` states.
 A chord that grazes an obstacle needs hundreds of exact distances to certify down to the
-tolerance; giving it up for the next candidate costs little length, and a candidate given up is only rejected, never
-accepted, so every segment returned is certified by the rule in full.
+tolerance; giving it up for the next candidate costs little length, and a candidate
+given up is only rejected, never accepted, so every segment returned is certified by
+the rule in full.
 
 The work is set by path quality, not by the clock: a random shortcut is checked only
 if it would shorten the path by at least `min_gain` of its length, and the shortcuts
