@@ -13,7 +13,8 @@ candidate segment checked without leaving compiled code:
 What the certificates already know is reused: a segment certified once is never
 certified again (only chords between two points of the path are new, the pieces of old
 segments on either side stay proven), and the certificate of a candidate may spend at
-most `exact_budget` queries of the exact level and bound at most `state_budget` states.
+most `exact_budget` queries of the exact level and bound at most `state_budget` states
+(a random shortcut gaining k times `budget_gain` of the path's length, k times as many).
 A chord that grazes an obstacle needs hundreds of exact distances to certify down to the
 tolerance; giving it up for the next candidate costs little length, and a candidate
 given up is only rejected, never accepted, so every segment returned is certified by
@@ -57,6 +58,8 @@ class ShortcutSettings:
     min_segment: float = 0.02  # [rad] corners closer than this to a neighbour are not cut
     exact_budget: int = 16  # exact queries one candidate's certificate may spend
     state_budget: int = 256  # states one candidate's certificate may bound
+    budget_gain: float = 0.005  # of the path's length: a shortcut gaining k times this
+    # may spend k times the budgets
 
     def __post_init__(self):
         for name in (
@@ -69,7 +72,7 @@ class ShortcutSettings:
             v = getattr(self, name)
             if isinstance(v, bool) or not isinstance(v, int) or v < 0:
                 raise ValueError(f"shortcut {name} must be an integer >= 0, got {v!r}")
-        for name in ("min_gain", "min_segment"):
+        for name in ("min_gain", "min_segment", "budget_gain"):
             v = getattr(self, name)
             if isinstance(v, bool) or not isinstance(v, int | float) or not v >= 0:
                 raise ValueError(f"shortcut {name} must be a number >= 0, got {v!r}")
@@ -179,7 +182,7 @@ def _certificate(  # noqa: C901
 
 
 @compiled
-def _certified(qa, qb, fine, counters):  # pragma: no cover - compiled
+def _certified(qa, qb, fine, counters, scale):  # pragma: no cover - compiled
     """True if qa -> qb is certified (`_certificate`) within the budgets.
 
     `fine` = (W, tol, handoff, cap, ka, token, exact_margin, left, budget, max_states):
@@ -189,9 +192,9 @@ def _certified(qa, qb, fine, counters):  # pragma: no cover - compiled
     """
     W, tol, handoff, cap, ka, token, exact_margin, left, budget, max_states = fine
     d = qb - qa
-    left[0] = budget
+    left[0] = int(budget * scale)
     status, states = _certificate(
-        qa, d, W, tol, handoff, cap, ka, token, exact_margin, left, max_states
+        qa, d, W, tol, handoff, cap, ka, token, exact_margin, left, int(max_states * scale)
     )
     counters[CHECKS] += states
     counters[CERTIFIED_STATES] += states
@@ -202,12 +205,12 @@ def _certified(qa, qb, fine, counters):  # pragma: no cover - compiled
 
 
 @compiled
-def _ok(qa, qb, coarse, work, fine, counters):  # pragma: no cover - compiled
-    """The coarse check (`rrt_connect._motion`), then the certificate."""
+def _ok(qa, qb, coarse, work, fine, counters, scale):  # pragma: no cover - compiled
+    """The coarse check (`rrt_connect._motion`), then the certificate (budgets x scale)."""
     counters[COARSE] += 1
     if not _motion(qa, qb, coarse, work):
         return False
-    return _certified(qa, qb, fine, counters)
+    return _certified(qa, qb, fine, counters, scale)
 
 
 # -- path geometry -----------------------------------------------------------------------
@@ -274,7 +277,7 @@ def _reduce_vertices(path, n, coarse, work, fine, counters):  # pragma: no cover
     while i < n - 1:
         j = n - 1
         while j > i + 1:
-            if _ok(path[i], path[j], coarse, work, fine, counters):
+            if _ok(path[i], path[j], coarse, work, fine, counters, 1.0):
                 break
             j -= 1
         out[m] = path[j]
@@ -313,7 +316,9 @@ def _shortcuts(path, n, opts, coarse, work, fine, counters):  # pragma: no cover
         chord = _length(p1, p2)
         if chord >= old - EPS or old - chord < min_gain * total:
             continue  # not worth its checks
-        if not _ok(p1, p2, coarse, work, fine, counters):
+        # a chord that gains more may spend more on its certificate
+        scale = max(1.0, (old - chord) / (opts[5] * total))
+        if not _ok(p1, p2, coarse, work, fine, counters, scale):
             continue
         stall = 0
         # path[: k1 + 1], p1, p2, path[k2 + 1 :]
@@ -347,7 +352,7 @@ def _smooth(path, n, passes, min_segment, coarse, work, fine, counters):  # prag
                 a[j] = path[i, j] + 0.25 * (path[i - 1, j] - path[i, j])
                 b[j] = path[i, j] + 0.25 * (path[i + 1, j] - path[i, j])
             short = min(_length(a, path[i]), _length(b, path[i])) < 0.25 * min_segment
-            if not short and _ok(a, b, coarse, work, fine, counters):
+            if not short and _ok(a, b, coarse, work, fine, counters, 1.0):
                 out[m] = a
                 out[m + 1] = b
                 m += 2
@@ -440,6 +445,7 @@ def simplify(
             settings.min_gain,
             settings.smoothing_passes,
             settings.min_segment,
+            settings.budget_gain,
         ],
         dtype=float,
     )
