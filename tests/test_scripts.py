@@ -184,3 +184,18 @@ def test_bench_constrained_reports_variants_failures_and_the_length_ratio(tmp_pa
         assert run["unconstrained_length"] is None or run["unconstrained_length"] > 0
         if run["solved"]:
             assert run["length_ratio"] == run["path_length"] / run["unconstrained_length"]
+
+
+@needs_mbm
+def test_bench_peers_rechecks_both_planners(tmp_path):
+    import pytest
+
+    python = os.environ.get("ROBOPLAN_PYTHON", "/work/venvs/roboplan/bin/python")
+    if not os.path.exists(python):
+        pytest.skip("RoboPlan's venv is not installed (pip install roboplan==0.7.0)")
+    out = str(tmp_path / "peers.json")
+    args = ["--per-scene", "1", "--scenes", "table_pick_panda", "--roboplan-python", python]
+    report = _run("bench_peers.py", *args, out=out)
+    assert report["ours"]["problems"] == report["roboplan"]["problems"] == 1
+    assert report["ours"]["valid"] == 1  # ours is re-checked and must pass
+    assert {r["planner"] for r in report["runs"]} == {"ours", "roboplan"}
