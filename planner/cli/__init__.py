@@ -115,8 +115,8 @@ def build_parser(command: str | None = None) -> argparse.ArgumentParser:
                 continue
             raise
         module.register(sub)
-    for command in sub.choices.values():  # `planner plan ... --debug` works too
-        command.add_argument(
+    for command_parser in sub.choices.values():  # `planner plan ... --debug` works too
+        command_parser.add_argument(
             "--debug", action="store_true", default=argparse.SUPPRESS, help=debug_help
         )
     return parser

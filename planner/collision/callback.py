@@ -24,22 +24,31 @@ from __future__ import annotations
 import itertools
 from collections.abc import Iterator
 from contextlib import contextmanager
+from typing import Protocol
 
 import numba
 import numpy as np
 
-from planner.collision.base import CompiledDecisions
 from planner.collision.jit import compiled
 
 VALID, OPEN_VALID, DISTANCES, EXACT_DISTANCES = 0, 1, 2, 3
 
-_CHECKERS: dict[int, CompiledDecisions] = {}
+
+class ExactQuery(Protocol):
+    """What a token answers: `CompiledDecisions.exact_query`, or a wrapper of it."""
+
+    def exact_query(self, kind: int, q: np.ndarray, marks: np.ndarray) -> int:
+        """The answer of query `kind` at q (see the kinds above)."""
+        ...
+
+
+_CHECKERS: dict[int, ExactQuery] = {}
 _TOKENS = itertools.count(1)
 
 
 @contextmanager
-def registered(checker: CompiledDecisions) -> Iterator[int]:
-    """A token for `checker` (a `CompiledDecisions`) while the block runs."""
+def registered(checker: ExactQuery) -> Iterator[int]:
+    """A token for `checker` (a `CompiledDecisions`, or a wrapper) while the block runs."""
     token = next(_TOKENS)
     _CHECKERS[token] = checker
     try:

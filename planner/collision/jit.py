@@ -220,7 +220,7 @@ def compiled(fn: Callable | None = None, **options):
             py_func=f, locals={}, targetoptions={"nopython": True, **options}
         )
         try:
-            dispatcher._cache = StampedCache(dispatcher.py_func)
+            dispatcher._cache = StampedCache(dispatcher.py_func)  # type: ignore[attr-defined]
         except RuntimeError:  # no locator: no writable cache folder
             pass
         return dispatcher

@@ -124,13 +124,13 @@ class _Manifold:
         self.problem = problem
         self.robot = robot = problem.robot
         self.settings = cset
-        self.checker = checker
         if not isinstance(checker, PairClearance):
             raise InvalidValue(
                 "collision backend",
                 "constrained planning needs pair clearances (margins, certified motion), "
                 f"which {checker.backend or type(checker).__name__} does not offer: use coal",
             )
+        self.checker = checker
         self.constraint = _stack(problem)
         slack = cset.slack if cset.slack is not None else _use_slack(self.constraint, cset.space)
         self.manifold = Manifold(robot, self.constraint, slack=slack)
@@ -304,7 +304,9 @@ class _Manifold:
             return None
         self.inserted += 1
         left = self.refine(xa, xm, depth + 1)
-        right = self.refine(xm, xb, depth + 1) if left is not None else None
+        if left is None:
+            return None
+        right = self.refine(xm, xb, depth + 1)
         if right is None:
             return None
         return [*left, xm, *right]
@@ -371,12 +373,13 @@ def plan_constrained(
     run = Run(problem, settings, checker, ctx.planning_step, tolerance, certified=True)
     run.constrained = ConstrainedReport(cset.space.value, cset.projection.value, ctx.delta)
     raw, X = _solve(ctx, run, xs, xg)
-    if raw is None:
+    if raw is None or X is None:
         message = f"no path on the constraint manifold within {settings.time_limit:g} s"
         with run.simplifying():
             evidence = _separation(ctx, xs, xg, settings)
         run.constrained = replace(run.constrained, evidence=evidence.message())
         return run.result(PlanStatus.TIMEOUT, message=f"{message}; {evidence.message()}")
+    dense: np.ndarray | None
     dense, bad = ctx.densify(X)
     if bad:
         dense = _repair(ctx, run, dense, bad)
@@ -386,7 +389,7 @@ def plan_constrained(
         ctx.delta = REPAIR_DELTA
         run.constrained = replace(run.constrained, delta=REPAIR_DELTA)
         raw_fine, X = _solve(ctx, run, xs, xg, remaining)
-        if raw_fine is not None:
+        if raw_fine is not None and X is not None:
             raw = raw_fine
             dense, bad = ctx.densify(X)
             if bad:
@@ -405,6 +408,7 @@ def plan_constrained(
             f"{ctx.delta:g} rad) failed verification and could not be repaired in time; "
             f"{evidence.message()}; a smaller `delta` checks motions more finely while planning",
         )
+    assert run.planning_time is not None  # set by planning_done()
     with run.simplifying():
         budget = run.t0 + run.planning_time + settings.simplify_time
         if settings.simplify and len(dense) > 2:

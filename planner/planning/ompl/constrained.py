@@ -20,6 +20,10 @@ from planner.planning.ompl.spaces import real_vector_space
 from planner.planning.settings import Space
 
 
+def _released(*args: object) -> bool:
+    raise RuntimeError("a released constraint was called")
+
+
 class OmplConstraint(ob.Constraint):
     """A manifold `F(x) = 0` as an OMPL constraint; `project()` is ours."""
 
@@ -31,10 +35,10 @@ class OmplConstraint(ob.Constraint):
         tolerance: float,
     ):
         super().__init__(manifold.ambient_dim, manifold.k, tolerance)
-        self._function = manifold.function
-        self._jacobian = manifold.jacobian
-        self._project = project
-        self._callbacks = callbacks
+        self._function: Callable[..., object] = manifold.function
+        self._jacobian: Callable[..., object] = manifold.jacobian
+        self._project: Callable[[np.ndarray], object] = project
+        self._callbacks: Callbacks | None = callbacks
         self.setMaxIterations(50)
 
     def function(self, x, out) -> None:
@@ -42,7 +46,7 @@ class OmplConstraint(ob.Constraint):
         try:
             self._function(x, out)
         except BaseException as e:  # noqa: BLE001 - must not propagate into OMPL
-            self._callbacks.fail(e)
+            self._fail(e)
             out[:] = 1e6
 
     def jacobian(self, x, out) -> None:
@@ -50,7 +54,7 @@ class OmplConstraint(ob.Constraint):
         try:
             self._jacobian(x, out)
         except BaseException as e:  # noqa: BLE001
-            self._callbacks.fail(e)
+            self._fail(e)
             out[:] = 0.0
 
     def project(self, x) -> bool:
@@ -58,12 +62,17 @@ class OmplConstraint(ob.Constraint):
         try:
             return bool(self._project(x))
         except BaseException as e:  # noqa: BLE001
-            self._callbacks.fail(e)
+            self._fail(e)
             return False
 
+    def _fail(self, e: BaseException) -> None:
+        """Hand an exception raised in a callback to the plan (dropped once released)."""
+        if self._callbacks is not None:
+            self._callbacks.fail(e)
+
     def release(self) -> None:
-        """Cut the links back to Python."""
-        self._function = self._jacobian = self._project = None
+        """Cut the links back to Python (a later call from OMPL raises, and is dropped)."""
+        self._function = self._jacobian = self._project = _released
         self._callbacks = None
 
 
@@ -150,6 +159,8 @@ class ConstrainedSetup(OmplSetup):
         if along_geodesics:
             path.interpolate()
         X = np.array([self.to_array(st) for st in path.getStates()], dtype=float)
+        if self._ends is None:
+            raise RuntimeError("waypoints() before solve_between()")
         X[0], X[-1] = self._ends
         return X
 
