@@ -33,7 +33,9 @@ SOURCES = sources()
 EXPLORE = os.environ.get("PLANNER_FUZZ_EXAMPLES")
 CLI_EXAMPLES = int(EXPLORE or 8)  # about 3 s each: most of the suite's minute
 READER_EXAMPLES = int(EXPLORE or 30)  # about 0.3 s each
-CLI_TIMEOUT = 180  # [s] a guard on one run against a hang (generous: a loaded machine, a cold cache)
+CLI_TIMEOUT = (
+    180  # [s] a guard on one run against a hang (generous: a loaded machine, a cold cache)
+)
 FUZZ = settings(
     deadline=None,
     database=None,

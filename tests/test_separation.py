@@ -50,9 +50,7 @@ def test_exploration_counts_its_causes_and_is_deterministic(glass):
         # every step is either kept or blocked with a named cause
         assert end.reached - 1 + sum(end.blocked.values()) <= 40
         assert all(
-            c == "tolerance"
-            or c.startswith("joint limit ")
-            or c.startswith("collision")
+            c == "tolerance" or c.startswith("joint limit ") or c.startswith("collision")
             for c in end.blocked
         )
     assert "start" in a.message() or "connected" in a.message()
