@@ -6,14 +6,16 @@ second to import, and a cached robot needs neither.
 
 from __future__ import annotations
 
+import heapq
+
 import coal
 import numpy as np
 import scipy.ndimage
 import scipy.sparse
 import scipy.spatial
+import scipy.spatial.distance
 import trimesh
 
-from planner.collision.jit import compiled
 from planner.collision.sphere_set import SphereSet, SphereSettings, mesh_triangles
 
 # -- triangles ---------------------------------------------------------------------------
@@ -51,77 +53,53 @@ def split_triangles(triangles: np.ndarray, max_edge: float, max_count: int = 600
 # -- depth ---------------------------------------------------------------------------------
 
 
-@compiled
-def _signed_distance(points, tris):  # pragma: no cover - compiled
-    """Distance of each point to the closed surface `tris` (T, 3, 3): positive inside.
+def _signed_distance(points: np.ndarray, tris: np.ndarray) -> np.ndarray:
+    """Distance of each point (N, 3) to the closed surface `tris` (T, 3, 3): positive inside.
 
     The distance is the smallest point-triangle distance (the closest point by the
     regions of Ericson, Real-Time Collision Detection 5.1.5); inside is decided by the
     winding number (the sum of the triangles' solid angles, Van Oosterom and Strackee
-    1983): 4 pi inside a closed surface, 0 outside. Scalar arithmetic only: numba would
-    allocate for every vector expression.
+    1983): 4 pi inside a closed surface, 0 outside. Vectorised over the triangles, one
+    point at a time: it serves the few candidate centres of inner spheres.
     """
-    out = np.empty(points.shape[0])
-    for i in range(points.shape[0]):
-        px, py, pz = points[i, 0], points[i, 1], points[i, 2]
-        best = np.inf
-        wind = 0.0
-        for t in range(tris.shape[0]):
-            ax, ay, az = tris[t, 0, 0], tris[t, 0, 1], tris[t, 0, 2]
-            bx, by, bz = tris[t, 1, 0], tris[t, 1, 1], tris[t, 1, 2]
-            cx, cy, cz = tris[t, 2, 0], tris[t, 2, 1], tris[t, 2, 2]
-            abx, aby, abz = bx - ax, by - ay, bz - az
-            acx, acy, acz = cx - ax, cy - ay, cz - az
-            apx, apy, apz = px - ax, py - ay, pz - az
-            d1 = abx * apx + aby * apy + abz * apz
-            d2 = acx * apx + acy * apy + acz * apz
-            bpx, bpy, bpz = px - bx, py - by, pz - bz
-            d3 = abx * bpx + aby * bpy + abz * bpz
-            d4 = acx * bpx + acy * bpy + acz * bpz
-            cpx, cpy, cpz = px - cx, py - cy, pz - cz
-            d5 = abx * cpx + aby * cpy + abz * cpz
-            d6 = acx * cpx + acy * cpy + acz * cpz
-            vc = d1 * d4 - d3 * d2
-            vb = d5 * d2 - d1 * d6
-            va = d3 * d6 - d5 * d4
-            if d1 <= 0.0 and d2 <= 0.0:
-                qx, qy, qz = ax, ay, az
-            elif d3 >= 0.0 and d4 <= d3:
-                qx, qy, qz = bx, by, bz
-            elif vc <= 0.0 and d1 >= 0.0 and d3 <= 0.0:
-                v = d1 / (d1 - d3)
-                qx, qy, qz = ax + v * abx, ay + v * aby, az + v * abz
-            elif d6 >= 0.0 and d5 <= d6:
-                qx, qy, qz = cx, cy, cz
-            elif vb <= 0.0 and d2 >= 0.0 and d6 <= 0.0:
-                w = d2 / (d2 - d6)
-                qx, qy, qz = ax + w * acx, ay + w * acy, az + w * acz
-            elif va <= 0.0 and (d4 - d3) >= 0.0 and (d5 - d6) >= 0.0:
-                w = (d4 - d3) / ((d4 - d3) + (d5 - d6))
-                qx, qy, qz = bx + w * (cx - bx), by + w * (cy - by), bz + w * (cz - bz)
-            else:
-                den = 1.0 / (va + vb + vc)
-                v, w = vb * den, vc * den
-                qx = ax + abx * v + acx * w
-                qy = ay + aby * v + acy * w
-                qz = az + abz * v + acz * w
-            dx, dy, dz = px - qx, py - qy, pz - qz
-            best = min(best, dx * dx + dy * dy + dz * dz)
-            rax, ray, raz = -apx, -apy, -apz
-            rbx, rby, rbz = -bpx, -bpy, -bpz
-            rcx, rcy, rcz = -cpx, -cpy, -cpz
-            la = np.sqrt(rax * rax + ray * ray + raz * raz)
-            lb = np.sqrt(rbx * rbx + rby * rby + rbz * rbz)
-            lc = np.sqrt(rcx * rcx + rcy * rcy + rcz * rcz)
-            num = rax * (rby * rcz - rbz * rcy) - ray * (rbx * rcz - rbz * rcx)
-            num += raz * (rbx * rcy - rby * rcx)
-            den = la * lb * lc + (rax * rbx + ray * rby + raz * rbz) * lc
-            den += (rbx * rcx + rby * rcy + rbz * rcz) * la + (
-                rcx * rax + rcy * ray + rcz * raz
-            ) * lb
-            wind += 2.0 * np.arctan2(num, den)
-        d = np.sqrt(best)
-        out[i] = d if abs(wind) > 2.0 * np.pi else -d
+    A, B, C = tris[:, 0], tris[:, 1], tris[:, 2]
+    AB, AC = B - A, C - A
+    out = np.empty(len(points))
+    dot = np.einsum
+    for i, p in enumerate(points):
+        AP, BP, CP = p - A, p - B, p - C
+        d1, d2 = dot("ij,ij->i", AB, AP), dot("ij,ij->i", AC, AP)
+        d3, d4 = dot("ij,ij->i", AB, BP), dot("ij,ij->i", AC, BP)
+        d5, d6 = dot("ij,ij->i", AB, CP), dot("ij,ij->i", AC, CP)
+        vc, vb, va = d1 * d4 - d3 * d2, d5 * d2 - d1 * d6, d3 * d6 - d5 * d4
+        with np.errstate(divide="ignore", invalid="ignore"):
+            den = 1.0 / (va + vb + vc)
+            v, w = vb * den, vc * den  # inside the face
+            e_ab = d1 / (d1 - d3)
+            e_ac = d2 / (d2 - d6)
+            e_bc = (d4 - d3) / ((d4 - d3) + (d5 - d6))
+        Q = A + AB * v[:, None] + AC * w[:, None]
+        regions = [  # Ericson's order: the first that holds decides
+            ((d1 <= 0) & (d2 <= 0), A),
+            ((d3 >= 0) & (d4 <= d3), B),
+            ((vc <= 0) & (d1 >= 0) & (d3 <= 0), A + AB * e_ab[:, None]),
+            ((d6 >= 0) & (d5 <= d6), C),
+            ((vb <= 0) & (d2 >= 0) & (d6 <= 0), A + AC * e_ac[:, None]),
+            ((va <= 0) & (d4 - d3 >= 0) & (d5 - d6 >= 0), B + (C - B) * e_bc[:, None]),
+        ]
+        decided = np.zeros(len(tris), dtype=bool)
+        for cond, q in regions:
+            take = cond & ~decided
+            Q[take] = q[take]
+            decided |= take
+        best = float(np.sqrt(np.min(np.einsum("ij,ij->i", p - Q, p - Q))))
+        ra, rb, rc = -AP, -BP, -CP
+        la, lb, lc = (np.linalg.norm(x, axis=1) for x in (ra, rb, rc))
+        num = dot("ij,ij->i", ra, np.cross(rb, rc))
+        den = la * lb * lc + dot("ij,ij->i", ra, rb) * lc
+        den += dot("ij,ij->i", rb, rc) * la + dot("ij,ij->i", rc, ra) * lb
+        wind = float(np.sum(2.0 * np.arctan2(num, den)))
+        out[i] = best if abs(wind) > 2.0 * np.pi else -best
     return out
 
 
@@ -151,15 +129,16 @@ class _Depth:
             return (self._offsets[None, :] - points @ self._normals.T).min(axis=1)
         return _signed_distance(points, self._tris)
 
-    def estimate(self, pitch: float, max_points: int) -> tuple[np.ndarray, np.ndarray]:
-        """(interior grid points (M, 3), approximate depths (M,)) at about `pitch` spacing."""
+    def _voxel_depth(self, pitch: float) -> tuple[np.ndarray, np.ndarray]:
+        """Interior voxel centres of the closed mesh and their depths (Euclidean transform)."""
         lo, hi = self.mesh.bounds
-        while np.prod(np.ceil((hi - lo) / pitch) + 3) > 2e6:
+        while np.prod(np.ceil((hi - lo) / pitch) + 3) > 1e6:
             pitch *= 1.3
         origin = lo - pitch
         shape = tuple(int(v) for v in np.ceil((hi - lo) / pitch) + 3)
         surface = np.zeros(shape, dtype=bool)
-        pts = split_triangles(self._tris, pitch / 2).reshape(-1, 3)
+        # vertices at most half a voxel apart mark every voxel the surface crosses
+        pts = split_triangles(self._tris, pitch / 2, max_count=500_000).reshape(-1, 3)
         idx = np.clip(np.floor((pts - origin) / pitch).astype(int), 0, np.array(shape) - 1)
         surface[idx[:, 0], idx[:, 1], idx[:, 2]] = True
         # a shell of sample voxels can leak where the surface only grazes a voxel: close
@@ -168,11 +147,20 @@ class _Depth:
         solid = scipy.ndimage.binary_fill_holes(shell)
         inside = solid & ~shell
         depth = scipy.ndimage.distance_transform_edt(solid) * pitch - pitch  # about a voxel
-        ijk = np.argwhere(inside)
-        grid = origin + (ijk + 0.5) * pitch
-        d = depth[inside]
-        if not self.watertight:
-            d = self.exact(grid)  # exact and cheap for a convex volume
+        return origin + (np.argwhere(inside) + 0.5) * pitch, depth[inside]
+
+    def estimate(self, pitch: float, max_points: int) -> tuple[np.ndarray, np.ndarray]:
+        """(interior grid points (M, 3), approximate depths (M,)) at about `pitch` spacing."""
+        lo, hi = self.mesh.bounds
+        if not self.watertight:  # a convex volume: exact depths of a grid, no voxels
+            while np.prod(np.ceil((hi - lo) / pitch)) > 4 * max_points:
+                pitch *= 1.2
+            n = np.ceil((hi - lo) / pitch).astype(int)
+            axes = [lo[i] + (hi[i] - lo[i]) * (np.arange(n[i]) + 0.5) / n[i] for i in range(3)]
+            grid = np.stack(np.meshgrid(*axes, indexing="ij"), axis=-1).reshape(-1, 3)
+            d = self.exact(grid)
+        else:
+            grid, d = self._voxel_depth(pitch)
         keep = d > 0
         grid, d = grid[keep], d[keep]
         if len(grid) > max_points:  # thin out evenly: shallow centres cover edges and corners
@@ -184,52 +172,131 @@ class _Depth:
 # -- the cover ---------------------------------------------------------------------------
 
 
-@compiled
-def _filter_inside(centres, reach, tris, indptr, indices):  # pragma: no cover - compiled
-    """Keep, of each centre's candidate triangles (CSR), those its sphere of `reach` contains."""
-    keep = np.zeros(indices.shape[0], dtype=np.bool_)
-    for c in range(centres.shape[0]):
-        r2 = reach[c] * reach[c]
-        for i in range(indptr[c], indptr[c + 1]):
-            t = indices[i]
-            inside = True
-            for v in range(3):
-                dx = tris[t, v, 0] - centres[c, 0]
-                dy = tris[t, v, 1] - centres[c, 1]
-                dz = tris[t, v, 2] - centres[c, 2]
-                if dx * dx + dy * dy + dz * dz > r2:
-                    inside = False
-                    break
-            keep[i] = inside
-    return keep
+class _Patches:
+    """Triangles (T, 3, 3) grouped into small patches, each with a ball that contains it.
 
-
-def _coverage(centres: np.ndarray, reach: np.ndarray, tris: np.ndarray):
-    """CSR (indptr, indices) of the triangles each centre's sphere of radius reach contains.
-
-    A k-d tree of the triangle centroids gives the candidates (centroid within reach plus
-    the largest circumradius); the exact test keeps those whose three vertices are inside.
+    Triangles whose centroids share a grid cell of size `cell` form one patch; its centre
+    is the centroid of one of its triangles (a point on the surface) and its radius the
+    farthest vertex of the patch from it. The cover is computed over a few thousand
+    patches instead of up to tens of thousands of triangles (finely tessellated meshes).
+    The triangles of a patch of radius above `widest` become patches of their own.
     """
-    centroids = tris.mean(axis=1)
-    circ = np.linalg.norm(tris - centroids[:, None], axis=2).max()
-    lists = scipy.spatial.cKDTree(centroids).query_ball_point(
-        centres, reach + circ, return_sorted=False
-    )
-    lengths = np.array([len(x) for x in lists], dtype=np.int64)
-    indptr = np.concatenate([[0], np.cumsum(lengths)])
-    indices = (
-        np.concatenate([np.asarray(x, dtype=np.int64) for x in lists])
-        if len(lists)
-        else np.zeros(0, dtype=np.int64)
-    )
-    keep = _filter_inside(centres, reach, np.ascontiguousarray(tris), indptr, indices)
-    kept = np.concatenate([[0], np.cumsum(keep)])
-    return kept[indptr], indices[keep]
+
+    def __init__(self, tris: np.ndarray, cell: float, widest: float):
+        self.tris = tris
+        centroids = tris.mean(axis=1)
+        ijk = np.floor((centroids - centroids.min(axis=0)) / cell).astype(np.int64)
+        dims = ijk.max(axis=0) + 1
+        key = (ijk[:, 0] * dims[1] + ijk[:, 1]) * dims[2] + ijk[:, 2]
+        _, first, of = np.unique(key, return_index=True, return_inverse=True)
+        of = of.ravel()
+        centre = centroids[first]
+        radius = np.zeros(len(first))
+        np.maximum.at(radius, of, self._far(np.arange(len(tris)), centre[of]))
+        narrow = radius <= widest
+        if not narrow.all():
+            alone = ~narrow[of]  # triangles of wide patches
+            renumber = np.cumsum(narrow) - 1
+            of = np.where(alone, 0, renumber[of])
+            of[alone] = int(narrow.sum()) + np.arange(int(alone.sum()))
+            own = self._far(np.flatnonzero(alone), centroids[alone])
+            centre = np.vstack([centre[narrow], centroids[alone]])
+            radius = np.concatenate([radius[narrow], own])
+        self.of, self.centre, self.radius = of, centre, radius
+        # each patch's vertices, grouped by patch: the exact containment test
+        order = np.argsort(np.repeat(of, 3), kind="stable")
+        self.vertices = np.ascontiguousarray(tris.reshape(-1, 3)[order])
+        self.start = np.searchsorted(np.repeat(of, 3)[order], np.arange(len(centre) + 1))
+
+    def _far(self, t: np.ndarray, points: np.ndarray) -> np.ndarray:
+        """Distance from points[k] to the farthest vertex of triangle t[k]."""
+        return np.linalg.norm(self.tris[t] - points[:, None], axis=2).max(axis=1)
+
+    def holds(self, points: np.ndarray, reach: np.ndarray, patch: np.ndarray) -> np.ndarray:
+        """For pairs k, whether the ball (points[k], reach[k]) holds every vertex of patch[k]."""
+        out = np.zeros(len(patch), dtype=bool)
+        count = self.start[patch + 1] - self.start[patch]
+        ends = np.cumsum(count)
+        step = 0
+        while step < len(patch):  # about a million vertices at a time
+            stop = int(np.searchsorted(ends, ends[step] - count[step] + 1_000_000, "right"))
+            stop = max(stop, step + 1)
+            k = np.arange(step, stop)
+            n = count[k]
+            pair = np.repeat(np.arange(len(k)), n)
+            offset = np.arange(len(pair)) - np.repeat(np.cumsum(n) - n, n)
+            v = self.vertices[self.start[patch[k]][pair] + offset]
+            d2 = np.einsum("ij,ij->i", v - points[k][pair], v - points[k][pair])
+            worst = np.zeros(len(k))
+            np.maximum.at(worst, pair, d2)
+            out[k] = worst <= reach[k] ** 2
+            step = stop
+        return out
 
 
-def _max_vertex_distance(centres: np.ndarray, tris: np.ndarray) -> np.ndarray:
-    """(C, T): for each centre, the distance to the farthest vertex of each triangle."""
-    return np.linalg.norm(tris[None] - centres[:, None, None, :], axis=3).max(axis=2)
+def _coverage(
+    candidates: np.ndarray, reach: np.ndarray, patches: _Patches, *, exact: bool = True
+) -> tuple[np.ndarray, np.ndarray]:
+    """(rows, cols): candidate row's sphere of radius reach[row] contains patch col.
+
+    Candidates that reach far are tested against every patch (in chunks of about 32 MB
+    of distances), those that reach about a patch's size through a k-d tree. The patch's
+    ball decides most pairs (inside the sphere: yes; out of its reach: no), its vertices
+    the rest (with `exact`; else only the balls count).
+    """
+    centre, radius = patches.centre, patches.radius
+    found = []
+    if len(candidates) and reach.max() <= 4 * radius.max():
+        near = scipy.spatial.cKDTree(candidates).sparse_distance_matrix(
+            scipy.spatial.cKDTree(centre), float(reach.max() + radius.max()), output_type="ndarray"
+        )
+        found.append((near["i"].astype(np.int64), near["j"].astype(np.int64), near["v"]))
+    else:
+        chunk = max(1, 4_000_000 // max(1, len(centre)))
+        for s in range(0, len(candidates), chunk):
+            d = scipy.spatial.distance.cdist(candidates[s : s + chunk], centre)
+            r, c = np.nonzero(d - radius[None, :] <= reach[s : s + chunk, None])
+            found.append((r + s, c, d[r, c]))
+    rows, cols = [np.zeros(0, dtype=np.int64)], [np.zeros(0, dtype=np.int64)]
+    for r, c, d in found:
+        sure = d + radius[c] <= reach[r]
+        maybe = np.flatnonzero(~sure & (d - radius[c] <= reach[r]) & exact)
+        ok = maybe[patches.holds(candidates[r[maybe]], reach[r[maybe]], c[maybe])]
+        rows += [r[sure], r[ok]]
+        cols += [c[sure], c[ok]]
+    return np.concatenate(rows), np.concatenate(cols)
+
+
+def _lazy_greedy(covers: scipy.sparse.csr_matrix, weight: np.ndarray, limit: int) -> list | None:
+    """Greedy weighted set cover (Chvatal 1979), gains re-evaluated lazily.
+
+    A candidate's gain only shrinks as elements get covered (it is submodular), so a
+    popped candidate whose fresh gain still beats every stale one is the greedy choice
+    (Minoux 1978). None if more than `limit` sets would be needed.
+    """
+    indptr, indices = covers.indptr, covers.indices
+    uncovered = np.ones(covers.shape[1], dtype=bool)
+    gain = np.asarray(covers @ weight).ravel()
+    heap = [(-g, k) for k, g in enumerate(gain) if g > 0]
+    heapq.heapify(heap)
+    chosen: list[int] = []
+    left = covers.shape[1]
+    while left:
+        if len(chosen) >= limit or not heap:
+            return None
+        _, k = heapq.heappop(heap)
+        row = indices[indptr[k] : indptr[k + 1]]
+        row = row[uncovered[row]]
+        fresh = float(weight[row].sum())
+        if fresh <= 0.0:
+            continue
+        if heap and fresh < -heap[0][0]:
+            heapq.heappush(heap, (-fresh, k))
+            continue
+        chosen.append(k)
+        left -= len(row)
+        uncovered[row] = False
+    return chosen
 
 
 def _greedy_cover(
@@ -237,33 +304,45 @@ def _greedy_cover(
 ) -> tuple[np.ndarray, np.ndarray] | None:
     """Spheres (centres, radii) covering every triangle, radius <= depth + eps.
 
-    None if more than `limit` spheres would be needed.
+    A candidate may cover a patch (`_Patches`) when its sphere of radius depth + eps
+    holds the patch's vertices. Patches no interior candidate covers (thin parts, edges)
+    add their own centres as candidates (depth 0: on the surface; each reaches its own
+    patch). The chosen spheres' radii are then measured on the triangles themselves:
+    each triangle goes to the nearest chosen sphere that covers its patch, and each
+    sphere's radius is its farthest vertex. None if more than `limit` spheres are needed.
     """
+    patches = _Patches(tris, 0.5 * eps, eps)
+    centre = patches.centre
+    most = max(200, 20_000_000 // len(centre))  # bounds the candidate-patch pairs
+    if len(candidates) > most:  # thin out evenly, as `_Depth.estimate` does
+        keep = np.linspace(0, len(candidates) - 1, most).astype(int)
+        candidates, depth = candidates[keep], depth[keep]
     reach = np.maximum(depth, 0.0) + eps
-    indptr, indices = _coverage(candidates, reach, tris)
+    rows, cols = _coverage(candidates, reach, patches)
+    alone = np.flatnonzero(np.bincount(cols, minlength=len(centre)) == 0)
+    if len(alone):
+        own = np.maximum(patches.radius[alone], eps)  # each reaches its own patch
+        r2, c2 = _coverage(centre[alone], own, patches, exact=False)
+        rows, cols = np.concatenate([rows, r2 + len(candidates)]), np.concatenate([cols, c2])
+        candidates = np.vstack([candidates, centre[alone]])
+        reach = np.concatenate([reach, own])
     covers = scipy.sparse.csr_matrix(
-        (np.ones(len(indices)), indices, indptr), shape=(len(candidates), len(tris))
+        (np.ones(len(rows)), (rows, cols)), shape=(len(candidates), len(centre))
     )
-    if (np.asarray(covers.sum(axis=0)).ravel() == 0).any():
-        return None
     area = np.linalg.norm(np.cross(tris[:, 1] - tris[:, 0], tris[:, 2] - tris[:, 0]), axis=1)
-    weight = area + 1e-12
-    uncovered = np.ones(len(tris), dtype=bool)
-    chosen: list[int] = []
-    while uncovered.any():
-        if len(chosen) >= limit:
-            return None
-        k = int(np.argmax(covers @ (weight * uncovered)))
-        chosen.append(k)
-        uncovered[indices[indptr[k] : indptr[k + 1]]] = False
-    # assign each triangle to the chosen sphere that reaches it with the least radius
-    Dc = _max_vertex_distance(candidates[chosen], tris)
-    Dc = np.where(covers[chosen].toarray() > 0, Dc, np.inf)
-    owner = np.argmin(Dc, axis=0)
+    weight = np.bincount(patches.of, weights=area, minlength=len(centre)) + 1e-12
+    chosen = _lazy_greedy(covers, weight, limit)
+    if chosen is None:
+        return None
+    C = candidates[chosen]
+    need = scipy.spatial.distance.cdist(C, centre)
+    need[covers[chosen].toarray() == 0] = np.inf
+    owner = np.argmin(need, axis=0)[patches.of]  # per triangle
+    far = patches._far(np.arange(len(tris)), C[owner])
     radii = np.zeros(len(chosen))
-    np.maximum.at(radii, owner, Dc[owner, np.arange(len(tris))])
+    np.maximum.at(radii, owner, far)
     used = radii > 0
-    return candidates[chosen][used], radii[used] * (1 + 1e-9) + 1e-9
+    return C[used], radii[used] * (1 + 1e-9) + 1e-9
 
 
 def cover_triangles(
@@ -274,12 +353,9 @@ def cover_triangles(
     depth = _Depth(mesh, exact)
     eps = settings.protrusion
     while True:
-        tris = split_triangles(triangles, eps)
+        tris = split_triangles(triangles, eps)  # patches of such pieces stay small
         grid, gd = depth.estimate(eps, settings.max_candidates)
-        centroids = tris.mean(axis=1)  # all of them: every triangle can then be covered
-        candidates = np.vstack([grid, centroids])
-        cand_depth = np.concatenate([gd, np.zeros(len(centroids))])
-        found = _greedy_cover(tris, candidates, cand_depth, eps, settings.max_spheres)
+        found = _greedy_cover(tris, grid, gd, eps, settings.max_spheres)
         if found is not None:
             return found[0], found[1], eps, depth
         eps *= 1.5
