@@ -42,7 +42,7 @@ from planner.collision.base import (
 from planner.collision.certificate import CertificateRule, MotionVerdict
 from planner.collision.coal_backend import CoalChecker
 from planner.collision.shapes import coal_shape
-from planner.collision.spheres import SphereSet, SphereSettings, cached_spheres
+from planner.collision.spheres import SphereSet, SphereSettings, robot_spheres
 from planner.model.robot import Robot, joint_axis
 from planner.world.shapes import Box, Cylinder, Mesh, Octree, ShapeTable, Sphere
 from planner.world.world import Obstacle, World
@@ -147,8 +147,8 @@ class RobotSpheres:
         # padding the geometry does not hold (meshes): every sphere of it grows by as much,
         # outer ones to contain the padded geometry, inner ones as it reaches that far too
         margins = robot.geometry_margins
-        for g, margin in zip(geoms, margins, strict=True):
-            s = cached_spheres(g.geometry, settings)
+        covers = robot_spheres([(g.name, g.geometry) for g in geoms], settings, robot=robot.name)
+        for g, margin, s in zip(geoms, margins, covers, strict=True):
             sets.append(s)
             placed = s.transformed(g.placement.homogeneous)  # into the parent joint's frame
             j = float(g.parentJoint)

@@ -28,16 +28,15 @@ def split_triangles(triangles: np.ndarray, max_edge: float, max_count: int = 600
     result would exceed `max_count` triangles, the edge bound is relaxed.
     """
     tris = np.asarray(triangles, dtype=float)
-    while True:
+    done: list[np.ndarray] = []  # pieces short enough: out of the loop
+    total = len(tris)
+    while len(tris):
         edges = np.linalg.norm(tris[:, [1, 2, 0]] - tris, axis=2)  # edge k: vertex k -> k+1
-        longest = edges.max(axis=1)
-        long = longest > max_edge
-        if not long.any():
-            return tris
-        if len(tris) + long.sum() > max_count:
+        long = edges.max(axis=1) > max_edge
+        if total + long.sum() > max_count:
             max_edge *= 1.5
             continue
-        keep = tris[~long]
+        done.append(tris[~long])
         t = tris[long]
         k = edges[long].argmax(axis=1)  # split edge k: vertices k and k+1
         idx = np.arange(len(t))
@@ -45,9 +44,9 @@ def split_triangles(triangles: np.ndarray, max_edge: float, max_count: int = 600
         b = t[idx, (k + 1) % 3]
         c = t[idx, (k + 2) % 3]
         m = 0.5 * (a + b)
-        first = np.stack([a, m, c], axis=1)
-        second = np.stack([m, b, c], axis=1)
-        tris = np.concatenate([keep, first, second])
+        total += len(t)
+        tris = np.concatenate([np.stack([a, m, c], axis=1), np.stack([m, b, c], axis=1)])
+    return np.concatenate(done) if done else np.zeros((0, 3, 3))
 
 
 # -- depth ---------------------------------------------------------------------------------
@@ -175,10 +174,11 @@ class _Depth:
 class _Patches:
     """Triangles (T, 3, 3) grouped into small patches, each with a ball that contains it.
 
-    Triangles whose centroids share a grid cell of size `cell` form one patch; its centre
-    is the centroid of one of its triangles (a point on the surface) and its radius the
-    farthest vertex of the patch from it. The cover is computed over a few thousand
-    patches instead of up to tens of thousands of triangles (finely tessellated meshes).
+    Triangles whose centroids share a grid cell of size `cell` form one patch, with a
+    point on its surface (the centroid of one of its triangles, `surface`; `own`: its
+    distance to the patch's farthest vertex) and a ball (`centre`, `radius`) that
+    contains it. The cover is computed over a few thousand patches instead of up to
+    tens of thousands of triangles (finely tessellated meshes).
     The triangles of a patch of radius above `widest` become patches of their own.
     """
 
@@ -202,11 +202,21 @@ class _Patches:
             own = self._far(np.flatnonzero(alone), centroids[alone])
             centre = np.vstack([centre[narrow], centroids[alone]])
             radius = np.concatenate([radius[narrow], own])
-        self.of, self.centre, self.radius = of, centre, radius
+        self.of = of
+        self.surface, self.own = centre, radius  # a surface point, its farthest vertex
         # each patch's vertices, grouped by patch: the exact containment test
-        order = np.argsort(np.repeat(of, 3), kind="stable")
+        owner = np.repeat(of, 3)
+        order = np.argsort(owner, kind="stable")
         self.vertices = np.ascontiguousarray(tris.reshape(-1, 3)[order])
-        self.start = np.searchsorted(np.repeat(of, 3)[order], np.arange(len(centre) + 1))
+        self.start = np.searchsorted(owner[order], np.arange(len(centre) + 1))
+        # the ball tested first: about the middle of the patch's bounding box
+        lo, hi = np.full((len(centre), 3), np.inf), np.full((len(centre), 3), -np.inf)
+        np.minimum.at(lo, owner, tris.reshape(-1, 3))
+        np.maximum.at(hi, owner, tris.reshape(-1, 3))
+        self.centre = 0.5 * (lo + hi)
+        self.radius = np.zeros(len(centre))
+        gap = np.linalg.norm(tris.reshape(-1, 3) - self.centre[owner], axis=1)
+        np.maximum.at(self.radius, owner, gap)
 
     def _far(self, t: np.ndarray, points: np.ndarray) -> np.ndarray:
         """Distance from points[k] to the farthest vertex of triangle t[k]."""
@@ -313,7 +323,7 @@ def _greedy_cover(
     """
     patches = _Patches(tris, 0.5 * eps, eps)
     centre = patches.centre
-    most = max(200, 20_000_000 // len(centre))  # bounds the candidate-patch pairs
+    most = max(200, 6_000_000 // len(centre))  # bounds the candidate-patch pairs
     if len(candidates) > most:  # thin out evenly, as `_Depth.estimate` does
         keep = np.linspace(0, len(candidates) - 1, most).astype(int)
         candidates, depth = candidates[keep], depth[keep]
@@ -321,14 +331,16 @@ def _greedy_cover(
     rows, cols = _coverage(candidates, reach, patches)
     alone = np.flatnonzero(np.bincount(cols, minlength=len(centre)) == 0)
     if len(alone):
-        own = np.maximum(patches.radius[alone], eps)  # each reaches its own patch
-        r2, c2 = _coverage(centre[alone], own, patches, exact=False)
+        own = np.maximum(patches.own[alone], eps)  # each reaches its own patch
+        r2, c2 = _coverage(patches.surface[alone], own, patches, exact=False)
+        r2, c2 = np.append(r2, np.arange(len(alone))), np.append(c2, alone)  # its own
         rows, cols = np.concatenate([rows, r2 + len(candidates)]), np.concatenate([cols, c2])
-        candidates = np.vstack([candidates, centre[alone]])
+        candidates = np.vstack([candidates, patches.surface[alone]])
         reach = np.concatenate([reach, own])
     covers = scipy.sparse.csr_matrix(
         (np.ones(len(rows)), (rows, cols)), shape=(len(candidates), len(centre))
     )
+    covers.data[:] = 1.0  # a pair found twice counts once
     area = np.linalg.norm(np.cross(tris[:, 1] - tris[:, 0], tris[:, 2] - tris[:, 0]), axis=1)
     weight = np.bincount(patches.of, weights=area, minlength=len(centre)) + 1e-12
     chosen = _lazy_greedy(covers, weight, limit)

@@ -29,13 +29,16 @@ from __future__ import annotations
 
 import hashlib
 import os
+import sys
+import time
+from collections.abc import Sequence
 
 import coal
 import numpy as np
 
 from planner.collision.sphere_set import SphereSet, SphereSettings, mesh_triangles
 
-ALGORITHM = "spheres-v4"  # part of the cache key: change it when the algorithm changes
+ALGORITHM = "spheres-v5"  # part of the cache key: change it when the algorithm changes
 
 
 def cache_dir() -> str:
@@ -97,6 +100,16 @@ def write_spheres(s: SphereSet, path: str) -> None:
     os.replace(tmp, path)
 
 
+def _stored(geom: coal.CollisionGeometry, settings: SphereSettings) -> SphereSet | None:
+    """The shipped or cached cover of `geom`, None if there is none."""
+    name = geometry_key(geom, settings) + ".npz"
+    for folder in (BUNDLED, cache_dir()):
+        found = _read(os.path.join(folder, name))
+        if found is not None:
+            return found
+    return None
+
+
 def cached_spheres(
     geom: coal.CollisionGeometry, settings: SphereSettings | None = None
 ) -> SphereSet:
@@ -107,11 +120,10 @@ def cached_spheres(
     to the cache.
     """
     settings = settings or SphereSettings()
+    found = _stored(geom, settings)
+    if found is not None:
+        return found
     name = geometry_key(geom, settings) + ".npz"
-    for folder in (BUNDLED, cache_dir()):
-        found = _read(os.path.join(folder, name))
-        if found is not None:
-            return found
     from planner.collision.sphere_cover import spheres_of_geometry  # a cache miss: compute
 
     s = spheres_of_geometry(geom, settings)
@@ -122,8 +134,42 @@ def cached_spheres(
     return s
 
 
+def robot_spheres(
+    geometries: Sequence[tuple[str, coal.CollisionGeometry]],
+    settings: SphereSettings | None = None,
+    *,
+    robot: str = "robot",
+) -> list[SphereSet]:
+    """`cached_spheres` of each (name, geometry) of a robot, with progress on stderr.
+
+    A robot seen for the first time has its covers computed (seconds per link): one line
+    per computed cover says which, so a first run does not look hung.
+    """
+    settings = settings or SphereSettings()
+    out = [_stored(g, settings) for _, g in geometries]
+    missing = [i for i, s in enumerate(out) if s is None]
+    t0 = time.perf_counter()
+    for k, i in enumerate(missing):
+        name, geom = geometries[i]
+        print(
+            f"building sphere covers for {robot}: link {k + 1}/{len(missing)} ({name}) ...",
+            file=sys.stderr,
+            flush=True,
+        )
+        out[i] = cached_spheres(geom, settings)
+    if missing:
+        print(
+            f"built sphere covers for {robot} in {time.perf_counter() - t0:.1f} s"
+            f" (cached in {cache_dir()})",
+            file=sys.stderr,
+            flush=True,
+        )
+    return out  # type: ignore[return-value]
+
+
 __all__ = [
     "BUNDLED",
+    "robot_spheres",
     "write_spheres",
     "mesh_triangles",
     "SphereSet",
