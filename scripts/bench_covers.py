@@ -9,6 +9,7 @@ size"), and every cover is checked to contain its mesh's vertices.
 
     python scripts/bench_covers.py ur5 kinova xarm7 baxter /tmp/ur5_robotiq/ur5_robotiq.urdf
     python scripts/bench_covers.py --json covers.json ur5
+    PLANNER_CACHE=$(mktemp -d) /usr/bin/time -v python scripts/bench_covers.py --one ur5
 """
 
 from __future__ import annotations
@@ -75,10 +76,12 @@ def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("robots", nargs="*", default=DEFAULT, help="names or URDF paths")
     ap.add_argument("--json", metavar="OUT", help="also write the rows as JSON")
-    ap.add_argument("--child", help=argparse.SUPPRESS)
+    ap.add_argument(
+        "--one", metavar="ROBOT", help="build one robot in this process (for /usr/bin/time -v)"
+    )
     args = ap.parse_args()
-    if args.child:
-        print(json.dumps(_child(args.child)))
+    if args.one:
+        print(json.dumps(_child(args.one)))
         return 0
     rows = []
     for spec in args.robots:
@@ -86,7 +89,7 @@ def main() -> int:
             env = dict(os.environ, PLANNER_CACHE=cache)
             t0 = time.perf_counter()
             out = subprocess.run(
-                [sys.executable, __file__, "--child", spec],
+                [sys.executable, __file__, "--one", spec],
                 env=env,
                 capture_output=True,
                 text=True,
