@@ -15,8 +15,10 @@ How tight the outer cover is, is a matter of speed only. Each outer sphere is ce
 at an interior point of depth d (distance to the surface) with radius r <= d + eps, so
 no point of it lies more than eps outside the geometry (the segment from the centre to
 any point of the sphere leaves the volume after at least d). The cover is a greedy set
-cover of the (split) triangles by such spheres, candidates on a grid inside the volume
-and at the triangles themselves; `eps` grows until at most `max_spheres` suffice.
+cover of the (split) triangles, grouped into small patches, by such spheres, candidates
+on a grid inside the volume and at the patches themselves; `eps` grows until at most
+`max_spheres` suffice. It is numpy and scipy only (no compiled code to build first),
+and its memory is bounded by chunks: seconds and a few hundred MB for a new robot.
 Non-watertight meshes are covered the same way with depths measured in their convex
 hull (which contains them), and get no inner spheres.
 
