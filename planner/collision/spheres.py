@@ -15,8 +15,10 @@ How tight the outer cover is, is a matter of speed only. Each outer sphere is ce
 at an interior point of depth d (distance to the surface) with radius r <= d + eps, so
 no point of it lies more than eps outside the geometry (the segment from the centre to
 any point of the sphere leaves the volume after at least d). The cover is a greedy set
-cover of the (split) triangles by such spheres, candidates on a grid inside the volume
-and at the triangles themselves; `eps` grows until at most `max_spheres` suffice.
+cover of the (split) triangles, grouped into small patches, by such spheres, candidates
+on a grid inside the volume and at the patches themselves; `eps` grows until at most
+`max_spheres` suffice. It is numpy and scipy only (no compiled code to build first),
+and its memory is bounded by chunks: seconds and a few hundred MB for a new robot.
 Non-watertight meshes are covered the same way with depths measured in their convex
 hull (which contains them), and get no inner spheres.
 
@@ -29,13 +31,16 @@ from __future__ import annotations
 
 import hashlib
 import os
+import sys
+import time
+from collections.abc import Sequence
 
 import coal
 import numpy as np
 
 from planner.collision.sphere_set import SphereSet, SphereSettings, mesh_triangles
 
-ALGORITHM = "spheres-v4"  # part of the cache key: change it when the algorithm changes
+ALGORITHM = "spheres-v5"  # part of the cache key: change it when the algorithm changes
 
 
 def cache_dir() -> str:
@@ -97,6 +102,16 @@ def write_spheres(s: SphereSet, path: str) -> None:
     os.replace(tmp, path)
 
 
+def _stored(geom: coal.CollisionGeometry, settings: SphereSettings) -> SphereSet | None:
+    """The shipped or cached cover of `geom`, None if there is none."""
+    name = geometry_key(geom, settings) + ".npz"
+    for folder in (BUNDLED, cache_dir()):
+        found = _read(os.path.join(folder, name))
+        if found is not None:
+            return found
+    return None
+
+
 def cached_spheres(
     geom: coal.CollisionGeometry, settings: SphereSettings | None = None
 ) -> SphereSet:
@@ -107,11 +122,10 @@ def cached_spheres(
     to the cache.
     """
     settings = settings or SphereSettings()
+    found = _stored(geom, settings)
+    if found is not None:
+        return found
     name = geometry_key(geom, settings) + ".npz"
-    for folder in (BUNDLED, cache_dir()):
-        found = _read(os.path.join(folder, name))
-        if found is not None:
-            return found
     from planner.collision.sphere_cover import spheres_of_geometry  # a cache miss: compute
 
     s = spheres_of_geometry(geom, settings)
@@ -122,8 +136,42 @@ def cached_spheres(
     return s
 
 
+def robot_spheres(
+    geometries: Sequence[tuple[str, coal.CollisionGeometry]],
+    settings: SphereSettings | None = None,
+    *,
+    robot: str = "robot",
+) -> list[SphereSet]:
+    """`cached_spheres` of each (name, geometry) of a robot, with progress on stderr.
+
+    A robot seen for the first time has its covers computed (seconds per link): one line
+    per computed cover says which, so a first run does not look hung.
+    """
+    settings = settings or SphereSettings()
+    out = [_stored(g, settings) for _, g in geometries]
+    missing = [i for i, s in enumerate(out) if s is None]
+    t0 = time.perf_counter()
+    for k, i in enumerate(missing):
+        name, geom = geometries[i]
+        print(
+            f"building sphere covers for {robot}: link {k + 1}/{len(missing)} ({name}) ...",
+            file=sys.stderr,
+            flush=True,
+        )
+        out[i] = cached_spheres(geom, settings)
+    if missing:
+        print(
+            f"built sphere covers for {robot} in {time.perf_counter() - t0:.1f} s"
+            f" (cached in {cache_dir()})",
+            file=sys.stderr,
+            flush=True,
+        )
+    return out  # type: ignore[return-value]
+
+
 __all__ = [
     "BUNDLED",
+    "robot_spheres",
     "write_spheres",
     "mesh_triangles",
     "SphereSet",
