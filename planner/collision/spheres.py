@@ -41,6 +41,10 @@ import numpy as np
 from planner.collision.sphere_set import SphereSet, SphereSettings, mesh_triangles
 
 ALGORITHM = "spheres-v5"  # part of the cache key: change it when the algorithm changes
+# Shipped covers made by an earlier algorithm, still read: every cover is conservative
+# (each radius measured on every vertex it covers), and these are the tighter ones for the
+# shipped robots (Panda: 175 spheres against 237 at the same mean protrusion).
+SHIPPED_ALGORITHMS = (ALGORITHM, "spheres-v4")
 
 
 def cache_dir() -> str:
@@ -51,10 +55,12 @@ def cache_dir() -> str:
     return os.path.join(base, "spheres")
 
 
-def geometry_key(geom: coal.CollisionGeometry, settings: SphereSettings) -> str:
-    """A content hash of a geometry and the cover settings."""
+def geometry_key(
+    geom: coal.CollisionGeometry, settings: SphereSettings, algorithm: str = ALGORITHM
+) -> str:
+    """A content hash of a geometry, the cover settings and the algorithm."""
     h = hashlib.sha256()
-    h.update(f"{ALGORITHM}|{type(geom).__name__}|{settings}".encode())
+    h.update(f"{algorithm}|{type(geom).__name__}|{settings}".encode())
     if isinstance(geom, coal.BVHModelBase):
         V, F = mesh_triangles(geom)
         h.update(np.ascontiguousarray(V).tobytes())
@@ -104,12 +110,11 @@ def write_spheres(s: SphereSet, path: str) -> None:
 
 def _stored(geom: coal.CollisionGeometry, settings: SphereSettings) -> SphereSet | None:
     """The shipped or cached cover of `geom`, None if there is none."""
-    name = geometry_key(geom, settings) + ".npz"
-    for folder in (BUNDLED, cache_dir()):
-        found = _read(os.path.join(folder, name))
+    for algorithm in SHIPPED_ALGORITHMS:
+        found = _read(os.path.join(BUNDLED, geometry_key(geom, settings, algorithm) + ".npz"))
         if found is not None:
             return found
-    return None
+    return _read(os.path.join(cache_dir(), geometry_key(geom, settings) + ".npz"))
 
 
 def cached_spheres(
