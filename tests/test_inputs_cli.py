@@ -207,7 +207,8 @@ def test_real_fetch_data_plans_as_it_comes_with_one_line_per_warning(tmp_path):
         [sys.executable, "-m", "planner", *argv], capture_output=True, text=True, timeout=120
     )
     assert proc.returncode in (0, 1), proc.stderr
-    warnings = proc.stderr.splitlines()
+    # progress lines ("planner: compiling ...", "planner: building sphere covers ...") aside
+    warnings = [w for w in proc.stderr.splitlines() if not w.startswith("planner: ")]
     assert all(w.startswith("planner plan: warning: ") for w in warnings), proc.stderr
     assert warnings == [
         "planner plan: warning: scene robot_state: ignoring joint(s) this robot does not have: "

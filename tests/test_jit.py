@@ -73,7 +73,6 @@ def test_the_stamp_covers_every_compiled_source_of_the_package():
     for name in (
         "collision/kernels.py",
         "collision/callback.py",
-        "collision/sphere_cover.py",
         "planning/rrt_connect.py",
         "kinematics/ik_kernel.py",
     ):

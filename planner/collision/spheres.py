@@ -159,14 +159,14 @@ def robot_spheres(
     for k, i in enumerate(missing):
         name, geom = geometries[i]
         print(
-            f"building sphere covers for {robot}: link {k + 1}/{len(missing)} ({name}) ...",
+            f"planner: building sphere covers for {robot}: link {k + 1}/{len(missing)} ({name}) ...",
             file=sys.stderr,
             flush=True,
         )
         out[i] = cached_spheres(geom, settings)
     if missing:
         print(
-            f"built sphere covers for {robot} in {time.perf_counter() - t0:.1f} s"
+            f"planner: built sphere covers for {robot} in {time.perf_counter() - t0:.1f} s"
             f" (cached in {cache_dir()})",
             file=sys.stderr,
             flush=True,
