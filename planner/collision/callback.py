@@ -9,7 +9,8 @@ under `token` (`CompiledDecisions.exact_query`):
 - OPEN_VALID: the exact check of only the pairs k with marks[k] > 0 at q, the pairs the
   spheres left open, the largest mark (deepest sphere overlap) first;
 - DISTANCES, EXACT_DISTANCES: lower bounds on the distances of the pairs k with
-  marks[k] > 0 (hulls, or the exact geometry), written into marks.
+  marks[k] > 0 (hulls, or the exact geometry), written into marks; marks[k] is the
+  clearance wanted (a bound may stop there).
 
 Pairs are numbered as the checker's `pairs`. The kinds are compiled into the callers'
 caches; the package-wide cache stamp (`planner.collision.jit`) recompiles them when this

@@ -195,6 +195,38 @@ class CoalChecker(CollisionChecker, PairClearance):
             out -= self.padding[pairs]
         return out
 
+    @cached_property
+    def _pair_margin_data(self) -> tuple[pin.GeometryData, pin.GeometryData]:
+        """(hull data, exact data) whose requests' margins `pairs_margin_bounds` sets per pair."""
+        return pin.GeometryData(self._hull_model), pin.GeometryData(self.geometry_model)
+
+    def pairs_margin_bounds(
+        self, q: np.ndarray, pairs: np.ndarray, wanted: np.ndarray, *, exact: bool = False
+    ) -> np.ndarray:
+        """Lower bounds [m]: `wanted[i]` where pair `pairs[i]` is that far apart, else -inf.
+
+        A yes/no query per pair with the wanted clearance (plus `HULL_TOLERANCE` and the
+        pair's padding) as its security margin, on the hulls or, with `exact=True`, the
+        exact geometry. Where a distance query is slow (an octree: milliseconds, as it
+        looks for the nearest voxel) the margin query stops at the first voxel within it.
+        """
+        self.checks += 1
+        hull, full = self._pair_margin_data
+        model, data = (self.geometry_model, full) if exact or self.convex_hulls else (
+            self._hull_model,
+            hull,
+        )
+        pin.updateGeometryPlacements(self._model, self._data, model, data, self._q_pin(q))
+        out = np.full(len(pairs), -np.inf)
+        margins = np.asarray(wanted, dtype=float) + HULL_TOLERANCE
+        if self._padded:
+            margins = margins + self.padding[pairs]
+        for i, k in enumerate(pairs.tolist()):
+            data.collisionRequests[k].security_margin = float(margins[i])
+            if not pin.computeCollision(model, data, k):
+                out[i] = wanted[i]
+        return out
+
     def clearances(
         self,
         q: np.ndarray,

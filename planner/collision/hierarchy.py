@@ -373,6 +373,11 @@ class HierarchicalChecker(CollisionChecker, PairClearance, CompiledDecisions):
             pr[k, K.PR_A], pr[k, K.PR_B] = p.a, p.b
             pr[k, K.PR_OBSTACLE], pr[k, K.PR_PROOF] = int(p.b_is_obstacle), int(proof)
         self.pr = pr
+        # pairs with a voxel obstacle that has a distance grid: coal's distance to an
+        # octree costs milliseconds, a margin query tens of microseconds (`_distances`)
+        self._grid_pairs = np.array(
+            [p.b_is_obstacle and self.ot[p.b] == K.GRID for p in self.pairs], dtype=bool
+        )
         self._sp, self._ix = s.packed
         nf, nb = K.scratch_sizes(len(s.jf), len(s.so), len(s.go), len(s.gb))
         self._wf = np.zeros(nf)
@@ -575,20 +580,36 @@ class HierarchicalChecker(CollisionChecker, PairClearance, CompiledDecisions):
         if not asked.any():
             return True
         idx = np.flatnonzero(asked)
-        c[idx] = np.maximum(c[idx], self._distances(q, idx, exact=False))
+        wanted = np.maximum(need[idx], 2.0 * K.PROVEN)
+        c[idx] = np.maximum(c[idx], self._distances(q, idx, wanted, exact=False))
         marks = _open_marks(need, c)
         if (marks > 0.0).any() and not self.open_valid(q, marks):
             return False
         short = (need > 0.0) & (c < need) & (need <= exact_margin)
         if short.any():
             idx = np.flatnonzero(short)
-            c[idx] = np.maximum(c[idx], self._distances(q, idx, exact=True))
+            c[idx] = np.maximum(c[idx], self._distances(q, idx, need[idx], exact=True))
         return True
 
-    def _distances(self, q: np.ndarray, pairs: np.ndarray, *, exact: bool) -> np.ndarray:
-        """Lower bounds on the distances of `pairs` (hulls, or the exact geometry)."""
+    def _distances(
+        self, q: np.ndarray, pairs: np.ndarray, wanted: np.ndarray, *, exact: bool
+    ) -> np.ndarray:
+        """Lower bounds on the distances of `pairs` (hulls, or the exact geometry).
+
+        `wanted` (> 0) is the clearance each pair is asked for. A pair with a gridded
+        voxel obstacle gets a margin query at it (`CoalChecker.pairs_margin_bounds`:
+        `wanted` or -inf) instead of a distance query, which costs milliseconds there.
+        """
         self.exact_checks += 1
-        return self.exact.pairs_distance_bounds(q, pairs, exact=exact)
+        grid = self._grid_pairs[pairs]
+        if not grid.any():
+            return self.exact.pairs_distance_bounds(q, pairs, exact=exact)
+        out = np.empty(len(pairs))
+        out[grid] = self.exact.pairs_margin_bounds(q, pairs[grid], wanted[grid], exact=exact)
+        if not grid.all():
+            rest = ~grid
+            out[rest] = self.exact.pairs_distance_bounds(q, pairs[rest], exact=exact)
+        return out
 
     def clearance(self, q: np.ndarray) -> float:
         """The smallest exact distance [m] over all checked pairs at `q`."""
@@ -650,7 +671,8 @@ class HierarchicalChecker(CollisionChecker, PairClearance, CompiledDecisions):
             self.exact_checks += 1
             return int(self.exact.is_valid(q))
         pairs = np.flatnonzero(marks > 0.0)
-        marks[pairs] = self._distances(q, pairs, exact=kind == callback.EXACT_DISTANCES)
+        wanted = marks[pairs].copy()
+        marks[pairs] = self._distances(q, pairs, wanted, exact=kind == callback.EXACT_DISTANCES)
         return 1
 
     def colliding_pairs(self, q: np.ndarray) -> list[tuple[str, str]]:

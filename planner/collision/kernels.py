@@ -488,7 +488,7 @@ def finish(qm, need, c, asked, token, exact_margin):  # pragma: no cover - compi
     """Give state qm the clearances `need` the sphere bounds c lack, from the exact level.
 
     The pairs short of their need or left open by the spheres are asked their hull
-    distances; those the hulls leave touching get the exact check (COLLIDES if it
+    distances (the call back's marks carry the clearance wanted, at least 2 PROVEN); those the hulls leave touching get the exact check (COLLIDES if it
     fails); those still short of a need up to `exact_margin` are asked their exact
     distances. c is raised to every bound gained: a distance that falls short of the
     need still helps the halves, where a yes/no margin query would give nothing. The
@@ -497,7 +497,7 @@ def finish(qm, need, c, asked, token, exact_margin):  # pragma: no cover - compi
     P = need.shape[0]
     ask = False
     for k in range(P):
-        asked[k] = 1.0 if _asked(need[k], c[k]) else 0.0
+        asked[k] = max(need[k], 2.0 * PROVEN) if _asked(need[k], c[k]) else 0.0
         ask = ask or asked[k] > 0.0
     if not ask:
         return FREE
@@ -509,7 +509,7 @@ def finish(qm, need, c, asked, token, exact_margin):  # pragma: no cover - compi
         return COLLIDES
     short = False
     for k in range(P):
-        asked[k] = 1.0 if _exact_short(need[k], c[k], exact_margin) else 0.0
+        asked[k] = need[k] if _exact_short(need[k], c[k], exact_margin) else 0.0
         short = short or asked[k] > 0.0
     if short:
         callback.call(token, callback.EXACT_DISTANCES, qm, asked)
