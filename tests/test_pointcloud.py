@@ -255,3 +255,44 @@ def test_self_filter_removes_voxels_inside_a_link(panda):
     world = World((Obstacle("cloud", Octree(centres, res), np.eye(4)),))
     assert make_checker(panda, world).is_valid(q)  # the checker sees no triangle touched
     assert not self_filter(panda, q, centres, res, padding=0.0).any()
+
+
+def test_voxel_margin_bounds_hold_against_every_voxel_cube(panda, rng):
+    """A margin bound on a link-cloud pair never exceeds that link's distance to the cubes."""
+    from planner.collision.coal_backend import HULL_TOLERANCE
+
+    pts = rng.uniform([0.3, -0.3, 0.3], [0.6, 0.3, 0.6], size=(40, 3))
+    res = 0.04
+    centres = voxel_centres(pts, res)
+    cloud = make_checker(
+        panda, World((Obstacle("cloud", Octree(centres, res), np.eye(4)),)), hierarchy=True
+    )
+    boxes = World(
+        tuple(
+            Obstacle(
+                f"v{i}", Box((res, res, res)), np.block([[np.eye(3), c[:, None]], [0, 0, 0, 1]])
+            )
+            for i, c in enumerate(centres)
+        )
+    )
+    truth = make_checker(panda, boxes)
+    grid = np.flatnonzero(cloud._grid_pairs)
+    assert len(grid) and all(cloud.pairs[k].b_is_obstacle for k in grid)
+    by_link = {
+        int(a): np.array([k for k, p in enumerate(truth.pairs) if p.b_is_obstacle and p.a == a])
+        for a in {cloud.pairs[k].a for k in grid}
+    }
+    proofs = 0
+    for _ in range(100):
+        q = rng.uniform(panda.lower, panda.upper)
+        wanted = rng.uniform(1e-3, 0.1, size=len(grid))
+        for exact in (False, True):
+            got = cloud._distances(q, grid, wanted, exact=exact)
+            assert np.all((got == wanted) | (got == -np.inf))
+            for k, g, w in zip(grid, got, wanted, strict=True):
+                if g == w:
+                    pairs = by_link[int(cloud.pairs[k].a)]
+                    d = truth.pairs_distance_bounds(q, pairs, exact=True) + HULL_TOLERANCE
+                    assert d.min() >= w - 1e-9, (q, k, w, d.min())
+                    proofs += 1
+    assert proofs > 100
