@@ -328,7 +328,9 @@ def test_distance_grid_bounds_the_distance_to_every_voxel(rng):
     world = World((Obstacle("cloud", Octree(centres, res), pose),))
     of, ot, og, _, _ = obstacle_table(world)
     assert ot[0] == K.GRID
-    slack = []
+    corner = of[0, K.OF_GRID_CORNER : K.OF_GRID_CORNER + 3]
+    upper = corner + of[0, K.OF_GRID_CELL] * of[0, K.OF_GRID_DIMS : K.OF_GRID_DIMS + 3]
+    slack, near, outside = [], [], []
     for p in rng.uniform([0.0, -0.5, -0.1], [0.8, 0.3, 0.7], size=(3000, 3)):
         local = (p - pose[:3, 3]) @ pose[:3, :3]
         gap = np.maximum(np.abs(local - centres) - res / 2, 0.0)
@@ -338,7 +340,16 @@ def test_distance_grid_bounds_the_distance_to_every_voxel(rng):
         slack.append(truth - bound)
         if truth > 3 * res:  # a useful bound: the slack is at most 3 half diagonals
             assert bound > 0.0, (p, bound, truth)
+        if ((local < corner) | (local > upper)).any():
+            outside.append(truth - bound)
+        elif truth < 3 * res:
+            near.append(truth - bound)
     assert np.median(slack) < 2.5 * res
+    # in the grid, within the exact transform's reach, a point's cell holds the cubes'
+    # distance at its centre c: the slack is at most 2 |p - c| (distances are 1-Lipschitz)
+    assert len(near) > 100 and np.max(near) <= 2.0 * K.HALF_DIAGONAL * res + 1e-12
+    # outside the grid, the bound at the projection onto its box adds to the gap
+    assert len(outside) > 100 and np.median(outside) < 2.0 * res
 
 
 def _vertex_distance(robot, g, placement: pin.SE3, o) -> float:

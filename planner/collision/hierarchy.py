@@ -207,7 +207,7 @@ _GRIDS: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()  # Octree -> its
 
 @dataclass(frozen=True)
 class DistanceGrid:
-    """Distances [m] from each cell's centre to the nearest occupied voxel's centre.
+    """Lower bounds [m] on the distance from each cell's centre to the occupied voxels' cubes.
 
     The cells are the octree's voxels, over its box grown by one cell, in the obstacle's
     frame: `corner` (3,) is the lower corner of cell (0, 0, 0), `dims` (3,) the cells per
@@ -220,8 +220,45 @@ class DistanceGrid:
     distances: np.ndarray
 
 
+CUBE_WINDOW = 6  # [cells] reach of the exact transform of distances to voxel cubes
+
+
+def _cube_distance_transform(free: np.ndarray, window: int = CUBE_WINDOW) -> np.ndarray:
+    """Lower bounds [cells] on the distance from each cell's centre to the occupied cubes.
+
+    The distance from the centre of cell i to the cube of cell j is the norm of
+    max(|i - j| - 1/2, 0) per axis: a sum of per-axis terms, so its minimum over the
+    occupied cells separates into one pass per axis, as the Euclidean distance
+    transform does (Felzenszwalb and Huttenlocher, "Distance transforms of sampled
+    functions", 2012). Each pass looks `window` cells either way; a cell farther than
+    that adds at least (window + 1/2)^2, so every value is capped there (exact below
+    the cap, a lower bound at it).
+    """
+    g = np.where(free, np.inf, 0.0)
+    cap = (window + 0.5) ** 2
+    for axis in range(3):
+        out = g.copy()
+        n = g.shape[axis]
+        for k in range(1, min(window, n - 1) + 1):
+            f = (k - 0.5) ** 2
+            lo = [slice(None)] * 3
+            hi = [slice(None)] * 3
+            lo[axis], hi[axis] = slice(0, n - k), slice(k, n)
+            lo_t, hi_t = tuple(lo), tuple(hi)
+            np.minimum(out[lo_t], g[hi_t] + f, out=out[lo_t])  # cell j = i + k
+            np.minimum(out[hi_t], g[lo_t] + f, out=out[hi_t])  # cell j = i - k
+        g = np.minimum(out, cap)
+    return np.sqrt(g)
+
+
 def distance_grid(octree: Octree) -> DistanceGrid | None:
-    """The octree's `DistanceGrid` (Euclidean distance transform), cached; None if too big."""
+    """The octree's `DistanceGrid`, cached; None if too big.
+
+    Each value is the larger of two lower bounds on the distance from the cell's centre
+    to the voxels' cubes: the exact one within `CUBE_WINDOW` cells
+    (`_cube_distance_transform`), and the Euclidean distance transform to the voxels'
+    centres less a voxel's half diagonal (any distance).
+    """
     if octree in _GRIDS:
         return _GRIDS[octree]
     h = octree.resolution
@@ -233,7 +270,8 @@ def distance_grid(octree: Octree) -> DistanceGrid | None:
         free = np.ones(tuple(dims), dtype=bool)
         k = keys - lo
         free[k[:, 0], k[:, 1], k[:, 2]] = False
-        d = ndimage.distance_transform_edt(free, sampling=h)
+        d = ndimage.distance_transform_edt(free, sampling=h) - K.HALF_DIAGONAL * h
+        d = np.maximum(d, h * _cube_distance_transform(free))
         grid = DistanceGrid(lo * h, h, dims, np.ascontiguousarray(d, dtype=float).reshape(-1))
     _GRIDS[octree] = grid
     return grid

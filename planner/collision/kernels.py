@@ -150,11 +150,13 @@ def place(spheres, Rw, tw, out):  # pragma: no cover - compiled
 def _grid_bound(lx, ly, lz, of, og, k):  # pragma: no cover - compiled
     """A lower bound on the distance from a point (obstacle frame) to grid obstacle k.
 
-    The grid's cells are the voxels (side h); it holds, per cell, the distance D from
-    its centre c to the nearest occupied voxel's centre (0 if occupied). A point p in
-    the cell is at least D - |p - c| from that centre, and a voxel reaches at most its
-    half diagonal from its centre. Outside the grid, the distance to the grid's box
-    (which holds every voxel).
+    The grid's cells are the voxels (side h); it holds, per cell, a lower bound D on the
+    distance from its centre c to the occupied voxels' cubes (0 if occupied). A distance
+    to a set changes no faster than the point moves: a point p in the cell is at least
+    D - |p - c| from the cubes. Outside the grid's box (which holds every voxel), p is
+    at least sqrt(g^2 + b^2) from the cubes, g its distance to the box and b the bound
+    at its projection p' onto the box (the box is convex: |p - u|^2 >= |p - p'|^2 +
+    |p' - u|^2 for every u in it).
     """
     ox, oy, oz = of[k, OF_GRID_CORNER], of[k, OF_GRID_CORNER + 1], of[k, OF_GRID_CORNER + 2]
     h = of[k, OF_GRID_CELL]
@@ -165,15 +167,18 @@ def _grid_bound(lx, ly, lz, of, og, k):  # pragma: no cover - compiled
     )
     base = int(of[k, OF_GRID_START])
     fx, fy, fz = (lx - ox) / h, (ly - oy) / h, (lz - oz) / h
-    if fx < 0.0 or fy < 0.0 or fz < 0.0 or fx >= nx or fy >= ny or fz >= nz:
-        gx = max(-fx, 0.0, fx - nx) * h
-        gy = max(-fy, 0.0, fy - ny) * h
-        gz = max(-fz, 0.0, fz - nz) * h
-        return np.sqrt(gx * gx + gy * gy + gz * gz)
-    ix, iy, iz = int(fx), int(fy), int(fz)
+    gx = max(-fx, 0.0, fx - nx) * h
+    gy = max(-fy, 0.0, fy - ny) * h
+    gz = max(-fz, 0.0, fz - nz) * h
+    fx, fy, fz = min(max(fx, 0.0), nx), min(max(fy, 0.0), ny), min(max(fz, 0.0), nz)
+    ix, iy, iz = min(int(fx), nx - 1), min(int(fy), ny - 1), min(int(fz), nz - 1)
     cx, cy, cz = (fx - ix - 0.5) * h, (fy - iy - 0.5) * h, (fz - iz - 0.5) * h
-    D = og[base + (ix * ny + iy) * nz + iz]
-    return D - np.sqrt(cx * cx + cy * cy + cz * cz) - HALF_DIAGONAL * h
+    b = og[base + (ix * ny + iy) * nz + iz] - np.sqrt(cx * cx + cy * cy + cz * cz)
+    g2 = gx * gx + gy * gy + gz * gz
+    if g2 > 0.0:
+        b = max(b, 0.0)
+        return np.sqrt(g2 + b * b)
+    return b
 
 
 @compiled(inline="always")
