@@ -296,3 +296,38 @@ def test_voxel_margin_bounds_hold_against_every_voxel_cube(panda, rng):
                     assert d.min() >= w - 1e-9, (q, k, w, d.min())
                     proofs += 1
     assert proofs > 100
+
+
+def test_wide_voxel_sets_prove_collisions_the_cubes_confirm(panda, rng):
+    """A collision the spheres prove from a voxel set is one with that set's cubes."""
+    res = 0.04
+    xy = np.arange(-0.6, 0.6, res)  # a 1.2 m square slab at z = 0.45: wider than every link
+    slab = np.stack([a.ravel() for a in np.meshgrid(xy, xy)], axis=1)
+    pts = np.vstack(
+        [
+            np.column_stack([slab, np.full(len(slab), 0.45)]),
+            rng.uniform([0.3, -0.3, 0.6], [0.5, 0.3, 0.8], size=(20, 3)),
+        ]
+    )
+    centres = voxel_centres(pts, res)
+    cloud = make_checker(
+        panda, World((Obstacle("cloud", Octree(centres, res), np.eye(4)),)), hierarchy=True
+    )
+    boxes = World(
+        tuple(
+            Obstacle(
+                f"v{i}", Box((res, res, res)), np.block([[np.eye(3), c[:, None]], [0, 0, 0, 1]])
+            )
+            for i, c in enumerate(centres)
+        )
+    )
+    truth = make_checker(panda, boxes)
+    Q = rng.uniform(panda.lower, panda.upper, size=(400, panda.dof))
+    proven = 0
+    for q in Q:
+        verdict = cloud.decide_states(q[None])[0]
+        if verdict == -1:  # COLLIDES
+            proven += 1
+            assert not truth.is_valid(q), q
+        assert cloud.is_valid(q) == truth.is_valid(q), q
+    assert proven > 20

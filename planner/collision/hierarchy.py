@@ -277,6 +277,41 @@ def distance_grid(octree: Octree) -> DistanceGrid | None:
     return grid
 
 
+_PROOF_GRIDS: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()  # Octree -> {extent: ...}
+
+
+def proof_grid(octree: Octree, extent: float) -> np.ndarray | None:
+    """Distances [m] from each cell's centre of the octree's `DistanceGrid` to the nearest
+    centre of a voxel whose connected set of voxels spans more than `extent` along an
+    axis (inf where there is none); None without a distance grid. Cached.
+
+    Touching cubes (faces, edges or corners) form one connected solid; one that spans
+    more than a link's bounding sphere's diameter cannot lie inside the link, so where
+    an inner sphere overlaps one of its cubes, the set crosses the link's surface: the
+    exact check (the mesh's triangles against the cubes) finds a collision there.
+    """
+    grid = distance_grid(octree)
+    if grid is None:
+        return None
+    held = _PROOF_GRIDS.setdefault(octree, {})
+    if extent in held:
+        return held[extent]
+    h = octree.resolution
+    dims = tuple(int(n) for n in grid.dims)
+    occupied = (grid.distances == 0.0).reshape(dims)
+    labels, n = ndimage.label(occupied, structure=np.ones((3, 3, 3), dtype=bool))
+    wide = np.zeros(n + 1, dtype=bool)
+    for i, sl in enumerate(ndimage.find_objects(labels), start=1):
+        wide[i] = max(s.stop - s.start for s in sl) * h > extent
+    keep = wide[labels]
+    if keep.any():
+        d = ndimage.distance_transform_edt(~keep, sampling=h).reshape(-1)
+    else:
+        d = np.full(int(np.prod(dims)), np.inf)
+    held[extent] = np.ascontiguousarray(d, dtype=float)
+    return held[extent]
+
+
 def _octree_entry(o: Obstacle, grid: DistanceGrid | None) -> tuple[int, np.ndarray, np.ndarray]:
     """(kind, world box lo, hi) of an octree: GRID where its distance grid exists.
 
@@ -326,11 +361,12 @@ def _pose_columns(row, R, t, size, lo, hi) -> None:
 
 
 def obstacle_table(
-    world: World,
+    world: World, proof_extent: float = np.inf
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     """(of (K, OF_COLUMNS), ot (K,), og, solid (K,) bool, diameter (K,)) of the obstacles.
 
-    `og` holds the distance grids of the octrees, one after the other.
+    `og` holds the distance grids of the octrees, one after the other, each followed by
+    its `proof_grid` for `proof_extent` [m] (none at infinity: OF_PROOF_START is -1).
     """
     n = len(world.obstacles)
     of = np.zeros((n, K.OF_COLUMNS))
@@ -353,6 +389,11 @@ def obstacle_table(
                 of[k, K.OF_GRID_START] = start
                 grids.append(grid.distances)
                 start += len(grid.distances)
+                of[k, K.OF_PROOF_START] = -1.0
+                if np.isfinite(proof_extent):
+                    of[k, K.OF_PROOF_START] = start
+                    grids.append(proof_grid(o.shape, float(proof_extent)))
+                    start += len(grid.distances)
             ot[k] = kind
             diameter[k] = 2.0 * float(np.linalg.norm(half))
             continue
@@ -401,13 +442,17 @@ class HierarchicalChecker(CollisionChecker, PairClearance, CompiledDecisions):
         super().__init__(robot, world, pairs)
         self.settings = settings or HierarchySettings()
         self.spheres = RobotSpheres.of(robot, self.settings.spheres)
-        self.of, self.ot, self.og, solid_obstacle, diameter = obstacle_table(world)
         s = self.spheres
+        # voxel sets wider than every link's bounding sphere prove collisions (`proof_grid`)
+        extent = 2.0 * float(s.gb[:, K.RADIUS].max()) if len(s.gb) else np.inf
+        self.of, self.ot, self.og, solid_obstacle, diameter = obstacle_table(world, extent)
         pr = np.zeros((len(self.pairs), 4), dtype=np.int64)
         for k, p in enumerate(self.pairs):
             proof = False
             if p.b_is_obstacle and solid_obstacle[p.b]:
                 proof = bool(s.solid[p.a] or diameter[p.b] > 2.0 * s.bound_radius(p.a))
+            elif p.b_is_obstacle and self.ot[p.b] == K.GRID:
+                proof = self.of[p.b, K.OF_PROOF_START] >= 0.0
             pr[k, K.PR_A], pr[k, K.PR_B] = p.a, p.b
             pr[k, K.PR_OBSTACLE], pr[k, K.PR_PROOF] = int(p.b_is_obstacle), int(proof)
         self.pr = pr

@@ -14,7 +14,7 @@ arrays, packed by `planner.collision.hierarchy`, have named columns (the constan
 - obstacles `of` (K, OF_COLUMNS): rotation (9), translation (3), size (3: box half
   extents, sphere (r, 0, 0), cylinder (r, half length, 0)), world box lo (3), hi (3),
   and for a distance grid its lower corner in the obstacle frame (3), cell side, cells
-  per axis (3), start in `og`; `ot` (K,) kind BOX, SPHERE, CYLINDER, BOUNDED (only its
+  per axis (3), start in `og`, start of its proof grid in `og` (-1: none); `ot` (K,) kind BOX, SPHERE, CYLINDER, BOUNDED (only its
   world box is known), GRID (occupied voxels: `og` float32 holds every grid's distances,
   flattened x-major);
 - pairs `pr` (P, 4) int: geometry a, b (a geometry, or an obstacle), 1 if b is an
@@ -39,8 +39,8 @@ from planner.collision.jit import compiled
 BOX, SPHERE, CYLINDER, BOUNDED, GRID = 0, 1, 2, 3, 4
 # columns of `of`
 OF_ROTATION, OF_TRANSLATION, OF_SIZE, OF_BOX_LO, OF_BOX_HI = 0, 9, 12, 15, 18
-OF_GRID_CORNER, OF_GRID_CELL, OF_GRID_DIMS, OF_GRID_START = 21, 24, 25, 28
-OF_COLUMNS = 29
+OF_GRID_CORNER, OF_GRID_CELL, OF_GRID_DIMS, OF_GRID_START, OF_PROOF_START = 21, 24, 25, 28, 29
+OF_COLUMNS = 30
 # joint kinds and columns of `jf`, `ji`
 ROOT, REVOLUTE, PRISMATIC = 0, 1, 2
 JF_ROTATION, JF_TRANSLATION, JF_AXIS, JF_COLUMNS = 0, 9, 12, 15
@@ -187,8 +187,8 @@ def point_obstacle(px, py, pz, of, ot, og, k):  # pragma: no cover - compiled
 
     A BOUNDED obstacle is known only by its world box: near it the distance is unknown
     and reported as -inf, so the exact check decides. A GRID obstacle (occupied voxels
-    with a distance grid in `og`) gives a lower bound, not the distance: it is never
-    solid, so no collision is proven from it.
+    with a distance grid in `og`) gives a lower bound, not the distance: collisions with
+    it are proven by `proof_distance`.
     """
     t = OF_TRANSLATION
     dx, dy, dz = px - of[k, t], py - of[k, t + 1], pz - of[k, t + 2]
@@ -213,6 +213,37 @@ def point_obstacle(px, py, pz, of, ot, og, k):  # pragma: no cover - compiled
     qa = abs(lz) - of[k, OF_SIZE + 1]
     orr, oa = max(qr, 0.0), max(qa, 0.0)
     return np.sqrt(orr * orr + oa * oa) + min(max(qr, qa), 0.0)
+
+
+@compiled(inline="always")
+def proof_distance(px, py, pz, of, ot, og, k):  # pragma: no cover - compiled
+    """A distance from a point to obstacle k that an inner sphere's radius must beat to
+    prove a collision: `point_obstacle` for a solid, and for a GRID an upper bound on
+    the distance to the cubes of its wide voxel sets (`hierarchy.proof_grid`): from the
+    point's cell centre c, D to the nearest such voxel's centre, so at most D + |p - c|
+    (inf outside the grid or without a proof grid).
+    """
+    if ot[k] != GRID:
+        return point_obstacle(px, py, pz, of, ot, og, k)
+    start = of[k, OF_PROOF_START]
+    if start < 0.0:
+        return np.inf
+    t, R = OF_TRANSLATION, OF_ROTATION
+    dx, dy, dz = px - of[k, t], py - of[k, t + 1], pz - of[k, t + 2]
+    lx = of[k, R] * dx + of[k, R + 3] * dy + of[k, R + 6] * dz
+    ly = of[k, R + 1] * dx + of[k, R + 4] * dy + of[k, R + 7] * dz
+    lz = of[k, R + 2] * dx + of[k, R + 5] * dy + of[k, R + 8] * dz
+    h = of[k, OF_GRID_CELL]
+    ny, nz = int(of[k, OF_GRID_DIMS + 1]), int(of[k, OF_GRID_DIMS + 2])
+    fx = (lx - of[k, OF_GRID_CORNER]) / h
+    fy = (ly - of[k, OF_GRID_CORNER + 1]) / h
+    fz = (lz - of[k, OF_GRID_CORNER + 2]) / h
+    if fx < 0.0 or fy < 0.0 or fz < 0.0 or fx >= of[k, OF_GRID_DIMS] or fy >= ny or fz >= nz:
+        return np.inf
+    ix, iy, iz = int(fx), int(fy), int(fz)
+    cx, cy, cz = (fx - ix - 0.5) * h, (fy - iy - 0.5) * h, (fz - iz - 0.5) * h
+    D = og[int(start) + (ix * ny + iy) * nz + iz]
+    return D + np.sqrt(cx * cx + cy * cy + cz * cz)
 
 
 @compiled(inline="always")
@@ -368,7 +399,7 @@ def _state(q, need, cap, stop, jf, ji, sp, ix, of, ot, og, pr, wf, wb, out):  # 
             for s in range(i0, i1):
                 r = S + Gr + G + s
                 x, y, z = _placed(sp, r, Rw, tw)
-                if point_obstacle(x, y, z, of, ot, og, b) < sp[r, RADIUS]:
+                if proof_distance(x, y, z, of, ot, og, b) < sp[r, RADIUS]:
                     return COLLIDES
         verdict = UNDECIDED
     return verdict
@@ -642,5 +673,6 @@ __all__ = [
     "open_valid",
     "place",
     "point_obstacle",
+    "proof_distance",
     "scratch_sizes",
 ]
