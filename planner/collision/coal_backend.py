@@ -212,10 +212,10 @@ class CoalChecker(CollisionChecker, PairClearance):
         """
         self.checks += 1
         hull, full = self._pair_margin_data
-        model, data = (self.geometry_model, full) if exact or self.convex_hulls else (
-            self._hull_model,
-            hull,
-        )
+        if exact or self.convex_hulls:
+            model, data = self.geometry_model, full
+        else:
+            model, data = self._hull_model, hull
         pin.updateGeometryPlacements(self._model, self._data, model, data, self._q_pin(q))
         out = np.full(len(pairs), -np.inf)
         margins = np.asarray(wanted, dtype=float) + HULL_TOLERANCE

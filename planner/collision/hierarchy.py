@@ -281,9 +281,11 @@ _PROOF_GRIDS: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()  # Octree 
 
 
 def proof_grid(octree: Octree, extent: float) -> np.ndarray | None:
-    """Distances [m] from each cell's centre of the octree's `DistanceGrid` to the nearest
-    centre of a voxel whose connected set of voxels spans more than `extent` along an
-    axis (inf where there is none); None without a distance grid. Cached.
+    """Distances [m] from the octree's grid cells to its wide voxel sets; None without a grid.
+
+    Per cell of its `DistanceGrid` (flattened alike), the distance from the cell's
+    centre to the nearest centre of a voxel whose connected set of voxels spans more
+    than `extent` [m] along an axis (inf where there is none). Cached.
 
     Touching cubes (faces, edges or corners) form one connected solid; one that spans
     more than a link's bounding sphere's diameter cannot lie inside the link, so where

@@ -14,9 +14,9 @@ arrays, packed by `planner.collision.hierarchy`, have named columns (the constan
 - obstacles `of` (K, OF_COLUMNS): rotation (9), translation (3), size (3: box half
   extents, sphere (r, 0, 0), cylinder (r, half length, 0)), world box lo (3), hi (3),
   and for a distance grid its lower corner in the obstacle frame (3), cell side, cells
-  per axis (3), start in `og`, start of its proof grid in `og` (-1: none); `ot` (K,) kind BOX, SPHERE, CYLINDER, BOUNDED (only its
-  world box is known), GRID (occupied voxels: `og` float32 holds every grid's distances,
-  flattened x-major);
+  per axis (3), start in `og`, start of its proof grid in `og` (-1: none); `ot` (K,)
+  kind BOX, SPHERE, CYLINDER, BOUNDED (only its world box is known), GRID (occupied
+  voxels: `og` float32 holds every grid's distances, flattened x-major);
 - pairs `pr` (P, 4) int: geometry a, b (a geometry, or an obstacle), 1 if b is an
   obstacle, 1 if an inner sphere of a overlapping b proves a collision;
 - scratch `wf` float and `wb` bool, sized by `scratch_sizes`: joint frames, then world
@@ -217,11 +217,12 @@ def point_obstacle(px, py, pz, of, ot, og, k):  # pragma: no cover - compiled
 
 @compiled(inline="always")
 def proof_distance(px, py, pz, of, ot, og, k):  # pragma: no cover - compiled
-    """A distance from a point to obstacle k that an inner sphere's radius must beat to
-    prove a collision: `point_obstacle` for a solid, and for a GRID an upper bound on
-    the distance to the cubes of its wide voxel sets (`hierarchy.proof_grid`): from the
-    point's cell centre c, D to the nearest such voxel's centre, so at most D + |p - c|
-    (inf outside the grid or without a proof grid).
+    """The distance from a point to obstacle k that an inner sphere must beat for a proof.
+
+    `point_obstacle` for a solid. For a GRID, an upper bound on the distance to the
+    cubes of its wide voxel sets (`hierarchy.proof_grid`): with D from the point's cell
+    centre c to the nearest such voxel's centre, at most D + |p - c| (inf outside the
+    grid or without a proof grid).
     """
     if ot[k] != GRID:
         return point_obstacle(px, py, pz, of, ot, og, k)
@@ -524,9 +525,10 @@ def finish(qm, need, c, asked, token, exact_margin):  # pragma: no cover - compi
     """Give state qm the clearances `need` the sphere bounds c lack, from the exact level.
 
     The pairs short of their need or left open by the spheres are asked their hull
-    distances (the call back's marks carry the clearance wanted, at least 2 PROVEN); those the hulls leave touching get the exact check (COLLIDES if it
-    fails); those still short of a need up to `exact_margin` are asked their exact
-    distances. c is raised to every bound gained: a distance that falls short of the
+    distances (the call back's marks carry the clearance wanted, at least 2 PROVEN);
+    those the hulls leave touching get the exact check (COLLIDES if it fails); those
+    still short of a need up to `exact_margin` are asked their exact distances. c is
+    raised to every bound gained: a distance that falls short of the
     need still helps the halves, where a yes/no margin query would give nothing. The
     state's verdict is decided: every pair is proven apart or checked exactly.
     """
