@@ -206,7 +206,7 @@ _GRIDS: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()  # Octree -> its
 
 @dataclass(frozen=True)
 class DistanceGrid:
-    """Distances [m] from each cell's centre to the nearest occupied voxel's centre.
+    """Lower bounds [m] on the distance from each cell's centre to the occupied voxels' cubes.
 
     The cells are the octree's voxels, over its box grown by one cell, in the obstacle's
     frame: `corner` (3,) is the lower corner of cell (0, 0, 0), `dims` (3,) the cells per
@@ -219,8 +219,45 @@ class DistanceGrid:
     distances: np.ndarray
 
 
+CUBE_WINDOW = 6  # [cells] reach of the exact transform of distances to voxel cubes
+
+
+def _cube_distance_transform(free: np.ndarray, window: int = CUBE_WINDOW) -> np.ndarray:
+    """Lower bounds [cells] on the distance from each cell's centre to the occupied cubes.
+
+    The distance from the centre of cell i to the cube of cell j is the norm of
+    max(|i - j| - 1/2, 0) per axis: a sum of per-axis terms, so its minimum over the
+    occupied cells separates into one pass per axis, as the Euclidean distance
+    transform does (Felzenszwalb and Huttenlocher, "Distance transforms of sampled
+    functions", 2012). Each pass looks `window` cells either way; a cell farther than
+    that adds at least (window + 1/2)^2, so every value is capped there (exact below
+    the cap, a lower bound at it).
+    """
+    g = np.where(free, np.inf, 0.0)
+    cap = (window + 0.5) ** 2
+    for axis in range(3):
+        out = g.copy()
+        n = g.shape[axis]
+        for k in range(1, min(window, n - 1) + 1):
+            f = (k - 0.5) ** 2
+            lo = [slice(None)] * 3
+            hi = [slice(None)] * 3
+            lo[axis], hi[axis] = slice(0, n - k), slice(k, n)
+            lo_t, hi_t = tuple(lo), tuple(hi)
+            np.minimum(out[lo_t], g[hi_t] + f, out=out[lo_t])  # cell j = i + k
+            np.minimum(out[hi_t], g[lo_t] + f, out=out[hi_t])  # cell j = i - k
+        g = np.minimum(out, cap)
+    return np.sqrt(g)
+
+
 def distance_grid(octree: Octree) -> DistanceGrid | None:
-    """The octree's `DistanceGrid` (Euclidean distance transform), cached; None if too big."""
+    """The octree's `DistanceGrid`, cached; None if too big.
+
+    Each value is the larger of two lower bounds on the distance from the cell's centre
+    to the voxels' cubes: the exact one within `CUBE_WINDOW` cells
+    (`_cube_distance_transform`), and the Euclidean distance transform to the voxels'
+    centres less a voxel's half diagonal (any distance).
+    """
     if octree in _GRIDS:
         return _GRIDS[octree]
     h = octree.resolution
@@ -234,10 +271,50 @@ def distance_grid(octree: Octree) -> DistanceGrid | None:
         free[k[:, 0], k[:, 1], k[:, 2]] = False
         from scipy import ndimage  # scipy only for occupancy grids
 
-        d = ndimage.distance_transform_edt(free, sampling=h)
+        d = ndimage.distance_transform_edt(free, sampling=h) - K.HALF_DIAGONAL * h
+        d = np.maximum(d, h * _cube_distance_transform(free))
         grid = DistanceGrid(lo * h, h, dims, np.ascontiguousarray(d, dtype=float).reshape(-1))
     _GRIDS[octree] = grid
     return grid
+
+
+_PROOF_GRIDS: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()  # Octree -> {extent: ...}
+
+
+def proof_grid(octree: Octree, extent: float) -> np.ndarray | None:
+    """Distances [m] from the octree's grid cells to its wide voxel sets; None without a grid.
+
+    Per cell of its `DistanceGrid` (flattened alike), the distance from the cell's
+    centre to the nearest centre of a voxel whose connected set of voxels spans more
+    than `extent` [m] along an axis (inf where there is none). Cached.
+
+    Touching cubes (faces, edges or corners) form one connected solid; one that spans
+    more than a link's bounding sphere's diameter cannot lie inside the link, so where
+    an inner sphere overlaps one of its cubes, the set crosses the link's surface: the
+    exact check (the mesh's triangles against the cubes) finds a collision there.
+    """
+    grid = distance_grid(octree)
+    if grid is None:
+        return None
+    held = _PROOF_GRIDS.setdefault(octree, {})
+    if extent in held:
+        return held[extent]
+    from scipy import ndimage  # scipy only for occupancy grids
+
+    h = octree.resolution
+    dims = tuple(int(n) for n in grid.dims)
+    occupied = (grid.distances == 0.0).reshape(dims)
+    labels, n = ndimage.label(occupied, structure=np.ones((3, 3, 3), dtype=bool))
+    wide = np.zeros(n + 1, dtype=bool)
+    for i, sl in enumerate(ndimage.find_objects(labels), start=1):
+        wide[i] = max(s.stop - s.start for s in sl) * h > extent
+    keep = wide[labels]
+    if keep.any():
+        d = ndimage.distance_transform_edt(~keep, sampling=h).reshape(-1)
+    else:
+        d = np.full(int(np.prod(dims)), np.inf)
+    held[extent] = np.ascontiguousarray(d, dtype=float)
+    return held[extent]
 
 
 def _octree_entry(
@@ -291,11 +368,12 @@ def _pose_columns(row, R, t, size, lo, hi) -> None:
 
 
 def obstacle_table(
-    world: World,
+    world: World, proof_extent: float = np.inf
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     """(of (K, OF_COLUMNS), ot (K,), og, solid (K,) bool, diameter (K,)) of the obstacles.
 
-    `og` holds the distance grids of the octrees, one after the other.
+    `og` holds the distance grids of the octrees, one after the other, each followed by
+    its `proof_grid` for `proof_extent` [m] (none at infinity: OF_PROOF_START is -1).
     """
     n = len(world.obstacles)
     of = np.zeros((n, K.OF_COLUMNS))
@@ -320,6 +398,13 @@ def obstacle_table(
                 of[k, K.OF_GRID_START] = start
                 grids.append(grid.distances)
                 start += len(grid.distances)
+                of[k, K.OF_PROOF_START] = -1.0
+                if np.isfinite(proof_extent):
+                    of[k, K.OF_PROOF_START] = start
+                    proof = proof_grid(octree, float(proof_extent))
+                    assert proof is not None  # None only without a distance grid
+                    grids.append(proof)
+                    start += len(grid.distances)
             ot[k] = kind
             diameter[k] = 2.0 * float(np.linalg.norm(half))
             continue
@@ -378,16 +463,25 @@ class HierarchicalChecker(CollisionChecker, PairClearance, CompiledDecisions):
         super().__init__(robot, world, pairs)
         self.settings = settings or HierarchySettings()
         self.spheres = RobotSpheres.of(robot, self.settings.spheres)
-        self.of, self.ot, self.og, solid_obstacle, diameter = obstacle_table(world)
         s = self.spheres
+        # voxel sets wider than every link's bounding sphere prove collisions (`proof_grid`)
+        extent = 2.0 * float(s.gb[:, K.RADIUS].max()) if len(s.gb) else np.inf
+        self.of, self.ot, self.og, solid_obstacle, diameter = obstacle_table(world, extent)
         pr = np.zeros((len(self.pairs), 4), dtype=np.int64)
         for k, p in enumerate(self.pairs):
             proof = False
             if p.b_is_obstacle and solid_obstacle[p.b]:
                 proof = bool(s.solid[p.a] or diameter[p.b] > 2.0 * s.bound_radius(p.a))
+            elif p.b_is_obstacle and self.ot[p.b] == K.GRID:
+                proof = self.of[p.b, K.OF_PROOF_START] >= 0.0
             pr[k, K.PR_A], pr[k, K.PR_B] = p.a, p.b
             pr[k, K.PR_OBSTACLE], pr[k, K.PR_PROOF] = int(p.b_is_obstacle), int(proof)
         self.pr = pr
+        # pairs with a voxel obstacle that has a distance grid: coal's distance to an
+        # octree costs milliseconds, a margin query tens of microseconds (`_distances`)
+        self._grid_pairs = np.array(
+            [p.b_is_obstacle and self.ot[p.b] == K.GRID for p in self.pairs], dtype=bool
+        )
         self._sp, self._ix = s.packed
         nf, nb = K.scratch_sizes(len(s.jf), len(s.so), len(s.go), len(s.gb))
         self._wf = np.zeros(nf)
@@ -588,20 +682,36 @@ class HierarchicalChecker(CollisionChecker, PairClearance, CompiledDecisions):
         if not asked.any():
             return True
         idx = np.flatnonzero(asked)
-        c[idx] = np.maximum(c[idx], self._distances(q, idx, exact=False))
+        wanted = np.maximum(need[idx], 2.0 * K.PROVEN)
+        c[idx] = np.maximum(c[idx], self._distances(q, idx, wanted, exact=False))
         marks = _open_marks(need, c)
         if (marks > 0.0).any() and not self.open_valid(q, marks):
             return False
         short = (need > 0.0) & (c < need) & (need <= exact_margin)
         if short.any():
             idx = np.flatnonzero(short)
-            c[idx] = np.maximum(c[idx], self._distances(q, idx, exact=True))
+            c[idx] = np.maximum(c[idx], self._distances(q, idx, need[idx], exact=True))
         return True
 
-    def _distances(self, q: np.ndarray, pairs: np.ndarray, *, exact: bool) -> np.ndarray:
-        """Lower bounds on the distances of `pairs` (hulls, or the exact geometry)."""
+    def _distances(
+        self, q: np.ndarray, pairs: np.ndarray, wanted: np.ndarray, *, exact: bool
+    ) -> np.ndarray:
+        """Lower bounds on the distances of `pairs` (hulls, or the exact geometry).
+
+        `wanted` (> 0) is the clearance each pair is asked for. A pair with a gridded
+        voxel obstacle gets a margin query at it (`CoalChecker.pairs_margin_bounds`:
+        `wanted` or -inf) instead of a distance query, which costs milliseconds there.
+        """
         self.exact_checks += 1
-        return self.exact.pairs_distance_bounds(q, pairs, exact=exact)
+        grid = self._grid_pairs[pairs]
+        if not grid.any():
+            return self.exact.pairs_distance_bounds(q, pairs, exact=exact)
+        out = np.empty(len(pairs))
+        out[grid] = self.exact.pairs_margin_bounds(q, pairs[grid], wanted[grid], exact=exact)
+        if not grid.all():
+            rest = ~grid
+            out[rest] = self.exact.pairs_distance_bounds(q, pairs[rest], exact=exact)
+        return out
 
     def clearance(self, q: np.ndarray) -> float:
         """The smallest exact distance [m] over all checked pairs at `q`."""
@@ -663,7 +773,8 @@ class HierarchicalChecker(CollisionChecker, PairClearance, CompiledDecisions):
             self.exact_checks += 1
             return int(self.exact.is_valid(q))
         pairs = np.flatnonzero(marks > 0.0)
-        marks[pairs] = self._distances(q, pairs, exact=kind == callback.EXACT_DISTANCES)
+        wanted = marks[pairs].copy()
+        marks[pairs] = self._distances(q, pairs, wanted, exact=kind == callback.EXACT_DISTANCES)
         return 1
 
     def colliding_pairs(self, q: np.ndarray) -> list[tuple[str, str]]:

@@ -14,9 +14,9 @@ arrays, packed by `planner.collision.hierarchy`, have named columns (the constan
 - obstacles `of` (K, OF_COLUMNS): rotation (9), translation (3), size (3: box half
   extents, sphere (r, 0, 0), cylinder (r, half length, 0)), world box lo (3), hi (3),
   and for a distance grid its lower corner in the obstacle frame (3), cell side, cells
-  per axis (3), start in `og`; `ot` (K,) kind BOX, SPHERE, CYLINDER, BOUNDED (only its
-  world box is known), GRID (occupied voxels: `og` float32 holds every grid's distances,
-  flattened x-major);
+  per axis (3), start in `og`, start of its proof grid in `og` (-1: none); `ot` (K,)
+  kind BOX, SPHERE, CYLINDER, BOUNDED (only its world box is known), GRID (occupied
+  voxels: `og` float32 holds every grid's distances, flattened x-major);
 - pairs `pr` (P, 4) int: geometry a, b (a geometry, or an obstacle), 1 if b is an
   obstacle, 1 if an inner sphere of a overlapping b proves a collision;
 - scratch `wf` float and `wb` bool, sized by `scratch_sizes`: joint frames, then world
@@ -39,8 +39,8 @@ from planner.collision.jit import compiled
 BOX, SPHERE, CYLINDER, BOUNDED, GRID = 0, 1, 2, 3, 4
 # columns of `of`
 OF_ROTATION, OF_TRANSLATION, OF_SIZE, OF_BOX_LO, OF_BOX_HI = 0, 9, 12, 15, 18
-OF_GRID_CORNER, OF_GRID_CELL, OF_GRID_DIMS, OF_GRID_START = 21, 24, 25, 28
-OF_COLUMNS = 29
+OF_GRID_CORNER, OF_GRID_CELL, OF_GRID_DIMS, OF_GRID_START, OF_PROOF_START = 21, 24, 25, 28, 29
+OF_COLUMNS = 30
 # joint kinds and columns of `jf`, `ji`
 ROOT, REVOLUTE, PRISMATIC = 0, 1, 2
 JF_ROTATION, JF_TRANSLATION, JF_AXIS, JF_COLUMNS = 0, 9, 12, 15
@@ -150,11 +150,13 @@ def place(spheres, Rw, tw, out):  # pragma: no cover - compiled
 def _grid_bound(lx, ly, lz, of, og, k):  # pragma: no cover - compiled
     """A lower bound on the distance from a point (obstacle frame) to grid obstacle k.
 
-    The grid's cells are the voxels (side h); it holds, per cell, the distance D from
-    its centre c to the nearest occupied voxel's centre (0 if occupied). A point p in
-    the cell is at least D - |p - c| from that centre, and a voxel reaches at most its
-    half diagonal from its centre. Outside the grid, the distance to the grid's box
-    (which holds every voxel).
+    The grid's cells are the voxels (side h); it holds, per cell, a lower bound D on the
+    distance from its centre c to the occupied voxels' cubes (0 if occupied). A distance
+    to a set changes no faster than the point moves: a point p in the cell is at least
+    D - |p - c| from the cubes. Outside the grid's box (which holds every voxel), p is
+    at least sqrt(g^2 + b^2) from the cubes, g its distance to the box and b the bound
+    at its projection p' onto the box (the box is convex: |p - u|^2 >= |p - p'|^2 +
+    |p' - u|^2 for every u in it).
     """
     ox, oy, oz = of[k, OF_GRID_CORNER], of[k, OF_GRID_CORNER + 1], of[k, OF_GRID_CORNER + 2]
     h = of[k, OF_GRID_CELL]
@@ -165,15 +167,18 @@ def _grid_bound(lx, ly, lz, of, og, k):  # pragma: no cover - compiled
     )
     base = int(of[k, OF_GRID_START])
     fx, fy, fz = (lx - ox) / h, (ly - oy) / h, (lz - oz) / h
-    if fx < 0.0 or fy < 0.0 or fz < 0.0 or fx >= nx or fy >= ny or fz >= nz:
-        gx = max(-fx, 0.0, fx - nx) * h
-        gy = max(-fy, 0.0, fy - ny) * h
-        gz = max(-fz, 0.0, fz - nz) * h
-        return np.sqrt(gx * gx + gy * gy + gz * gz)
-    ix, iy, iz = int(fx), int(fy), int(fz)
+    gx = max(-fx, 0.0, fx - nx) * h
+    gy = max(-fy, 0.0, fy - ny) * h
+    gz = max(-fz, 0.0, fz - nz) * h
+    fx, fy, fz = min(max(fx, 0.0), nx), min(max(fy, 0.0), ny), min(max(fz, 0.0), nz)
+    ix, iy, iz = min(int(fx), nx - 1), min(int(fy), ny - 1), min(int(fz), nz - 1)
     cx, cy, cz = (fx - ix - 0.5) * h, (fy - iy - 0.5) * h, (fz - iz - 0.5) * h
-    D = og[base + (ix * ny + iy) * nz + iz]
-    return D - np.sqrt(cx * cx + cy * cy + cz * cz) - HALF_DIAGONAL * h
+    b = og[base + (ix * ny + iy) * nz + iz] - np.sqrt(cx * cx + cy * cy + cz * cz)
+    g2 = gx * gx + gy * gy + gz * gz
+    if g2 > 0.0:
+        b = max(b, 0.0)
+        return np.sqrt(g2 + b * b)
+    return b
 
 
 @compiled(inline="always")
@@ -182,8 +187,8 @@ def point_obstacle(px, py, pz, of, ot, og, k):  # pragma: no cover - compiled
 
     A BOUNDED obstacle is known only by its world box: near it the distance is unknown
     and reported as -inf, so the exact check decides. A GRID obstacle (occupied voxels
-    with a distance grid in `og`) gives a lower bound, not the distance: it is never
-    solid, so no collision is proven from it.
+    with a distance grid in `og`) gives a lower bound, not the distance: collisions with
+    it are proven by `proof_distance`.
     """
     t = OF_TRANSLATION
     dx, dy, dz = px - of[k, t], py - of[k, t + 1], pz - of[k, t + 2]
@@ -208,6 +213,38 @@ def point_obstacle(px, py, pz, of, ot, og, k):  # pragma: no cover - compiled
     qa = abs(lz) - of[k, OF_SIZE + 1]
     orr, oa = max(qr, 0.0), max(qa, 0.0)
     return np.sqrt(orr * orr + oa * oa) + min(max(qr, qa), 0.0)
+
+
+@compiled(inline="always")
+def proof_distance(px, py, pz, of, ot, og, k):  # pragma: no cover - compiled
+    """The distance from a point to obstacle k that an inner sphere must beat for a proof.
+
+    `point_obstacle` for a solid. For a GRID, an upper bound on the distance to the
+    cubes of its wide voxel sets (`hierarchy.proof_grid`): with D from the point's cell
+    centre c to the nearest such voxel's centre, at most D + |p - c| (inf outside the
+    grid or without a proof grid).
+    """
+    if ot[k] != GRID:
+        return point_obstacle(px, py, pz, of, ot, og, k)
+    start = of[k, OF_PROOF_START]
+    if start < 0.0:
+        return np.inf
+    t, R = OF_TRANSLATION, OF_ROTATION
+    dx, dy, dz = px - of[k, t], py - of[k, t + 1], pz - of[k, t + 2]
+    lx = of[k, R] * dx + of[k, R + 3] * dy + of[k, R + 6] * dz
+    ly = of[k, R + 1] * dx + of[k, R + 4] * dy + of[k, R + 7] * dz
+    lz = of[k, R + 2] * dx + of[k, R + 5] * dy + of[k, R + 8] * dz
+    h = of[k, OF_GRID_CELL]
+    ny, nz = int(of[k, OF_GRID_DIMS + 1]), int(of[k, OF_GRID_DIMS + 2])
+    fx = (lx - of[k, OF_GRID_CORNER]) / h
+    fy = (ly - of[k, OF_GRID_CORNER + 1]) / h
+    fz = (lz - of[k, OF_GRID_CORNER + 2]) / h
+    if fx < 0.0 or fy < 0.0 or fz < 0.0 or fx >= of[k, OF_GRID_DIMS] or fy >= ny or fz >= nz:
+        return np.inf
+    ix, iy, iz = int(fx), int(fy), int(fz)
+    cx, cy, cz = (fx - ix - 0.5) * h, (fy - iy - 0.5) * h, (fz - iz - 0.5) * h
+    D = og[int(start) + (ix * ny + iy) * nz + iz]
+    return D + np.sqrt(cx * cx + cy * cy + cz * cz)
 
 
 @compiled(inline="always")
@@ -363,7 +400,7 @@ def _state(q, need, cap, stop, jf, ji, sp, ix, of, ot, og, pr, wf, wb, out):  # 
             for s in range(i0, i1):
                 r = S + Gr + G + s
                 x, y, z = _placed(sp, r, Rw, tw)
-                if point_obstacle(x, y, z, of, ot, og, b) < sp[r, RADIUS]:
+                if proof_distance(x, y, z, of, ot, og, b) < sp[r, RADIUS]:
                     return COLLIDES
         verdict = UNDECIDED
     return verdict
@@ -497,16 +534,17 @@ def finish(qm, need, c, asked, token, exact_margin):  # pragma: no cover - compi
     """Give state qm the clearances `need` the sphere bounds c lack, from the exact level.
 
     The pairs short of their need or left open by the spheres are asked their hull
-    distances; those the hulls leave touching get the exact check (COLLIDES if it
-    fails); those still short of a need up to `exact_margin` are asked their exact
-    distances. c is raised to every bound gained: a distance that falls short of the
+    distances (the call back's marks carry the clearance wanted, at least 2 PROVEN);
+    those the hulls leave touching get the exact check (COLLIDES if it fails); those
+    still short of a need up to `exact_margin` are asked their exact distances. c is
+    raised to every bound gained: a distance that falls short of the
     need still helps the halves, where a yes/no margin query would give nothing. The
     state's verdict is decided: every pair is proven apart or checked exactly.
     """
     P = need.shape[0]
     ask = False
     for k in range(P):
-        asked[k] = 1.0 if _asked(need[k], c[k]) else 0.0
+        asked[k] = max(need[k], 2.0 * PROVEN) if _asked(need[k], c[k]) else 0.0
         ask = ask or asked[k] > 0.0
     if not ask:
         return FREE
@@ -518,7 +556,7 @@ def finish(qm, need, c, asked, token, exact_margin):  # pragma: no cover - compi
         return COLLIDES
     short = False
     for k in range(P):
-        asked[k] = 1.0 if _exact_short(need[k], c[k], exact_margin) else 0.0
+        asked[k] = need[k] if _exact_short(need[k], c[k], exact_margin) else 0.0
         short = short or asked[k] > 0.0
     if short:
         callback.call(token, callback.EXACT_DISTANCES, qm, asked)
@@ -646,5 +684,6 @@ __all__ = [
     "open_valid",
     "place",
     "point_obstacle",
+    "proof_distance",
     "scratch_sizes",
 ]

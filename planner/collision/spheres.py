@@ -159,7 +159,8 @@ def robot_spheres(
     for k, i in enumerate(missing):
         name, geom = geometries[i]
         print(
-            f"planner: building sphere covers for {robot}: link {k + 1}/{len(missing)} ({name}) ...",
+            f"planner: building sphere covers for {robot}: "
+            f"link {k + 1}/{len(missing)} ({name}) ...",
             file=sys.stderr,
             flush=True,
         )
