@@ -300,6 +300,95 @@ def _inner_of(ix, geo):  # pragma: no cover - compiled
     return ix[o + geo], ix[o + geo + 1]
 
 
+@compiled(inline="always")
+def _place_groups(geo, sp, ix, Rw, tw, cw, done):  # pragma: no cover - compiled
+    """Place geometry geo's group spheres (rows G.. of cw), once per state."""
+    if done[geo]:
+        return
+    S, G = ix[IX_OUTER], ix[IX_GEOMETRIES]
+    first, end = _groups_of(ix, geo)
+    for grp in range(first, end):
+        _place_row(sp, S + grp, Rw, tw, cw, G + grp)
+    done[geo] = True
+
+
+@compiled(inline="always")
+def _place_spheres(grp, sp, ix, Rw, tw, cw, done):  # pragma: no cover - compiled
+    """Place group grp's outer spheres (rows G + Gr.. of cw), once per state."""
+    G, Gr = ix[IX_GEOMETRIES], ix[IX_GROUPS]
+    if done[G + grp]:
+        return
+    first, end = _spheres_of(ix, grp)
+    for s in range(first, end):
+        _place_row(sp, s, Rw, tw, cw, G + Gr + s)
+    done[G + grp] = True
+
+
+@compiled(inline="always")
+def _refine_obstacle(a, b, best, stop, sp, ix, of, ot, og, Rw, tw, cw, done):  # pragma: no cover
+    """The least outer-sphere distance of geometry a to obstacle b, if below `best`.
+
+    Groups first: a group farther than `best` skips its spheres. With `stop`, the first
+    overlap ends the search (only the verdict is wanted).
+    """
+    S, G, Gr = ix[IX_OUTER], ix[IX_GEOMETRIES], ix[IX_GROUPS]
+    first, end = _groups_of(ix, a)
+    for g in range(first, end):
+        if _sphere_obstacle(cw, G + g, sp[S + g, RADIUS], best, of, ot, og, b) >= best:
+            continue
+        _place_spheres(g, sp, ix, Rw, tw, cw, done)
+        s0, s1 = _spheres_of(ix, g)
+        for s in range(s0, s1):
+            ds = _sphere_obstacle(cw, G + Gr + s, sp[s, RADIUS], best, of, ot, og, b)
+            if ds < best:
+                best = ds
+                if stop and best <= 0.0:
+                    return best
+    return best
+
+
+@compiled(inline="always")
+def _refine_self(a, b, best, stop, sp, ix, Rw, tw, cw, done):  # pragma: no cover - compiled
+    """The least outer-sphere distance of robot geometries a and b, if below `best`."""
+    S, G, Gr = ix[IX_OUTER], ix[IX_GEOMETRIES], ix[IX_GROUPS]
+    ga0, ga1 = _groups_of(ix, a)
+    gb0, gb1 = _groups_of(ix, b)
+    for g in range(ga0, ga1):
+        gr = sp[S + g, RADIUS]
+        for h in range(gb0, gb1):
+            hr = sp[S + h, RADIUS]
+            if _sphere_sphere(cw, G + g, gr, G + h, hr) >= best:
+                continue
+            _place_spheres(g, sp, ix, Rw, tw, cw, done)
+            _place_spheres(h, sp, ix, Rw, tw, cw, done)
+            s0, s1 = _spheres_of(ix, g)
+            u0, u1 = _spheres_of(ix, h)
+            for s in range(s0, s1):
+                sr = sp[s, RADIUS]
+                if _sphere_sphere(cw, G + Gr + s, sr, G + h, hr) >= best:
+                    continue
+                for u in range(u0, u1):
+                    du = _sphere_sphere(cw, G + Gr + s, sr, G + Gr + u, sp[u, RADIUS])
+                    if du < best:
+                        best = du
+        if stop and best <= 0.0:
+            return best
+    return best
+
+
+@compiled(inline="always")
+def _inner_proof(a, b, sp, ix, of, ot, og, Rw, tw):  # pragma: no cover - compiled
+    """True if an inner sphere of geometry a overlaps obstacle b: a proven collision."""
+    S, Gr, G = ix[IX_OUTER], ix[IX_GROUPS], ix[IX_GEOMETRIES]
+    first, end = _inner_of(ix, a)
+    for s in range(first, end):
+        r = S + Gr + G + s
+        x, y, z = _placed(sp, r, Rw, tw)
+        if proof_distance(x, y, z, of, ot, og, b) < sp[r, RADIUS]:
+            return True
+    return False
+
+
 @compiled
 def _state(q, need, cap, stop, jf, ji, sp, ix, of, ot, og, pr, wf, wb, out):  # pragma: no cover
     """Bounds out (P,) at q, and the verdict: FREE, UNDECIDED, or COLLIDES.
@@ -309,23 +398,16 @@ def _state(q, need, cap, stop, jf, ji, sp, ix, of, ot, og, pr, wf, wb, out):  # 
     need[p] skips the pair: the caller has proven it apart and set out[p] itself. With
     `stop` the first overlap ends the refinement of the other pairs (only a proof of
     collision is still looked for): the verdict is then right, the bounds are not.
-
-    The refinement descends bounding sphere -> groups -> outer spheres, a level only
-    below the best bound so far, placing each group's spheres once per state. The loops
-    stay in this function and the helpers it calls are loop-free: in numba an inlined
-    helper that loops over array arguments costs reference counting per call, which
-    here runs once per pair and per sphere.
     """
     J = jf.shape[0]
     S, Gr, G = ix[IX_OUTER], ix[IX_GROUPS], ix[IX_GEOMETRIES]
     Rw = wf[0 : 9 * J].reshape((J, 3, 3))
     tw = wf[9 * J : 12 * J].reshape((J, 3))
-    cw = wf[12 * J : 12 * J + 3 * (G + Gr + S)].reshape((G + Gr + S, 3))  # world centres
-    placed = wb  # G geometries' groups placed, then Gr groups' spheres placed
+    cw = wf[12 * J : 12 * J + 3 * (G + Gr + S)].reshape((G + Gr + S, 3))
     forward_kinematics(q, jf, ji, Rw, tw)
     for g in range(G):  # bounding spheres: rows 0..G-1 of cw
         _place_row(sp, S + Gr + g, Rw, tw, cw, g)
-    placed[:] = False
+    wb[:] = False
     verdict = FREE
     for p in range(pr.shape[0]):
         if need[p] < 0.0:
@@ -333,75 +415,31 @@ def _state(q, need, cap, stop, jf, ji, sp, ix, of, ot, og, pr, wf, wb, out):  # 
         a, b, obstacle = pr[p, PR_A], pr[p, PR_B], pr[p, PR_OBSTACLE]
         settled = stop and verdict == UNDECIDED  # only a proof of collision still matters
         threshold = PROVEN if settled else max(min(need[p], cap), PROVEN)
-        if obstacle:
-            d = _sphere_obstacle(cw, a, sp[S + Gr + a, RADIUS], threshold, of, ot, og, b)
+        ar = sp[S + Gr + a, RADIUS]
+        if obstacle:  # written out: a helper with array arguments costs here, once per pair
+            x, y, z = cw[a, 0], cw[a, 1], cw[a, 2]
+            d = _box_gap(x, y, z, of, b) - ar
+            if d < threshold:
+                d = point_obstacle(x, y, z, of, ot, og, b) - ar
         else:
-            d = _sphere_sphere(cw, a, sp[S + Gr + a, RADIUS], b, sp[S + Gr + b, RADIUS])
+            d = _sphere_sphere(cw, a, ar, b, sp[S + Gr + b, RADIUS])
         if d >= threshold:
             out[p] = d
             continue
         if not settled:
-            for side in range(1 if obstacle else 2):  # the groups of a (and of robot b)
-                geo = a if side == 0 else b
-                if not placed[geo]:
-                    g0, g1 = _groups_of(ix, geo)
-                    for grp in range(g0, g1):
-                        _place_row(sp, S + grp, Rw, tw, cw, G + grp)
-                    placed[geo] = True
-            best = threshold
-            ga0, ga1 = _groups_of(ix, a)
-            for g in range(ga0, ga1):
-                gr = sp[S + g, RADIUS]
-                if obstacle:
-                    if _sphere_obstacle(cw, G + g, gr, best, of, ot, og, b) >= best:
-                        continue
-                    s0, s1 = _spheres_of(ix, g)
-                    if not placed[G + g]:
-                        for s in range(s0, s1):
-                            _place_row(sp, s, Rw, tw, cw, G + Gr + s)
-                        placed[G + g] = True
-                    for s in range(s0, s1):
-                        ds = _sphere_obstacle(cw, G + Gr + s, sp[s, RADIUS], best, of, ot, og, b)
-                        if ds < best:
-                            best = ds
-                            if stop and best <= 0.0:
-                                break
-                else:
-                    gb0, gb1 = _groups_of(ix, b)
-                    for h in range(gb0, gb1):
-                        hr = sp[S + h, RADIUS]
-                        if _sphere_sphere(cw, G + g, gr, G + h, hr) >= best:
-                            continue
-                        for grp in (g, h):
-                            if not placed[G + grp]:
-                                u0, u1 = _spheres_of(ix, grp)
-                                for s in range(u0, u1):
-                                    _place_row(sp, s, Rw, tw, cw, G + Gr + s)
-                                placed[G + grp] = True
-                        s0, s1 = _spheres_of(ix, g)
-                        u0, u1 = _spheres_of(ix, h)
-                        for s in range(s0, s1):
-                            sr = sp[s, RADIUS]
-                            if _sphere_sphere(cw, G + Gr + s, sr, G + h, hr) >= best:
-                                continue
-                            for u in range(u0, u1):
-                                du = _sphere_sphere(cw, G + Gr + s, sr, G + Gr + u, sp[u, RADIUS])
-                                if du < best:
-                                    best = du
-                if stop and best <= 0.0:
-                    break
+            _place_groups(a, sp, ix, Rw, tw, cw, wb)
+            if obstacle:
+                best = _refine_obstacle(a, b, threshold, stop, sp, ix, of, ot, og, Rw, tw, cw, wb)
+            else:
+                _place_groups(b, sp, ix, Rw, tw, cw, wb)
+                best = _refine_self(a, b, threshold, stop, sp, ix, Rw, tw, cw, wb)
             d = max(best, d)
             if d > 0.0:
                 out[p] = d
                 continue
         out[p] = d  # the outer spheres overlap (or the verdict is open already)
-        if pr[p, PR_PROOF]:  # an inner sphere of a inside obstacle b proves a collision
-            i0, i1 = _inner_of(ix, a)
-            for s in range(i0, i1):
-                r = S + Gr + G + s
-                x, y, z = _placed(sp, r, Rw, tw)
-                if proof_distance(x, y, z, of, ot, og, b) < sp[r, RADIUS]:
-                    return COLLIDES
+        if pr[p, PR_PROOF] and _inner_proof(a, b, sp, ix, of, ot, og, Rw, tw):
+            return COLLIDES
         verdict = UNDECIDED
     return verdict
 
