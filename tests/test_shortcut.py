@@ -46,7 +46,7 @@ def _simplify(problem, checker, raw, settings=None, seed=0):
     )
 
 
-def _kernel(checker, qa, qb, token):
+def _kernel(checker, qa, qb, token, max_states=K.NO_STATE_BUDGET, left=None):
     jf, ji, sp, ix, of, ot, og, pr, wf, wb, _, _ = checker.decide_arrays
     return K.certify_motion(
         qa,
@@ -67,18 +67,19 @@ def _kernel(checker, qa, qb, token):
         wb,
         token,
         RULE.exact_margin,
+        max_states,
+        K.no_exact_budget() if left is None else left,
     )
 
 
-def test_an_unbounded_certificate_is_the_kernels(shelf):
-    """Same verdict and same states bounded as `kernels.certify_motion`, free or not."""
+def test_a_budgeted_certificate_stops_on_a_prefix_and_never_certifies_more(shelf):
+    """The simplifier's budgets: the same states in the same order, cut short, UNDECIDED."""
     from planner.collision import callback
 
     problem, checker, _ = shelf
     robot = problem.robot
     rng = np.random.default_rng(0)
-    left = np.zeros(1, dtype=np.int64)
-    seen = set()
+    seen, stopped = set(), 0
     with callback.registered(checker) as token:
         for _ in range(40):
             qa = robot.neutral() + rng.normal(0.0, 0.3, robot.dof)
@@ -87,23 +88,19 @@ def test_an_unbounded_certificate_is_the_kernels(shelf):
                 continue
             qb = np.clip(qa + rng.normal(0.0, 0.6, robot.dof), robot.lower, robot.upper)
             status, _, T, _ = _kernel(checker, qa, qb, token)
-            left[0] = 10**9
-            mine, states = S._certificate(
-                qa,
-                qb - qa,
-                checker.motion_weights,
-                RULE.tolerance,
-                RULE.handoff,
-                CAP,
-                checker.decide_arrays,
-                token,
-                RULE.exact_margin,
-                left,
-                100_000,
-            )
-            assert (mine, states) == (status, len(T))
             seen.add(int(status))
-    assert seen == {K.FREE, K.COLLIDES}  # both verdicts were compared
+            cut, _, Tc, _ = _kernel(checker, qa, qb, token, max_states=4)
+            np.testing.assert_array_equal(Tc, T[: len(Tc)])
+            if len(T) <= 4:
+                assert (cut, len(Tc)) == (status, len(T))
+            else:  # a collision at one of the first 4 states would have ended T there
+                assert (cut, len(Tc)) == (K.UNDECIDED, 4)
+                stopped += 1
+            spent = np.zeros(1, dtype=np.int64)  # no exact query left: stop at the first split
+            none, _, Tn, _ = _kernel(checker, qa, qb, token, left=spent)
+            assert len(Tn) == 2
+            assert none == (status if len(T) == 2 else K.UNDECIDED)
+    assert seen == {K.FREE, K.COLLIDES} and stopped > 0  # both verdicts, and real stops
 
 
 def test_every_segment_is_certified_and_the_path_shorter(shelf):

@@ -487,6 +487,7 @@ class HierarchicalChecker(CollisionChecker, PairClearance, CompiledDecisions):
         self._wf = np.zeros(nf)
         self._wb = np.zeros(nb, dtype=np.bool_)
         self._zero = np.zeros(len(self.pairs))
+        self._no_exact_budget = K.no_exact_budget()
         self._scratch = np.empty(len(self.pairs))
         self._undecided = np.zeros(64, dtype=np.int64)
         self._opened = np.zeros((64, len(self.pairs)))
@@ -750,6 +751,8 @@ class HierarchicalChecker(CollisionChecker, PairClearance, CompiledDecisions):
                 self._wb,
                 int(token),
                 float(rule.exact_margin),
+                K.NO_STATE_BUDGET,
+                self._no_exact_budget,
             )
         self.checks += len(T)
         collides = status == K.COLLIDES

@@ -53,6 +53,14 @@ PR_A, PR_B, PR_OBSTACLE, PR_PROOF = 0, 1, 2, 3
 # verdicts
 FREE, UNDECIDED, COLLIDES = 1, 0, -1
 PROVEN = 1e-12  # [m] a bound above this proves a pair apart
+NO_STATE_BUDGET = np.iinfo(np.int64).max  # `certify_motion` without budgets
+
+
+def no_exact_budget() -> np.ndarray:
+    """`certify_motion`'s `left` without an exact-query budget (writable: one array type)."""
+    return np.full(1, np.iinfo(np.int64).max, dtype=np.int64)
+
+
 HALF_DIAGONAL = 0.5 * np.sqrt(3.0)  # of a unit cube
 
 
@@ -606,7 +614,26 @@ def finish(qm, need, c, asked, token, exact_margin):  # pragma: no cover - compi
 
 @compiled
 def certify_motion(  # noqa: C901
-    qa, d, Wm, tol, handoff, cap, jf, ji, sp, ix, of, ot, og, pr, wf, wb, token, exact_margin
+    qa,
+    d,
+    Wm,
+    tol,
+    handoff,
+    cap,
+    jf,
+    ji,
+    sp,
+    ix,
+    of,
+    ot,
+    og,
+    pr,
+    wf,
+    wb,
+    token,
+    exact_margin,
+    max_states,
+    left,
 ):  # pragma: no cover - compiled
     """The motion qa -> qa + d by conservative advancement (`planner.collision.certificate`).
 
@@ -619,9 +646,15 @@ def certify_motion(  # noqa: C901
     (`finish`); any other state the spheres leave undecided gets the exact check of the
     pairs they left open at that state. qa is assumed valid; its bounds are computed.
 
-    Returns (status, t, T, C): status COLLIDES or FREE; t the fraction of the state found
-    in collision (-1 when free); T (rows,) the fraction of each bounded state, in the
-    order bounded (qa, qa + d, then the midpoints); C (rows, P) their clearances (>= 0).
+    Budgets, for callers that would rather give up than pay (simplification): before an
+    interval is split, the certificate stops, UNDECIDED (not certified), once it has
+    bounded `max_states` states or `left[0]` (the exact queries the caller's exact level
+    still allows; read, never written here) is spent. Without budgets (the largest
+    integers) it runs to its verdict.
+
+    Returns (status, t, T, C): status COLLIDES, FREE or UNDECIDED; t the fraction of the
+    state found in collision (-1 otherwise); T (rows,) the fraction of each bounded state,
+    in the order bounded (qa, qa + d, then the midpoints); C (rows, P) their clearances (>= 0).
     """
     P = pr.shape[0]
     n = qa.shape[0]
@@ -661,6 +694,8 @@ def certify_motion(  # noqa: C901
                 certified = False
         if certified or bmax <= tol:
             continue
+        if nrows >= max_states or left[0] <= 0:
+            return UNDECIDED, -1.0, T[:nrows], C[:nrows]
         tm = 0.5 * (ta + tb)
         for i in range(n):
             qm[i] = qa[i] + tm * d[i]
@@ -712,8 +747,10 @@ __all__ = [
     "ROOT",
     "SPHERE",
     "UNDECIDED",
+    "NO_STATE_BUDGET",
     "bounds",
     "certify_motion",
+    "no_exact_budget",
     "decide_many",
     "decide_motion",
     "finish",

@@ -43,7 +43,6 @@ from planner.planning.rrt_connect import CHECKS, _motion
 # (CHECKS, FREE, COLLIDING): certificates asked, certificates given up at the budget
 CERTIFICATES, GIVEN_UP, COARSE, CERTIFIED_STATES = 3, 4, 5, 6
 NCOUNTERS = 7
-GIVEN_UP_STATUS = 2  # a certificate stopped at its budget (neither FREE nor COLLIDES)
 EPS = 1e-9  # [rad] a shortcut shorter by less than this is no gain
 
 
@@ -104,86 +103,8 @@ class _BudgetedExact:
 
 
 @compiled
-def _certificate(  # noqa: C901
-    qa, d, W, tol, handoff, cap, ka, token, exact_margin, left, max_states
-):  # pragma: no cover - compiled
-    """`kernels.certify_motion`'s rule step by step, stopping once a budget is spent.
-
-    The same intervals, midpoints, needs and exact queries in the same order, so a
-    certificate that runs to its end has the kernel's verdict; one that has bounded
-    `max_states` states, or spent the exact queries `left[0]` allows, stops and
-    returns GIVEN_UP_STATUS (not certified). Returns (status, states bounded).
-    """
-    jf, ji, sp, ix, of, ot, og, pr, wf, wb, _, _ = ka
-    P = pr.shape[0]
-    n = qa.shape[0]
-    bfull = np.zeros(P)
-    for k in range(P):
-        for i in range(n):
-            bfull[k] += W[k, i] * abs(d[i])
-    C = np.empty((max_states + 2, P))
-    marks = np.empty(P)
-    qm = np.empty(n)
-    K.bounds(qa, bfull, cap, jf, ji, sp, ix, of, ot, og, pr, wf, wb, C[0])
-    np.maximum(C[0], 0.0, C[0])
-    for i in range(n):
-        qm[i] = qa[i] + d[i]
-    v = K.bounds(qm, bfull, cap, jf, ji, sp, ix, of, ot, og, pr, wf, wb, C[1])
-    if v == K.COLLIDES or (v == K.UNDECIDED and not K.open_valid(qm, bfull, C[1], marks, token)):
-        return K.COLLIDES, 2
-    np.maximum(C[1], 0.0, C[1])
-    nrows = 2
-    it = np.empty((2 * max_states + 2, 2))  # queue of intervals (ta, tb)
-    ir = np.empty((2 * max_states + 2, 2), dtype=np.int64)  # their ends' rows of C
-    it[0, 0], it[0, 1], ir[0, 0], ir[0, 1] = 0.0, 1.0, 0, 1
-    head, tail = 0, 1
-    need = np.empty(P)
-    while head < tail:
-        ta, tb, ra, rb = it[head, 0], it[head, 1], ir[head, 0], ir[head, 1]
-        head += 1
-        span = tb - ta
-        bmax = 0.0
-        certified = True
-        for k in range(P):
-            bk = bfull[k] * span
-            bmax = max(bmax, bk)
-            if C[ra, k] + C[rb, k] < bk:
-                certified = False
-        if certified or bmax <= tol:
-            continue
-        if nrows >= max_states + 2 or left[0] <= 0:
-            return GIVEN_UP_STATUS, nrows
-        tm = 0.5 * (ta + tb)
-        for i in range(n):
-            qm[i] = qa[i] + tm * d[i]
-        rm = nrows
-        nrows += 1
-        for k in range(P):
-            half = 0.5 * bfull[k] * span
-            lo, hi = min(C[ra, k], C[rb, k]), max(C[ra, k], C[rb, k])
-            if lo + hi >= 2.0 * half and hi - half > K.PROVEN:
-                C[rm, k] = hi - half
-                need[k] = -1.0
-            else:
-                need[k] = max(half - lo, 0.0)
-        v = K.bounds(qm, need, cap, jf, ji, sp, ix, of, ot, og, pr, wf, wb, C[rm])
-        if v == K.COLLIDES:
-            return K.COLLIDES, nrows
-        if bmax <= handoff:
-            if K.finish(qm, need, C[rm], marks, token, exact_margin) == K.COLLIDES:
-                return K.COLLIDES, nrows
-        elif v == K.UNDECIDED and not K.open_valid(qm, need, C[rm], marks, token):
-            return K.COLLIDES, nrows
-        np.maximum(C[rm], 0.0, C[rm])
-        it[tail, 0], it[tail, 1], ir[tail, 0], ir[tail, 1] = ta, tm, ra, rm
-        it[tail + 1, 0], it[tail + 1, 1], ir[tail + 1, 0], ir[tail + 1, 1] = tm, tb, rm, rb
-        tail += 2
-    return K.FREE, nrows
-
-
-@compiled
 def _certified(qa, qb, fine, counters, scale):  # pragma: no cover - compiled
-    """True if qa -> qb is certified (`_certificate`) within the budgets.
+    """True if qa -> qb is certified (`kernels.certify_motion`) within the budgets.
 
     `fine` = (W, tol, handoff, cap, ka, token, exact_margin, left, budget, max_states):
     the pair motion weights, the rule, the refinement cap, the kernels' arrays
@@ -191,15 +112,35 @@ def _certified(qa, qb, fine, counters, scale):  # pragma: no cover - compiled
     and the states one certificate may spend.
     """
     W, tol, handoff, cap, ka, token, exact_margin, left, budget, max_states = fine
-    d = qb - qa
+    jf, ji, sp, ix, of, ot, og, pr, wf, wb, _, _ = ka
     left[0] = int(budget * scale)
-    status, states = _certificate(
-        qa, d, W, tol, handoff, cap, ka, token, exact_margin, left, int(max_states * scale)
+    status, _, T, _ = K.certify_motion(
+        qa,
+        qb - qa,
+        W,
+        tol,
+        handoff,
+        cap,
+        jf,
+        ji,
+        sp,
+        ix,
+        of,
+        ot,
+        og,
+        pr,
+        wf,
+        wb,
+        token,
+        exact_margin,
+        int(max_states * scale) + 2,  # the midpoints allowed, after the two ends
+        left,
     )
+    states = T.shape[0]
     counters[CHECKS] += states
     counters[CERTIFIED_STATES] += states
     counters[CERTIFICATES] += 1
-    if status == GIVEN_UP_STATUS:
+    if status == K.UNDECIDED:  # stopped at a budget
         counters[GIVEN_UP] += 1
     return status == K.FREE
 
