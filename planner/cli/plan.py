@@ -7,9 +7,10 @@ import sys
 
 from planner.cli import trajectory_options
 from planner.cli._common import check_output_file, write_json
+from planner.cli.problem_options import add_moveit_arguments, problem_input
 from planner.collision.padding import geometry_report
 from planner.errors import InvalidValue
-from planner.io.problems import LoadedProblem, Overrides, ProblemInput, read_problem
+from planner.io.problems import LoadedProblem, Overrides, read_problem
 from planner.planning import plan
 
 # Files `planner plan` may write: each is checked before planning, so a bad path loses no result.
@@ -50,31 +51,9 @@ def register(sub: argparse._SubParsersAction) -> None:
     )
     p.add_argument("--no-simplify", action="store_true", help="return the raw verified path")
     p.add_argument("--backend", choices=["coal", "python-fcl"], help="collision backend")
-    m = p.add_argument_group("MoveIt input (instead of SCENE)")
-    m.add_argument("--urdf", help="robot URDF")
-    m.add_argument("--srdf", help="robot SRDF")
-    m.add_argument("--group", help="planning group (default: the request's group_name)")
-    m.add_argument("--package-dir", action="append", default=[], help="folder for package:// URIs")
-    m.add_argument("--moveit-scene", help="moveit_msgs/PlanningScene YAML")
-    m.add_argument("--moveit-request", help="moveit_msgs/MotionPlanRequest YAML")
+    add_moveit_arguments(p, request_help="moveit_msgs/MotionPlanRequest YAML")
     p.set_defaults(run=run)
     trajectory_options.add_arguments(p)
-
-
-def problem_input(args: argparse.Namespace) -> ProblemInput:
-    """What the arguments name: a scene file, or MoveIt files with the robot's."""
-    if args.scene and (args.urdf or args.moveit_scene or args.moveit_request):
-        raise InvalidValue(
-            "arguments", "give either SCENE or --urdf/--moveit-scene/--moveit-request"
-        )
-    return ProblemInput(
-        scene=args.scene or args.moveit_scene,
-        request=args.moveit_request,
-        urdf=args.urdf,
-        srdf=args.srdf,
-        group=args.group,
-        package_dirs=tuple(args.package_dir),
-    )
 
 
 def load_problem(args: argparse.Namespace) -> LoadedProblem:

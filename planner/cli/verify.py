@@ -8,10 +8,11 @@ import sys
 import time
 
 from planner.cli._common import check_output_file, write_json
+from planner.cli.problem_options import add_moveit_arguments, problem_input
 from planner.collision import CertificateRule, MotionCertification, make_checker
 from planner.errors import InvalidValue
 from planner.io.path_file import read_path_file
-from planner.io.problems import ProblemInput, read_problem
+from planner.io.problems import read_problem
 from planner.model.robot import Robot
 from planner.planning.settings import MotionCheckSettings
 from planner.planning.verify import PathCertificate, certify_path, recheck_segments
@@ -41,33 +42,15 @@ def register(sub: argparse._SubParsersAction) -> None:
         default=0.005,
         help="[rad] joint-space step of --independent (default 0.005)",
     )
-    m = p.add_argument_group("MoveIt input (instead of SCENE)")
-    m.add_argument("--urdf", help="robot URDF")
-    m.add_argument("--srdf", help="robot SRDF")
-    m.add_argument("--group", help="planning group (default: the request's group_name)")
-    m.add_argument("--package-dir", action="append", default=[], help="folder for package:// URIs")
-    m.add_argument("--moveit-scene", help="moveit_msgs/PlanningScene YAML")
-    m.add_argument(
-        "--moveit-request",
-        help="moveit_msgs/MotionPlanRequest YAML (its group and start state; optional)",
+    add_moveit_arguments(
+        p, request_help="moveit_msgs/MotionPlanRequest YAML (its group and start state; optional)"
     )
     p.set_defaults(run=run)
 
 
 def _inputs(args: argparse.Namespace):
     """(robot, world, start, motion settings) of the problem the arguments name."""
-    if args.scene and (args.urdf or args.moveit_scene or args.moveit_request):
-        raise InvalidValue("arguments", "give either SCENE or --urdf/--moveit-scene")
-    loaded = read_problem(
-        ProblemInput(
-            scene=args.scene or args.moveit_scene,
-            request=args.moveit_request,
-            urdf=args.urdf,
-            srdf=args.srdf,
-            group=args.group,
-            package_dirs=tuple(args.package_dir),
-        )
-    )
+    loaded = read_problem(problem_input(args))
     p = loaded.problem
     return p.robot, p.world, p.start, loaded.settings.motion
 
