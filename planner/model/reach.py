@@ -37,25 +37,33 @@ def point_speed_bounds(robot: Robot) -> np.ndarray:
     return _SPEED_BOUNDS[robot]
 
 
+def _prismatic_travel(robot: Robot) -> np.ndarray:
+    """(njoints,) [m] how far each prismatic joint of the model travels from 0 (0 otherwise)."""
+    model = robot.model
+    travel = np.zeros(model.njoints)
+    for j in robot.joints:
+        if j.kind == "prismatic":
+            travel[model.getJointId(j.name)] = max(abs(j.lower), abs(j.upper))
+    return travel
+
+
+def _geometry_reach(g) -> float:
+    """[m] the farthest point of collision geometry g from the origin of its carrying joint."""
+    geo = g.geometry.clone()  # never touch shared geometry: live broad phases cache it
+    geo.computeLocalAABB()
+    centre = g.placement.act(np.asarray(geo.aabb_center, dtype=float))
+    return float(np.linalg.norm(centre) + geo.aabb_radius)
+
+
 def _point_speed_bounds(robot: Robot) -> np.ndarray:
     model = robot.model
     gm = robot.collision_model
     nj = model.njoints
-    travel = np.zeros(nj)  # prismatic travel of each joint
-    revolute = np.zeros(nj, dtype=bool)
-    for j in robot.joints:
-        jid = model.getJointId(j.name)
-        if j.kind == "prismatic":
-            travel[jid] = max(abs(j.lower), abs(j.upper))
-        else:
-            revolute[jid] = True
+    travel = _prismatic_travel(robot)
     # reach[j]: farthest point of the geometry carried directly by joint j, from j's origin
     reach = np.zeros(nj)
     for g in gm.geometryObjects:
-        geo = g.geometry.clone()  # never touch shared geometry: live broad phases cache it
-        geo.computeLocalAABB()
-        centre = g.placement.act(np.asarray(geo.aabb_center, dtype=float))
-        reach[g.parentJoint] = max(reach[g.parentJoint], np.linalg.norm(centre) + geo.aabb_radius)
+        reach[g.parentJoint] = max(reach[g.parentJoint], _geometry_reach(g))
     parents = list(model.parents)
     r = np.zeros(robot.dof)
     for i, jnt in enumerate(robot.joints):
@@ -107,20 +115,13 @@ def geometry_joint_radii(robot: Robot) -> np.ndarray:
 def _geometry_joint_radii(robot: Robot) -> np.ndarray:
     model = robot.model
     gm = robot.collision_model
-    nj = model.njoints
     parents = list(model.parents)
-    travel = np.zeros(nj)
-    for j in robot.joints:
-        if j.kind == "prismatic":
-            travel[model.getJointId(j.name)] = max(abs(j.lower), abs(j.upper))
+    travel = _prismatic_travel(robot)
     col = {model.getJointId(j.name): i for i, j in enumerate(robot.joints)}
     kinds = [j.kind for j in robot.joints]
     rho = np.zeros((len(gm.geometryObjects), robot.dof))
     for gi, g in enumerate(gm.geometryObjects):
-        geo = g.geometry.clone()  # never touch shared geometry: live broad phases cache it
-        geo.computeLocalAABB()
-        centre = g.placement.act(np.asarray(geo.aabb_center, dtype=float))
-        dist = float(np.linalg.norm(centre) + geo.aabb_radius)  # from the carrying joint
+        dist = _geometry_reach(g)  # from the carrying joint
         a = g.parentJoint
         while a > 0:
             if a in col:
