@@ -70,14 +70,22 @@ def call(token, kind, q, marks):  # pragma: no cover - compiled
     return v
 
 
+_warmed = False  # the call back is built once per process
+
+
 def warm_up(checker) -> None:
-    """Set up the call back (on its first use, numba builds the way out of compiled code)."""
+    """Set up the call back once per process (on its first use, numba builds the way out of
+    compiled code)."""
+    global _warmed
+    if _warmed:
+        return
     q = checker.robot.neutral()
     counts = checker.checks, checker.exact_checks
     with registered(checker) as token:
         call(token, VALID, q, np.zeros(len(checker.pairs)))
         call(token, OPEN_VALID, q, np.ones(len(checker.pairs)))
     checker.checks, checker.exact_checks = counts
+    _warmed = True
 
 
 __all__ = [

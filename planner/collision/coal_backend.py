@@ -6,7 +6,6 @@ broad phase, narrow phase), about 15 us for the Panda among ten boxes.
 
 from __future__ import annotations
 
-import warnings
 from functools import cached_property
 from typing import Any
 
@@ -21,8 +20,7 @@ from planner.world.world import World
 
 # [m] a hull pair this close counts as touching in `pairs_valid`, so a hull answer never
 # clears a pair on GJK's last micrometres (measured with the cached guess Pinocchio
-# enables: 2 of 5090 near-contact Fetch states, hull said apart at -3.7 um; every
-# request now starts from the default guess, and the margin stays as a safety factor)
+# enables: 2 of 5090 near-contact Fetch states, hull said apart at -3.7 um without it)
 HULL_TOLERANCE = 1e-4
 
 # [m] the security margin of every collision request: GJK stops within its tolerance
@@ -40,12 +38,18 @@ def fresh_guess(data: pin.GeometryData) -> pin.GeometryData:
     direction of the query before it, so a state's verdict depends on the state asked
     before it (measured: Baxter finger-tip cylinder on a shelf board, 27 contacts 0.1 um
     deep, 17 read colliding from a fresh start and 13 after a free neighbour).
+    The requests are replaced by copies of coal's defaults (Pinocchio's, less the cached
+    guess; contacts off as Pinocchio has them) in one assignment per vector: setting the
+    deprecated flag request by request costs about 4 us each, a millisecond per checker.
     """
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore", DeprecationWarning)  # the flag coal still reads
-        for r in list(data.collisionRequests) + list(data.distanceRequests):
-            r.enable_cached_gjk_guess = False
-            r.gjk_initial_guess = coal.GJKInitialGuess.DefaultGuess
+    collision = coal.CollisionRequest()
+    collision.enable_contact = False
+    requests = coal.StdVec_CollisionRequest()
+    requests.extend([collision] * len(data.collisionRequests))
+    data.collisionRequests = requests
+    distances = coal.StdVec_DistanceRequest()
+    distances.extend([coal.DistanceRequest()] * len(data.distanceRequests))
+    data.distanceRequests = distances
     return data
 
 
@@ -128,8 +132,14 @@ class CoalChecker(CollisionChecker, PairClearance):
 
     @cached_property
     def _pair_hull_data(self) -> pin.GeometryData:
-        """Hull data whose pairs count as touching within `HULL_TOLERANCE` (`pairs_valid`)."""
-        data = fresh_guess(pin.GeometryData(self._hull_model))
+        """Hull data whose pairs count as touching within `HULL_TOLERANCE` (`pairs_valid`).
+
+        Its queries keep Pinocchio's cached GJK guess (a query starts from the last
+        separating direction of its pair: 1.5-2x faster along a motion): the tolerance
+        is 27 times the largest error measured with the cached guess (3.7 um), and a pair
+        it calls touching goes on to the exact geometry, whose queries start fresh.
+        """
+        data = pin.GeometryData(self._hull_model)
         self._set_margins(self._hull_model, data, self.padding + HULL_TOLERANCE)
         return data
 

@@ -105,6 +105,17 @@ def _enclosing(centres: np.ndarray, radii: np.ndarray) -> tuple[np.ndarray, floa
     return c, float(np.max(np.linalg.norm(centres - c, axis=1) + radii)) * (1 + 1e-12)
 
 
+# the argument types whose kernels a checker of this process already ran (`_warm_up`)
+_WARM_TYPES: set[tuple] = set()
+
+
+def _kind(a) -> tuple:
+    """What a compiled function specialises an argument on: an array's dtype, rank, layout."""
+    if isinstance(a, np.ndarray):
+        return (a.dtype.str, a.ndim, a.flags.c_contiguous)
+    return (type(a),)
+
+
 # RobotSpheres per robot object (weak: they go when the robot goes)
 _BUILT: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()
 
@@ -515,8 +526,13 @@ class HierarchicalChecker(CollisionChecker, PairClearance, CompiledDecisions):
     def _warm_up(self) -> None:
         """Run every kernel once, outside any timed call.
 
-        The first call of a process loads (or, on a new machine, compiles) a kernel.
+        The first call of a process loads (or, on a new machine, compiles) a kernel, once
+        per argument types: a checker whose arrays have the types of one already warmed
+        skips it.
         """
+        kinds = tuple(_kind(a) for a in self.decide_arrays)
+        if kinds in _WARM_TYPES:
+            return
         q = self.robot.neutral()
         self.decide_states(np.vstack([q, q]))
         self.motion_states_valid(q, np.zeros_like(q), np.array([1.0, 0.5]))
@@ -524,6 +540,7 @@ class HierarchicalChecker(CollisionChecker, PairClearance, CompiledDecisions):
         self.certify_motion(q, q, CertificateRule())
         callback.warm_up(self)
         self.checks = self.decided_free = self.decided_colliding = self.exact_checks = 0
+        _WARM_TYPES.add(kinds)
 
     # -- state validity ------------------------------------------------------------------
 
