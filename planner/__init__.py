@@ -2,10 +2,11 @@
 
 What a user needs, by task (everything else lives in the subpackages):
 
-- plan: `Robot`, `World`, `Obstacle` and shapes, `Problem` with a `JointGoal`, `PoseGoal`,
-  `TSRGoal` or `GoalSet`, `PlanSettings` (and `MotionCheckSettings`,
-  `RRTConnectSettings`, `Exploration`), `plan` -> `PlanResult`; files: `load_scene`,
-  `plan_settings`, `read_problem`; many queries in one scene: `PlanningSession`;
+- plan: `Robot` (its planning vector: `robot.space`, a `ConfigurationSpace`), `World`,
+  `Obstacle` and shapes, `Problem` with a `JointGoal`, `PoseGoal`, `TSRGoal` or `GoalSet`,
+  `PlanSettings` (and `MotionCheckSettings`, `RRTConnectSettings`, `Exploration`), `plan`
+  -> `PlanResult`; files: `load_scene`, `plan_settings`, `read_problem`; many queries in
+  one scene: `PlanningSession`;
 - task-space constraints: `OrientationConstraint`, `AxisConstraint`, `PointConstraint`
   and the others of `planner.constraints`, `ConstrainedSettings`;
 - attached bodies and padding: `AttachedBody`, `CollisionPadding`;
@@ -41,6 +42,7 @@ if TYPE_CHECKING:  # the names below, for type checkers and readers
     from planner.kinematics.families import ik_families
     from planner.kinematics.ik import IkSettings, IkSolver, solve_ik
     from planner.kinematics.kinematics import Kinematics
+    from planner.model.configuration_space import ConfigurationSpace
     from planner.model.dh import robot_from_dh
     from planner.model.robot import Robot
     from planner.planning import plan
@@ -70,6 +72,7 @@ _EXPORTS = {
     "CertificateRule": "planner.collision",
     "CollisionChecker": "planner.collision",
     "CollisionPadding": "planner.world",
+    "ConfigurationSpace": "planner.model.configuration_space",
     "ConstrainedSettings": "planner.planning.settings",
     "Constraint": "planner.constraints",
     "Cylinder": "planner.world.shapes",
@@ -134,6 +137,7 @@ __all__ = [
     "CertificateRule",
     "CollisionChecker",
     "CollisionPadding",
+    "ConfigurationSpace",
     "ConstrainedSettings",
     "Constraint",
     "Cylinder",

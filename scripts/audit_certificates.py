@@ -107,17 +107,17 @@ class Scene:
         """The exact distance [m] of pair k at q (coal, negative when penetrating)."""
         gm = self.coal.geometry_model
         pin.updateGeometryPlacements(
-            self.robot.model, self._data, gm, self._gd, self.robot.q_pin(q)
+            self.robot.model, self._data, gm, self._gd, self.robot.space.q_pin(q)
         )
         return float(pin.computeDistance(gm, self._gd, k).min_distance) - self.coal.padding[k]
 
     def free(self, q: np.ndarray) -> bool:
         """Within the limits and collision-free (the hierarchy: the exact check's answers)."""
-        return self.robot.within_limits(q) and self.hierarchy.is_valid(q)
+        return self.robot.space.within_limits(q) and self.hierarchy.is_valid(q)
 
     def random_free(self, tries: int = 200) -> np.ndarray | None:
         for _ in range(tries):
-            q = self.robot.random_configuration(self.rng)
+            q = self.robot.space.random_configuration(self.rng)
             if self.free(q):
                 return q
         return None
@@ -136,12 +136,12 @@ class Scene:
         if q is None:
             return None
         for _ in range(50):  # towards a colliding state: the line stays within the limits
-            q2 = self.robot.random_configuration(self.rng)
+            q2 = self.robot.space.random_configuration(self.rng)
             if not self.hierarchy.is_valid(q2):
                 break
         else:
             return None
-        d = self.robot.difference(q, q2)
+        d = self.robot.space.difference(q, q2)
         span = float(np.abs(d).max())
         d /= span
         a, b = 0.0, 0.0
@@ -229,18 +229,18 @@ def plate_world(robot: Robot, world: World, rng: np.random.Generator, count: int
     gd = pin.GeometryData(gm)
     data = robot.model.createData()
     placed = []
-    for q in (robot.random_configuration(rng), robot.random_configuration(rng)):
-        pin.framesForwardKinematics(robot.model, data, robot.q_pin(q))
+    for q in (robot.space.random_configuration(rng), robot.space.random_configuration(rng)):
+        pin.framesForwardKinematics(robot.model, data, robot.space.q_pin(q))
         pin.updateGeometryPlacements(robot.model, data, gm, gd)
         placed.append(np.array([M.translation for M in gd.oMg]))
     # the bodies the planning joints move (not a fixed torso or head)
     moving = np.flatnonzero(np.linalg.norm(placed[0] - placed[1], axis=1) > 1e-6)
     obstacles, seeds = list(world.obstacles), []
     while len(seeds) < count:
-        q = robot.random_configuration(rng)
+        q = robot.space.random_configuration(rng)
         if not base.is_valid(q):
             continue
-        pin.framesForwardKinematics(robot.model, data, robot.q_pin(q))
+        pin.framesForwardKinematics(robot.model, data, robot.space.q_pin(q))
         pin.updateGeometryPlacements(robot.model, data, gm, gd)
         p = gd.oMg[int(rng.choice(moving))].translation
         n = rng.normal(size=3)
@@ -278,7 +278,7 @@ def dense_truth(scene: Scene, m: Motion, step: float, *, full: bool) -> Truth:
     With `full`, every colliding stretch is bisected to 1e-9 of the motion and the
     largest pair motion over one is returned (for a certificate that passed the motion).
     """
-    d = scene.robot.difference(m.qa, m.qb)
+    d = scene.robot.space.difference(m.qa, m.qb)
     n = max(1, int(np.ceil(np.abs(d).max() / step)))
     ts = np.arange(n + 1) / n
     bad = []
@@ -320,7 +320,7 @@ def _edge(scene: Scene, qa, d, t_free: float, t_hit: float) -> float:
 
 def fcl_dense(scene: Scene, m: Motion, step: float) -> bool:
     """python-fcl at the same states: True if any collides."""
-    d = scene.robot.difference(m.qa, m.qb)
+    d = scene.robot.space.difference(m.qa, m.qb)
     n = max(1, int(np.ceil(np.abs(d).max() / step)))
     return any(not scene.fcl.is_valid(m.qa + (i / n) * d) for i in range(n + 1))
 

@@ -106,7 +106,7 @@ def margin_queries(problem, n: int, margin: float = 0.02) -> dict:
     rng = np.random.default_rng(0)
     agree, t_broad, t_pairs, open_pairs = 0, 0.0, 0.0, 0
     for _ in range(n):
-        q = robot.random_configuration(rng)
+        q = robot.space.random_configuration(rng)
         m = np.zeros(len(h.pairs))
         short = np.flatnonzero(h.clearance_bounds(q) < margin)
         m[short] = margin

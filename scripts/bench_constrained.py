@@ -116,8 +116,8 @@ def mbm_upright_problems(root: str, family: str, count: int, seed: int = 0) -> l
                 T = _upright_target(robot, q)
                 T[2, 3] += dz
                 for k in range(6):
-                    res = ik.solve(T, q if k == 0 else robot.random_configuration(rng))
-                    if res.solved and robot.within_limits(res.q) and checker.is_valid(res.q):
+                    res = ik.solve(T, q if k == 0 else robot.space.random_configuration(rng))
+                    if res.solved and robot.space.within_limits(res.q) and checker.is_valid(res.q):
                         found = res.q
                         break
                 if found is not None:
@@ -139,8 +139,8 @@ def interior_clearance(query: MovingClearanceQuery, robot, path: np.ndarray) -> 
     ends are given, and no projection may move them.
     """
     states = interpolate_path(robot, path, 0.01)
-    d0 = np.linalg.norm(robot.difference(states[0], states), axis=1)
-    d1 = np.linalg.norm(robot.difference(states[-1], states), axis=1)
+    d0 = np.linalg.norm(robot.space.difference(states[0], states), axis=1)
+    d1 = np.linalg.norm(robot.space.difference(states[-1], states), axis=1)
     inner = states[(d0 > END_ZONE) & (d1 > END_ZONE)]
     found = [query.nearest(q) for q in inner]
     return float(min((c.distance for c in found if c is not None), default=np.inf))

@@ -72,7 +72,7 @@ def bench_method(robot: Robot, frame: str, targets: list[pin.SE3], settings: IkS
         restarts += res.restarts
         if (
             res.solved
-            and robot.within_limits(res.q)
+            and robot.space.within_limits(res.q)
             and (
                 pose_error(robot, res.q, frame, T, settings.position_only)
                 <= settings.tolerance * (1 + 1e-9)
@@ -106,7 +106,7 @@ def bench_families(
         for f in res.families:
             for q in [f.representative, *f.members]:
                 if (
-                    not robot.within_limits(q, tol=0.0)
+                    not robot.space.within_limits(q, tol=0.0)
                     or pose_error(robot, q, frame, T, False) > settings.ik.tolerance
                 ):
                     bad += 1
@@ -128,9 +128,13 @@ def fk_accepts(kin: Kinematics, frame_id: int, q, T: pin.SE3, tol: float) -> boo
     """A fresh Pinocchio FK within |dp| <= tol and |dtheta| <= tol, and q inside the limits."""
     robot = kin.robot
     q = np.asarray(q, dtype=float)
-    if q.shape != (robot.dof,) or not np.all(np.isfinite(q)) or not robot.within_limits(q, 0.0):
+    if (
+        q.shape != (robot.dof,)
+        or not np.all(np.isfinite(q))
+        or not robot.space.within_limits(q, 0.0)
+    ):
         return False
-    pin.forwardKinematics(kin.model, kin.data, robot.q_pin(q))
+    pin.forwardKinematics(kin.model, kin.data, robot.space.q_pin(q))
     kin.invalidate()
     M = pin.updateFramePlacement(kin.model, kin.data, frame_id)
     dp = np.linalg.norm(M.translation - T.translation)
@@ -159,11 +163,11 @@ class TracIkPeer:
         lower = np.array(pytracik.get_joint_lower_bounds(self.solver))
         upper = np.array(pytracik.get_joint_upper_bounds(self.solver))
         # the URDF's limits; continuous joints keep TRAC-IK's own (+-FLT_MAX, wrapped by it)
-        lower = np.where(robot.continuous, lower, robot.lower)
-        upper = np.where(robot.continuous, upper, robot.upper)
+        lower = np.where(robot.space.continuous, lower, robot.space.lower)
+        upper = np.where(robot.space.continuous, upper, robot.space.upper)
         pytracik.set_joint_limits(self.solver, lower, upper)
         # targets are given in the base link (fixed: it is upstream of every group joint)
-        self.T_base = Kinematics(robot).frame_placement(robot.neutral(), self.base)
+        self.T_base = Kinematics(robot).frame_placement(robot.space.neutral(), self.base)
 
     def prepare(self, T: pin.SE3) -> tuple:
         """The call's arguments (outside the timed call: the quaternion, the base frame)."""
@@ -202,7 +206,7 @@ def side_by_side(
     peer = TracIkPeer(robot, frame, args.tolerance, args.budget)
     kin = Kinematics(robot)
     fid = robot.frame_id(frame)
-    seed = robot.neutral()
+    seed = robot.space.neutral()
     names = [*ours, peer.name]
     times: dict[str, list[float]] = {k: [] for k in names}
     solved = dict.fromkeys(names, 0)
@@ -361,7 +365,7 @@ def main() -> int:
     if args.families and not args.position_only:
         frng = np.random.default_rng(args.seed + 1)
         ftargets = [
-            Kinematics(robot).frame_placement(robot.random_configuration(frng), frame)
+            Kinematics(robot).frame_placement(robot.space.random_configuration(frng), frame)
             for _ in range(args.families)
         ]
         fs = FamilySettings(
@@ -394,7 +398,7 @@ def fk_targets(robot: Robot, frame: str, n: int, seed: int) -> list[pin.SE3]:
     """Poses of `frame` at n configurations drawn uniformly within the limits."""
     rng = np.random.default_rng(seed)
     kin = Kinematics(robot)
-    return [kin.frame_placement(robot.random_configuration(rng), frame) for _ in range(n)]
+    return [kin.frame_placement(robot.space.random_configuration(rng), frame) for _ in range(n)]
 
 
 def run_side_by_side(args: argparse.Namespace) -> int:

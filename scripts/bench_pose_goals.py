@@ -60,15 +60,15 @@ def ik_then_plan(problem, goal: PoseGoal, settings: PlanSettings, *, restarts: b
     )
     t0 = time.perf_counter()
     q = None
-    seed = robot.neutral()
+    seed = robot.space.neutral()
     while True:  # one IK call (5 ms budget) for "single"; calls until valid for "restarts"
         res = solver.solve(goal.pose, seed, rng=rng)
-        if res.solved and robot.within_limits(res.q) and checker.is_valid(res.q):
+        if res.solved and robot.space.within_limits(res.q) and checker.is_valid(res.q):
             q = res.q
             break
         if not restarts or time.perf_counter() - t0 >= settings.time_limit:
             break
-        seed = robot.random_configuration(rng)
+        seed = robot.space.random_configuration(rng)
     ik_time = time.perf_counter() - t0
     if q is None:
         return None, ik_time

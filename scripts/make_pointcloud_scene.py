@@ -295,7 +295,7 @@ def robot_surfaces(robot: Robot, q: np.ndarray, geometry: str) -> list[Surface]:
     Attached bodies (collision geometry only) are seen in both cases.
     """
     data = robot.model.createData()
-    pin.forwardKinematics(robot.model, data, robot.q_pin(q))
+    pin.forwardKinematics(robot.model, data, robot.space.q_pin(q))
     models = [(robot.collision_model, robot.attached_geometry)]
     if geometry == "visual":
         models.insert(0, (robot.visual_model, None))
@@ -378,7 +378,7 @@ def clearance(
     """
     data, gm = robot.model.createData(), robot.collision_model
     gd = pin.GeometryData(gm)
-    pin.forwardKinematics(robot.model, data, robot.q_pin(q))
+    pin.forwardKinematics(robot.model, data, robot.space.q_pin(q))
     pin.updateGeometryPlacements(robot.model, data, gm, gd)
     shapes = [
         (coal_shape(o.shape, o.name), coal.Transform3s(o.pose[:3, :3], o.pose[:3, 3]), o.name)
@@ -532,7 +532,7 @@ def main() -> int:
     args = _arguments()
     spec = load_scene(args.source)
     source = load_yaml(args.source)
-    goal = None if args.goal is None else spec.robot.check_configuration(args.goal, "--goal")
+    goal = None if args.goal is None else spec.robot.space.check_configuration(args.goal, "--goal")
     out_dir = os.path.dirname(os.path.abspath(args.out))
     name = os.path.splitext(os.path.basename(args.out))[0]
     ply = os.path.join(out_dir, "data", f"{name}.ply")

@@ -72,7 +72,7 @@ def test_backends_and_hierarchy_agree_with_attached_and_padding(carry, rng):
     ]
     box_hits = 0
     for _ in range(300):
-        q = rng.uniform(robot.lower, robot.upper)
+        q = rng.uniform(robot.space.lower, robot.space.upper)
         verdicts = [c.is_valid(q) for c in checkers]
         assert len(set(verdicts)) == 1, (q, verdicts)
         box_hits += any("carried_box" in p for p in checkers[0].colliding_pairs(q))
@@ -84,7 +84,7 @@ def test_padding_grows_links_and_bodies(carry, rng):
     # the table touches the base 1 mm below it: a padding of more would always collide
     world = World(tuple(o for o in carry.world.obstacles if o.name != "table"))
     checker = make_checker(robot, world)
-    states = (rng.uniform(robot.lower, robot.upper) for _ in range(500))
+    states = (rng.uniform(robot.space.lower, robot.space.upper) for _ in range(500))
     q = next(q for q in states if 0.01 < checker.clearance(q) < 0.05)
     d = checker.clearance(q)
     padded = pad(robot, CollisionPadding(d + 0.002))

@@ -155,7 +155,8 @@ def test_a_rotation_past_the_wrist_limit_stops_at_the_joint_limit(pick, above_ca
         turns.append(turn)
     res = plan_cartesian(pick.robot, World(), q0, "panda_hand_tcp", turns)
     assert res.stop in (CartesianStop.JOINT_LIMIT, CartesianStop.JUMP) and res.fraction < 1
-    assert np.all(res.path >= pick.robot.lower - 1e-9) and np.all(res.path <= pick.robot.upper)
+    space = pick.robot.space
+    assert np.all(res.path >= space.lower - 1e-9) and np.all(res.path <= space.upper)
 
 
 def test_cartesian_paths_are_time_parameterisable(pick, above_can):

@@ -23,7 +23,7 @@ PANDA_IK = ["ik", "--robot", "panda", "--frame", "panda_link8", *POSE, *COUNTED]
 def _check_on_target(panda, q, frame="panda_link8"):
     T = pose_from_xyz_quat([0.45, 0.1, 0.45], [1, 0, 0, 0])
     np.testing.assert_allclose(Kinematics(panda).frame_pose(np.array(q), frame), T, atol=2e-5)
-    assert panda.within_limits(np.array(q))
+    assert panda.space.within_limits(np.array(q))
 
 
 def test_ik_writes_joint_names_and_solutions(panda, tmp_path, capsys):
@@ -195,7 +195,7 @@ def _targets_file(path, panda, n, seed=0, frame="panda_link8"):
 
     kin = Kinematics(panda)
     rng = np.random.default_rng(seed)
-    poses = [kin.frame_pose(panda.random_configuration(rng), frame) for _ in range(n)]
+    poses = [kin.frame_pose(panda.space.random_configuration(rng), frame) for _ in range(n)]
     items = [
         {"xyz": T[:3, 3].tolist(), "quat": quat_xyzw_from_matrix(T[:3, :3]).tolist()} for T in poses
     ]
@@ -216,7 +216,7 @@ def test_targets_file_one_result_per_target_in_order(panda, tmp_path, capsys):
         assert r["solved"] and r["error"] <= 1e-5 and r["iterations"] >= 1 and r["time"] > 0
         M = Kinematics(panda).frame_pose(np.array(r["q"]), "panda_link8")
         np.testing.assert_allclose(M, T, atol=2e-5)  # in order: result i is target i's
-        assert panda.within_limits(np.array(r["q"]))
+        assert panda.space.within_limits(np.array(r["q"]))
     assert "12/12 solved" in capsys.readouterr().out
 
 

@@ -64,7 +64,7 @@ def test_a_colliding_segment_is_located_with_its_pair(shelf, tmp_path, capsys):
     fcl = make_checker(robot, world, "python-fcl")
     assert not fcl.is_valid(np.array(c["state"]))
     # the earliest collision: nothing collides before it (dense python-fcl check)
-    before = p.start + (c["t"] - 0.002) * robot.difference(p.start, p.goal.q)
+    before = p.start + (c["t"] - 0.002) * robot.space.difference(p.start, p.goal.q)
     dense = interpolate_path(robot, np.array([p.start, before]), 0.002)
     assert all(fcl.is_valid(q) for q in dense)
     out2 = tmp_path / "i.json"

@@ -29,7 +29,7 @@ def test_backends_agree_on_2100_random_states_of_the_mbm_scenes(mbm_suite):
         coal_chk = make_checker(problem.robot, problem.world, "coal")
         fcl_chk = make_checker(problem.robot, problem.world, "python-fcl")
         for _ in range(300):
-            q = problem.robot.random_configuration(rng)
+            q = problem.robot.space.random_configuration(rng)
             a, b = coal_chk.is_valid(q), fcl_chk.is_valid(q)
             disagree += a != b
             colliding += not a
@@ -52,14 +52,14 @@ def test_broad_phase_matches_all_pairs_check_including_repeated_queries(mbm_suit
     model, data = problem.robot.model, problem.robot.model.createData()
     rng = np.random.default_rng(3)
     for _ in range(400):
-        q = problem.robot.random_configuration(rng)
+        q = problem.robot.space.random_configuration(rng)
         truth = not pin.computeCollisions(model, data, gm, gd, q, True)
         assert chk.is_valid(q) == truth
         assert chk.is_valid(q) == truth  # the same state twice
 
 
 def test_colliding_pair_is_named_and_allowed_pairs_are_skipped(panda):
-    q = panda.neutral()
+    q = panda.space.neutral()
     hand = Kinematics(panda).frame_pose(q, "panda_hand")[:3, 3]
     ball = Obstacle("ball", Sphere(0.05), pose_from_xyz_rpy(hand, [0, 0, 0]))
     chk = make_checker(panda, World((ball,)))
@@ -96,7 +96,7 @@ def test_margin_query_is_a_clearance_certificate(panda, rng):
     obstacle = np.array([p.b_is_obstacle for p in chk.pairs])
     seen = refused = 0
     for _ in range(300):
-        q = panda.random_configuration(rng)
+        q = panda.space.random_configuration(rng)
         m = rng.uniform(0.0, 0.05)
         margins = np.where(obstacle, m, 0.1 * m)  # per-pair margins
         if chk.is_valid_with_margins(q, margins):
@@ -115,7 +115,7 @@ def test_hull_first_check_agrees_with_meshes(panda, rng):
     gm, gd = chk.geometry_model, pin.GeometryData(chk.geometry_model)
     model, data = panda.model, panda.model.createData()
     for _ in range(300):
-        q = panda.random_configuration(rng)
+        q = panda.space.random_configuration(rng)
         assert chk.is_valid(q) == (not pin.computeCollisions(model, data, gm, gd, q, True))
 
 
@@ -124,7 +124,7 @@ def test_convex_hulls_are_conservative(panda, rng):
     exact = make_checker(panda, world)
     hull = make_checker(panda, world, convex_hulls=True)
     for _ in range(300):
-        q = panda.random_configuration(rng)
+        q = panda.space.random_configuration(rng)
         if hull.is_valid(q):
             assert exact.is_valid(q)
 
@@ -136,7 +136,7 @@ def test_the_pair_check_of_every_pair_is_the_whole_check(panda, rng):
         every = np.arange(len(chk.pairs))
         answers = []
         for _ in range(300):
-            q = panda.random_configuration(rng)
+            q = panda.space.random_configuration(rng)
             answers.append(chk.is_valid(q))
             assert chk.pairs_valid(q, every) == answers[-1]
         assert 0 < sum(answers) < len(answers)
@@ -163,7 +163,7 @@ def test_mesh_obstacles_in_both_backends(panda):
         "visual",
         "link_base.stl",
     )
-    q = panda.neutral()
+    q = panda.space.neutral()
     hand = Kinematics(panda).frame_pose(q, "panda_hand")[:3, 3]
     world = World((Obstacle("part", Mesh(stl), pose_from_xyz_rpy(hand, [0, 0, 0])),))
     for backend in ("coal", "python-fcl"):

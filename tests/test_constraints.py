@@ -135,7 +135,7 @@ def test_every_jacobian_matches_finite_differences(panda, name, build):
     c = build(panda)
     rng = np.random.default_rng(7)
     for _ in range(6):
-        q = np.clip(Q_REF + rng.normal(0, 0.35, panda.dof), panda.lower, panda.upper)
+        q = np.clip(Q_REF + rng.normal(0, 0.35, panda.dof), panda.space.lower, panda.space.upper)
         J = c.compute_jacobian(q)
         assert J.shape == (c.dim, panda.dof)
         J_fd = finite_difference_jacobian(c, q)
@@ -155,7 +155,7 @@ def test_axis_error_norm_is_the_angle_and_the_cone_residual_is_the_excess(panda)
     c = AxisConstraint(panda, TCP, [0, 0, 1], [0, 0, -1], angle=np.deg2rad(2))
     rng = np.random.default_rng(3)
     for _ in range(10):
-        q = panda.random_configuration(rng)
+        q = panda.space.random_configuration(rng)
         theta = c.axis_angle(q)
         assert np.linalg.norm(c.compute_error(q)) == pytest.approx(theta, abs=1e-9)
         assert c.residual(q) == pytest.approx(max(0.0, theta - np.deg2rad(2)), abs=1e-9)
@@ -394,7 +394,10 @@ def test_batch_residuals_match_one_by_one(panda, name, build):
     c = build(panda)
     rng = np.random.default_rng(11)
     Q = np.array(
-        [np.clip(Q_REF + rng.normal(0, 0.5, 7), panda.lower, panda.upper) for _ in range(8)]
+        [
+            np.clip(Q_REF + rng.normal(0, 0.5, 7), panda.space.lower, panda.space.upper)
+            for _ in range(8)
+        ]
     )
     np.testing.assert_allclose(c.residuals_along(Q), [c.residuals(q) for q in Q], atol=1e-12)
 
@@ -407,13 +410,13 @@ def test_two_arms_holding_one_object_relative_pose():
     ]
     baxter = Robot.from_name("baxter", joints=joints)
     rng = np.random.default_rng(5)
-    q0 = baxter.random_configuration(rng)
+    q0 = baxter.space.random_configuration(rng)
     hold = RelativePoseConstraint.at(
         baxter, q0, "left_gripper_base_link", "right_gripper_base_link"
     )
     assert hold.residual(q0) < 1e-9
     for _ in range(4):
-        q = np.clip(q0 + rng.normal(0, 0.3, baxter.dof), baxter.lower, baxter.upper)
+        q = np.clip(q0 + rng.normal(0, 0.3, baxter.dof), baxter.space.lower, baxter.space.upper)
         J_fd = finite_difference_jacobian(hold, q)
         np.testing.assert_allclose(
             hold.compute_jacobian(q), J_fd, atol=2e-6 * max(1.0, np.abs(J_fd).max())
@@ -421,7 +424,9 @@ def test_two_arms_holding_one_object_relative_pose():
     # a disturbed configuration projects back onto "both grippers keep their relative pose"
     M = Manifold(baxter, hold)
     P = Projector(M, ProjectionSettings(tolerance=1e-8))
-    x = M.lift(np.clip(q0 + rng.normal(0, 0.05, baxter.dof), baxter.lower, baxter.upper))
+    x = M.lift(
+        np.clip(q0 + rng.normal(0, 0.05, baxter.dof), baxter.space.lower, baxter.space.upper)
+    )
     assert hold.residual(x) > 1e-3
     assert P.newton(x)
     Ta = Kinematics(baxter).frame_pose(x, "left_gripper_base_link")

@@ -59,8 +59,8 @@ def franka_table() -> DhTable:
 def test_franka_dh_table_matches_the_urdf_panda_flange(panda):
     dh = robot_from_dh(franka_table(), "panda_dh")
     assert dh.dof == 7
-    np.testing.assert_allclose(dh.lower, panda.lower)
-    np.testing.assert_allclose(dh.upper, panda.upper)
+    np.testing.assert_allclose(dh.space.lower, panda.space.lower)
+    np.testing.assert_allclose(dh.space.upper, panda.space.upper)
     # up to one fixed transform, measured once at the zero configuration
     q0 = np.zeros(7)
     offset = np.linalg.inv(Kinematics(dh).frame_pose(q0, "tool")) @ Kinematics(panda).frame_pose(
@@ -68,7 +68,7 @@ def test_franka_dh_table_matches_the_urdf_panda_flange(panda):
     )
     rng = np.random.default_rng(11)
     for _ in range(50):
-        q = panda.random_configuration(rng)
+        q = panda.space.random_configuration(rng)
         np.testing.assert_allclose(
             Kinematics(dh).frame_pose(q, "tool") @ offset,
             Kinematics(panda).frame_pose(q, "panda_link8"),
@@ -126,12 +126,12 @@ def test_pinocchio_model_equals_the_product_of_link_transforms(convention):
     robot = robot_from_dh(table, "mixed")
     assert [j.kind for j in robot.joints] == [k for k in kinds if k != "fixed"]
     for _ in range(20):
-        q = robot.random_configuration(rng)
+        q = robot.space.random_configuration(rng)
         np.testing.assert_allclose(
             Kinematics(robot).frame_pose(q, "tool"), dh_forward_kinematics(table, q), atol=1e-12
         )
     # every DH frame i is a `link<i>` frame of the model
-    q = robot.random_configuration(rng)
+    q = robot.space.random_configuration(rng)
     T = base.copy()
     k = 0
     for i, row in enumerate(rows, start=1):
@@ -147,10 +147,12 @@ def test_robot_from_models_is_a_full_robot():
     assert robot.tip_frame == "tool"
     assert robot.joint_names == [f"joint{i}" for i in range(1, 8)]
     assert robot.collision_model.ngeoms > 0
-    q = robot.neutral()
-    assert robot.q_pin(q) is q
+    q = robot.space.neutral()
+    assert robot.space.q_pin(q) is q
     # capsules touching at the zero configuration are disabled like MoveIt's "default" pairs
-    assert make_checker(robot, World()).is_valid(np.clip(np.zeros(7), robot.lower, robot.upper))
+    assert make_checker(robot, World()).is_valid(
+        np.clip(np.zeros(7), robot.space.lower, robot.space.upper)
+    )
     box = Obstacle("box", Box((0.1, 0.1, 0.1)), pose_from_xyz_rpy([0.73, 0.0, 0.43], [0, 0, 0]))
     checker = make_checker(robot, World((box,)))
     assert checker.is_valid(np.array([0.0, 0.0, 0.0, -0.1, 0.0, 0.1, 0.0]))  # upright
@@ -258,7 +260,7 @@ def test_the_documented_panda_table_parses_and_matches(panda):
     block = re.search(r"```yaml\n(.*?)```", open(doc, encoding="utf-8").read(), re.S).group(1)
     spec = yaml.safe_load(block)["robot"]
     robot = robot_from_dh_spec(spec["dh"], spec["name"])
-    q = panda.random_configuration(np.random.default_rng(0))
+    q = panda.space.random_configuration(np.random.default_rng(0))
     # alpha written as 1.5708 in YAML: pi/2 to 4e-6 rad
     np.testing.assert_allclose(
         Kinematics(robot).frame_pose(q, "tool"),

@@ -44,7 +44,7 @@ def _contacts(robot, checker: CoalChecker, start: np.ndarray):
     data = robot.model.createData()
 
     def dist(q):
-        pin.updateGeometryPlacements(robot.model, data, gm, gd, robot.q_pin(q))
+        pin.updateGeometryPlacements(robot.model, data, gm, gd, robot.space.q_pin(q))
         return pin.computeDistance(gm, gd, k).min_distance
 
     rng = np.random.default_rng(0)

@@ -28,7 +28,7 @@ def sampled(panda):
     sampler = FamilySampler(panda, FLANGE, SETTINGS)
     out = []
     for _ in range(3):
-        T = Kinematics(panda).frame_placement(panda.random_configuration(rng), FLANGE)
+        T = Kinematics(panda).frame_placement(panda.space.random_configuration(rng), FLANGE)
         out.append((T, sampler.sample(T)))
     return sampler, out
 
@@ -40,7 +40,7 @@ def test_every_solution_is_on_target_and_within_limits(panda, sampled):
         assert res.solved and res.solutions >= len(res.families)
         for f in res.families:
             for q in [f.representative, *f.members, *f.arc]:
-                assert panda.within_limits(q, tol=0.0)
+                assert panda.space.within_limits(q, tol=0.0)
                 assert np.linalg.norm(sampler.solver.error(q, T)) <= tol
 
 
@@ -60,7 +60,7 @@ def test_families_are_not_joined_by_self_motion(panda, sampled):
                 if b.id == a.id:
                     continue
                 gaps = [
-                    np.linalg.norm(panda.difference(arc, m[None, :]), axis=1).min()
+                    np.linalg.norm(panda.space.difference(arc, m[None, :]), axis=1).min()
                     for m in b.members
                 ]
                 assert min(gaps) > SETTINGS.join_distance
@@ -116,7 +116,7 @@ def test_clearance_push_with_obstacles(panda):
     free = 0
     for f in res.families:
         assert np.linalg.norm(sampler.solver.error(f.representative, T)) <= 1e-5
-        assert panda.within_limits(f.representative)
+        assert panda.space.within_limits(f.representative)
         # limit margin plus clearance: the best point of the arc, or better after the push
         assert sampler.score(f.representative) >= max(sampler.score(q) for q in f.arc) - 1e-12
         free += query.nearest(f.representative).distance > 0.0
@@ -127,7 +127,7 @@ def test_more_redundancy_uses_null_space_walks(panda):
     settings = FamilySettings(samples=6, seed=2, ik=replace(UNTIMED, position_only=True))
     sampler = FamilySampler(panda, FLANGE, settings)
     assert sampler.redundancy == 4
-    p = Kinematics(panda).frame_pose(panda.neutral(), FLANGE)[:3, 3]
+    p = Kinematics(panda).frame_pose(panda.space.neutral(), FLANGE)[:3, 3]
     res = sampler.sample(p)
     assert res.solved
     for f in res.families:
@@ -156,13 +156,14 @@ def test_bad_settings_raise():
 def test_a_lazy_index_gives_the_same_labels_and_traces_only_when_asked(panda):
     rng = np.random.default_rng(11)
     T = as_target(
-        Kinematics(panda).frame_pose(panda.random_configuration(rng), FLANGE), position_only=False
+        Kinematics(panda).frame_pose(panda.space.random_configuration(rng), FLANGE),
+        position_only=False,
     )
     fs = FamilySampler(panda, FLANGE, FamilySettings(samples=1, push=False))
     solutions = []
     while len(solutions) < 6:
-        res = fs.solver.solve(T, panda.random_configuration(rng))
-        if res.solved and panda.within_limits(res.q, tol=0.0):
+        res = fs.solver.solve(T, panda.space.random_configuration(rng))
+        if res.solved and panda.space.within_limits(res.q, tol=0.0):
             solutions.append(res.q)
     eager, lazy = FamilyIndex(fs, T), FamilyIndex(fs, T, lazy=True)
     assert lazy.assign(solutions[0]) == 0 and not lazy.arcs[0].traced  # nothing traced yet

@@ -127,9 +127,9 @@ def test_kernel_forward_kinematics_matches_pinocchio(name, rng):
     spheres = RobotSpheres.of(robot)
     data = robot.model.createData()
     for _ in range(5):
-        q = robot.random_configuration(rng)
+        q = robot.space.random_configuration(rng)
         centres, _ = world_sphere_centres(spheres, q)
-        pin.forwardKinematics(robot.model, data, robot.q_pin(q))
+        pin.forwardKinematics(robot.model, data, robot.space.q_pin(q))
         for k in rng.choice(len(spheres.so), 20):
             j = int(spheres.so[k, 4])
             expected = data.oMi[j].act(spheres.so[k, :3])
@@ -157,7 +157,7 @@ def test_every_sphere_verdict_agrees_with_the_exact_check(panda, rng):
     exact = CoalChecker(panda, world)
     counts = {kernels.FREE: 0, kernels.COLLIDES: 0, kernels.UNDECIDED: 0}
     for _ in range(1500):
-        q = panda.random_configuration(rng)
+        q = panda.space.random_configuration(rng)
         v = int(h.decide_states(q[None])[0])
         counts[v] += 1
         if v == kernels.FREE:
@@ -180,7 +180,7 @@ def test_the_exact_check_of_the_open_pairs_agrees_with_the_whole_check(shelf, ba
         undecided = colliding = 0
         for k in range(1000):
             q0 = problem.goal.q if k % 2 else problem.start
-            q = np.clip(q0 + rng.normal(0, 0.2, robot.dof), robot.lower, robot.upper)
+            q = np.clip(q0 + rng.normal(0, 0.2, robot.dof), robot.space.lower, robot.space.upper)
             if h.decide_states(q[None])[0] != kernels.UNDECIDED:
                 continue
             undecided += 1
@@ -190,7 +190,7 @@ def test_the_exact_check_of_the_open_pairs_agrees_with_the_whole_check(shelf, ba
             assert h.exact.pairs_valid(q, np.arange(len(h.pairs))) == expected
             d = rng.normal(0, 0.05, robot.dof)
             ts = np.linspace(0.0, 1.0, 9)[1:]
-            moved = [np.clip(q + t * d, robot.lower, robot.upper) for t in ts]
+            moved = [np.clip(q + t * d, robot.space.lower, robot.space.upper) for t in ts]
             if all(np.array_equal(m, q + t * d) for m, t in zip(moved, ts, strict=True)):
                 assert h.motion_states_valid(q, d, ts) == all(fcl.is_valid(m) for m in moved)
         assert undecided >= 40 and 0 < colliding < undecided, (undecided, colliding)
@@ -201,11 +201,11 @@ def test_bounds_are_lower_bounds_of_the_exact_pair_distances(panda, rng):
     h = HierarchicalChecker(panda, world)
     gm, gd = h.exact.geometry_model, h.exact.geometry_data
     for _ in range(60):
-        q = panda.random_configuration(rng)
+        q = panda.space.random_configuration(rng)
         if not h.exact.is_valid(q):
             continue
         bounds = h.clearance_bounds(q)
-        pin.computeDistances(panda.model, panda.model.createData(), gm, gd, panda.q_pin(q))
+        pin.computeDistances(panda.model, panda.model.createData(), gm, gd, panda.space.q_pin(q))
         exact = np.array([r.min_distance for r in gd.distanceResults])
         assert np.all(bounds <= exact + 1e-9)
 
@@ -220,7 +220,10 @@ def test_certified_motions_pass_a_dense_recheck(shelf):
     for _ in range(40):
         qa = shelf.problem.start + rng.normal(0, 0.3, robot.dof)
         qb = qa + rng.normal(0, 0.4, robot.dof)
-        qa, qb = np.clip(qa, robot.lower, robot.upper), np.clip(qb, robot.lower, robot.upper)
+        qa, qb = (
+            np.clip(qa, robot.space.lower, robot.space.upper),
+            np.clip(qb, robot.space.lower, robot.space.upper),
+        )
         if not h.is_valid(qa) or not v.check(qa, qb):
             continue
         free += 1
@@ -230,7 +233,7 @@ def test_certified_motions_pass_a_dense_recheck(shelf):
 
 def _python_certificate(h, qa, qb, rule):
     """The rule of `certificate.advance` on the hierarchy's Python clearances."""
-    d = h.robot.difference(qa, qb)
+    d = h.robot.space.difference(qa, qb)
     rate = h.motion_weights @ np.abs(d)
     return advance(segment(qa, d), 1.0, rate, h.clearances, rule, trace=True)
 
@@ -249,7 +252,10 @@ def test_the_compiled_certificate_agrees_with_the_rule_interval_by_interval(shel
     for _ in range(60):
         qa = shelf.problem.goal.q + rng.normal(0, 0.15, robot.dof)
         qb = qa + rng.normal(0, 0.3, robot.dof)
-        qa, qb = np.clip(qa, robot.lower, robot.upper), np.clip(qb, robot.lower, robot.upper)
+        qa, qb = (
+            np.clip(qa, robot.space.lower, robot.space.upper),
+            np.clip(qb, robot.space.lower, robot.space.upper),
+        )
         if not h.is_valid(qa):
             continue
         before = h.exact_checks
@@ -280,7 +286,7 @@ def test_an_exact_check_after_another_state_answers_for_its_own_state(shelf):
     rng = np.random.default_rng(0)
     states = []
     while len(states) < 50:
-        q = robot.random_configuration(rng)
+        q = robot.space.random_configuration(rng)
         if h.decide_states(q[None])[0] == kernels.UNDECIDED and not fcl.is_valid(q):
             states.append(q)
     rule = CertificateRule(1e-4)
@@ -387,12 +393,16 @@ def test_distance_bounds_lie_below_the_mesh_distances(shelf):
     rng = np.random.default_rng(11)
     near, compared = 0, 0
     for _ in range(60):
-        q = np.clip(shelf.problem.goal.q + rng.normal(0, 0.2, robot.dof), robot.lower, robot.upper)
+        q = np.clip(
+            shelf.problem.goal.q + rng.normal(0, 0.2, robot.dof),
+            robot.space.lower,
+            robot.space.upper,
+        )
         if not chk.is_valid(q):
             continue
         hull = chk.pairs_distance_bounds(q, pairs)
         mesh = chk.pairs_distance_bounds(q, pairs, exact=True)
-        qp = robot.q_pin(q)
+        qp = robot.space.q_pin(q)
         pin.updateGeometryPlacements(robot.model, data, robot.collision_model, cdata, qp)
         for k, bh, bm in zip(pairs.tolist(), hull, mesh, strict=True):
             p = chk.pairs[k]

@@ -37,14 +37,15 @@ def pose_error(robot: Robot, q: np.ndarray, frame: str, T: pin.SE3) -> tuple[flo
 def targets(robot: Robot, frame: str, n: int, seed: int) -> list[pin.SE3]:
     rng = np.random.default_rng(seed)
     return [
-        Kinematics(robot).frame_placement(robot.random_configuration(rng), frame) for _ in range(n)
+        Kinematics(robot).frame_placement(robot.space.random_configuration(rng), frame)
+        for _ in range(n)
     ]
 
 
 @pytest.fixture(scope="module")
 def jacobian_and_error(panda):
     rng = np.random.default_rng(0)
-    J = Kinematics(panda).frame_jacobian(panda.random_configuration(rng), FLANGE, "local")
+    J = Kinematics(panda).frame_jacobian(panda.space.random_configuration(rng), FLANGE, "local")
     return J, rng.normal(size=6) * 0.05
 
 
@@ -75,7 +76,7 @@ def test_weighted_pinv_minimises_the_weighted_norm(panda, jacobian_and_error):
     dq = method.step(J, e)
     np.testing.assert_allclose(dq, expected, atol=1e-10)
     # W from the joint ranges: a joint of larger range moves more per unit of weight
-    ranges = panda.upper - panda.lower
+    ranges = panda.space.upper - panda.space.lower
     np.testing.assert_allclose(method.W_inv / method.W_inv[0], ranges / ranges[0])
     # any other exact step has a larger weighted norm
     W = np.linalg.inv(W_inv)
@@ -132,7 +133,7 @@ def test_sdls_matches_buss_and_kim(panda):
     rng = np.random.default_rng(4)
     method = SelectivelyDampedLeastSquares(panda, IkSettings())
     for scale in (0.01, 0.5, 3.0):  # small errors: no clamp; large ones: clamped directions
-        J = Kinematics(panda).frame_jacobian(panda.random_configuration(rng), FLANGE, "local")
+        J = Kinematics(panda).frame_jacobian(panda.space.random_configuration(rng), FLANGE, "local")
         e = rng.normal(size=6) * scale
         np.testing.assert_allclose(method.step(J, e), _sdls_reference(J, e, np.pi / 4), atol=1e-10)
 
@@ -160,7 +161,7 @@ def test_every_method_solves_full_pose_targets_checked_by_fk(panda, method):
     solved = 0
     for T in targets(panda, FLANGE, 12, seed=1):
         res = solver.solve(T)
-        assert panda.within_limits(res.q)
+        assert panda.space.within_limits(res.q)
         if res.solved:
             solved += 1
             pos, rot = pose_error(panda, res.q, FLANGE, T)
@@ -200,7 +201,7 @@ def test_joint_limits_hold_and_restarts_use_the_budget(panda):
     assert not res.solved
     assert res.restarts > 0
     assert res.iterations == 300
-    assert panda.within_limits(res.q)
+    assert panda.space.within_limits(res.q)
     single = IkSolver(panda, FLANGE, IkSettings(restarts=False, **COUNTED)).solve(T)
     assert single.restarts == 0 and single.iterations <= IkSettings().max_iterations + 1
 
@@ -217,21 +218,21 @@ def test_restarts_solve_what_one_attempt_cannot(panda):
 
 def test_seed_near_the_solution_converges_in_a_few_iterations(panda):
     rng = np.random.default_rng(6)
-    q_star = panda.random_configuration(rng)
+    q_star = panda.space.random_configuration(rng)
     T = Kinematics(panda).frame_placement(q_star, FLANGE)
-    seed = np.clip(q_star + 0.05, panda.lower, panda.upper)
+    seed = np.clip(q_star + 0.05, panda.space.lower, panda.space.upper)
     res = solve_ik(panda, T, FLANGE, q_seed=seed, restarts=False, time_budget=60.0)
     assert res.solved and res.iterations <= 6 and res.restarts == 0
 
 
 def test_continuous_joints_and_a_dh_robot(panda):
     pr2 = Robot.from_name("pr2")  # right arm: forearm and wrist roll are continuous
-    assert pr2.continuous.any()
+    assert pr2.space.continuous.any()
     for T in targets(pr2, pr2.tip_frame, 5, seed=8):
         res = solve_ik(pr2, T, **COUNTED)
         assert res.solved
         assert np.hypot(*pose_error(pr2, res.q, pr2.tip_frame, T)) <= 1e-5
-        assert np.all(np.abs(res.q[pr2.continuous]) <= np.pi)
+        assert np.all(np.abs(res.q[pr2.space.continuous]) <= np.pi)
     P = np.pi / 2
     stanford = robot_from_dh(
         DhTable(
@@ -249,15 +250,15 @@ def test_continuous_joints_and_a_dh_robot(panda):
     )
     for T in targets(stanford, "tool", 5, seed=9):
         res = solve_ik(stanford, T, "tool", **COUNTED)
-        assert res.solved and stanford.within_limits(res.q)
+        assert res.solved and stanford.space.within_limits(res.q)
         assert np.hypot(*pose_error(stanford, res.q, "tool", T)) <= 1e-5
 
 
 def test_solver_results_are_reproducible_without_restarts(panda):
     T = targets(panda, FLANGE, 1, seed=10)[0]
     s = IkSettings(restarts=False, time_budget=60.0)  # the iteration count ends it
-    a = IkSolver(panda, FLANGE, s).solve(T, panda.neutral())
-    b = IkSolver(panda, FLANGE, s).solve(T, panda.neutral())
+    a = IkSolver(panda, FLANGE, s).solve(T, panda.space.neutral())
+    b = IkSolver(panda, FLANGE, s).solve(T, panda.space.neutral())
     np.testing.assert_array_equal(a.q, b.q)
 
 

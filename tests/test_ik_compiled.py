@@ -26,7 +26,7 @@ def arm(request):
 def _fresh_fk(robot: Robot, q: np.ndarray, frame: str) -> pin.SE3:
     """Pinocchio's FK on a new Data: independent of the solver's own FK."""
     data = robot.model.createData()
-    pin.forwardKinematics(robot.model, data, robot.q_pin(q))
+    pin.forwardKinematics(robot.model, data, robot.space.q_pin(q))
     return pin.updateFramePlacement(robot.model, data, robot.frame_id(frame))
 
 
@@ -36,7 +36,7 @@ def test_chain_pose_and_jacobian_match_pinocchio(arm):
     kin = Kinematics(robot)
     rng = np.random.default_rng(0)
     for _ in range(20):
-        q = robot.random_configuration(rng)
+        q = robot.space.random_configuration(rng)
         T, J = pose_jacobian(chain, q)
         np.testing.assert_allclose(T, _fresh_fk(robot, q, frame).homogeneous, atol=1e-12)
         np.testing.assert_allclose(J, kin.frame_jacobian(q, frame), atol=1e-12)
@@ -49,7 +49,7 @@ def test_chain_jacobian_matches_finite_differences(arm):
     rng = np.random.default_rng(1)
     h = 1e-6
     for _ in range(10):
-        q = robot.random_configuration(rng)
+        q = robot.space.random_configuration(rng)
         T, J = pose_jacobian(chain, q)
         fd = np.empty_like(J)
         for i in range(robot.dof):
@@ -94,7 +94,7 @@ def test_compiled_ik_solves_targets_checked_by_a_fresh_fk(arm, method):
     rng = np.random.default_rng(3)
     solved = 0
     for _ in range(25):
-        T = kin.frame_placement(robot.random_configuration(rng), frame)
+        T = kin.frame_placement(robot.space.random_configuration(rng), frame)
         res = solver.solve(T)
         if not res.solved:
             continue
@@ -104,8 +104,8 @@ def test_compiled_ik_solves_targets_checked_by_a_fresh_fk(arm, method):
         dtheta = np.linalg.norm(pin.log3(M.rotation.T @ T.rotation))
         assert np.hypot(dp, dtheta) <= tol
         assert abs(dp - res.position_error) < 1e-9 and abs(dtheta - res.rotation_error) < 1e-9
-        assert robot.within_limits(res.q, tol=0.0)
-        assert np.all(np.abs(res.q[robot.continuous]) <= np.pi)  # continuous joints wrapped
+        assert robot.space.within_limits(res.q, tol=0.0)
+        assert np.all(np.abs(res.q[robot.space.continuous]) <= np.pi)  # continuous joints wrapped
     assert solved >= 24
 
 
@@ -113,7 +113,7 @@ def test_compiled_ik_is_deterministic_given_its_seed(panda):
     kin = Kinematics(panda)
     rng = np.random.default_rng(5)
     targets = [
-        kin.frame_placement(panda.random_configuration(rng), "panda_link8") for _ in range(8)
+        kin.frame_placement(panda.space.random_configuration(rng), "panda_link8") for _ in range(8)
     ]
     s = IkSettings(time_budget=60.0, iteration_budget=400, seed=7, max_iterations=5)
     a = IkSolver(panda, "panda_link8", s).solve_many(targets)
@@ -128,7 +128,10 @@ def test_position_only_and_array_batches(panda):
     kin = Kinematics(panda)
     rng = np.random.default_rng(6)
     points = np.array(
-        [kin.frame_pose(panda.random_configuration(rng), "panda_hand")[:3, 3] for _ in range(10)]
+        [
+            kin.frame_pose(panda.space.random_configuration(rng), "panda_hand")[:3, 3]
+            for _ in range(10)
+        ]
     )
     s = IkSettings(position_only=True, time_budget=60.0, iteration_budget=2000)
     results = IkSolver(panda, "panda_hand", s).solve_many(points)
@@ -140,11 +143,11 @@ def test_position_only_and_array_batches(panda):
 
 def test_a_seed_outside_the_limits_is_clamped_and_a_bad_seed_is_named(panda):
     kin = Kinematics(panda)
-    q = panda.random_configuration(np.random.default_rng(8))
+    q = panda.space.random_configuration(np.random.default_rng(8))
     T = kin.frame_placement(q, "panda_link8")
     solver = IkSolver(panda, "panda_link8", IkSettings(time_budget=60.0, iteration_budget=3000))
-    res = solver.solve(T, panda.upper + 1.0)
-    assert res.solved and panda.within_limits(res.q, tol=0.0)
+    res = solver.solve(T, panda.space.upper + 1.0)
+    assert res.solved and panda.space.within_limits(res.q, tol=0.0)
     with pytest.raises(InvalidValue, match="IK seed"):
         solver.solve(T, np.full(7, np.nan))
     with pytest.raises(InvalidValue, match="IK seed"):

@@ -185,12 +185,16 @@ def test_quote_prints_numpy_values_as_numbers_and_bounds_its_work():
 
 
 def test_a_limit_violation_prints_every_digit_and_no_numpy_repr(panda):
-    q = panda.neutral().copy()
-    q[0] = np.float64(panda.upper[0] + 0.01)
+    q = panda.space.neutral().copy()
+    q[0] = np.float64(panda.space.upper[0] + 0.01)
     with pytest.raises(JointLimitViolation) as e:
-        panda.check_configuration(q, "start")
+        panda.space.check_configuration(q, "start")
     text = str(e.value)
-    assert "np." not in text and repr(float(panda.upper[0])) in text and repr(float(q[0])) in text
+    assert (
+        "np." not in text
+        and repr(float(panda.space.upper[0])) in text
+        and repr(float(q[0])) in text
+    )
 
 
 @needs_mbm

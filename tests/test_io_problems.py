@@ -53,7 +53,7 @@ def toy_format():
 
 def test_a_new_input_format_is_one_registry_entry(toy_format, tmp_path, capsys):
     panda = Robot.from_name("panda")
-    start, goal = panda.neutral(), panda.neutral() + 0.3
+    start, goal = panda.space.neutral(), panda.space.neutral() + 0.3
     f = tmp_path / "reach.toy"
     f.write_text(json.dumps({"robot": "panda", "start": start.tolist(), "goal": goal.tolist()}))
     out = tmp_path / "r.json"

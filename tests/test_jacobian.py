@@ -68,7 +68,7 @@ def test_geometric_jacobian_matches_pinocchio_and_finite_differences(robots, nam
     robot, frame = robots[name]
     rng = np.random.default_rng(7)
     for _ in range(4):
-        q = robot.random_configuration(rng)
+        q = robot.space.random_configuration(rng)
         J_axes = geometric_jacobian(Kinematics(robot), q, frame, reference)
         J_pin = Kinematics(robot).frame_jacobian(q, frame, reference)
         J_fd = finite_difference_jacobian(Kinematics(robot), q, frame, reference)
@@ -79,7 +79,7 @@ def test_geometric_jacobian_matches_pinocchio_and_finite_differences(robots, nam
 
 def test_prismatic_column_is_pure_translation(robots):
     robot, frame = robots["tiago"]
-    q = robot.random_configuration(np.random.default_rng(1))
+    q = robot.space.random_configuration(np.random.default_rng(1))
     J = geometric_jacobian(Kinematics(robot), q, frame)
     torso = robot.joint_names.index("torso_lift_joint")
     np.testing.assert_allclose(J[3:, torso], 0.0)
@@ -88,7 +88,7 @@ def test_prismatic_column_is_pure_translation(robots):
 
 def test_joints_that_do_not_move_a_frame_give_zero_columns(robots):
     robot, _ = robots["panda"]
-    J = geometric_jacobian(Kinematics(robot), robot.neutral(), "panda_link3")
+    J = geometric_jacobian(Kinematics(robot), robot.space.neutral(), "panda_link3")
     np.testing.assert_allclose(J[:, 3:], 0.0)
     assert np.abs(J[:, :3]).max() > 0.1
 
@@ -96,7 +96,7 @@ def test_joints_that_do_not_move_a_frame_give_zero_columns(robots):
 def test_point_jacobian_matches_finite_differences(robots):
     robot, _ = robots["panda"]
     rng = np.random.default_rng(3)
-    q = robot.random_configuration(rng)
+    q = robot.space.random_configuration(rng)
     joint = robot.model.getJointId("panda_joint5")
     offset = np.array([0.03, -0.05, 0.1])  # a point fixed in the joint's body
     T = robot.model.createData()
@@ -139,7 +139,7 @@ def test_manipulability_of_the_planar_2r_arm_is_l1_l2_sin_theta2():
 def test_manipulability_indices_agree_with_their_definitions(robots):
     robot, frame = robots["panda"]
     J = Kinematics(robot).frame_jacobian(
-        robot.random_configuration(np.random.default_rng(5)), frame
+        robot.space.random_configuration(np.random.default_rng(5)), frame
     )
     s = np.linalg.svd(J, compute_uv=False)
     m = manipulability(J)
@@ -154,9 +154,9 @@ def test_manipulability_indices_agree_with_their_definitions(robots):
 def test_bad_inputs_raise(robots):
     robot, frame = robots["panda"]
     with pytest.raises(InvalidValue):
-        geometric_jacobian(Kinematics(robot), robot.neutral(), frame, "body")
+        geometric_jacobian(Kinematics(robot), robot.space.neutral(), frame, "body")
     with pytest.raises(InvalidValue):
-        finite_difference_jacobian(Kinematics(robot), robot.neutral(), frame, "body")
+        finite_difference_jacobian(Kinematics(robot), robot.space.neutral(), frame, "body")
     with pytest.raises(InvalidValue):
         yoshikawa(np.zeros((7, 6)))  # tall: not a manipulator Jacobian
 

@@ -28,7 +28,7 @@ def test_every_fetch_problem_loads_with_its_quirks_named():
     assert len(problems) == 70
     assert all(p.robot.dof == 8 for p in problems)
     for p in problems:  # values just outside a limit were clamped onto it
-        assert p.robot.within_limits(p.start) and p.robot.within_limits(p.goal.q)
+        assert p.robot.space.within_limits(p.start) and p.robot.space.within_limits(p.goal.q)
     messages = {str(w.message).split(":")[0] for w in caught}
     assert messages == {"scene robot_state", "request start_state", "start", "goal"}
 

@@ -33,7 +33,7 @@ def _vertices_world(robot, q):
     """World coordinates of every collision-mesh vertex at q."""
     data = robot.model.createData()
     gd = pin.GeometryData(robot.collision_model)
-    pin.forwardKinematics(robot.model, data, robot.q_pin(q))
+    pin.forwardKinematics(robot.model, data, robot.space.q_pin(q))
     pin.updateGeometryPlacements(robot.model, data, robot.collision_model, gd)
     pts = []
     corners = np.array([[x, y, z] for x in (-1, 1) for y in (-1, 1) for z in (-1, 1)], dtype=float)
@@ -53,7 +53,7 @@ def test_point_speed_bound_holds_for_every_mesh_vertex(panda, rng):
     r = point_speed_bounds(panda)
     worst = 0.0
     for _ in range(50):
-        q = panda.random_configuration(rng)
+        q = panda.space.random_configuration(rng)
         dq = rng.normal(size=panda.dof) * rng.uniform(0.01, 0.5)
         moved = np.linalg.norm(_vertices_world(panda, q + dq) - _vertices_world(panda, q), axis=1)
         bound = r @ np.abs(dq)
@@ -77,7 +77,7 @@ def test_pair_weights_bound_the_change_of_every_pair_distance(panda, rng):
         return np.array([r.min_distance for r in gd.distanceResults])
 
     for _ in range(40):
-        q = panda.random_configuration(rng)
+        q = panda.space.random_configuration(rng)
         dq = rng.normal(size=panda.dof) * 0.05
         d0, d1 = distances(q), distances(q + dq)
         sep = (d0 > 0) & (d1 > 0)  # penetration depths are not distances

@@ -179,14 +179,14 @@ def test_inline_meshes_of_world_and_attached_objects(tmp_path, panda, rng):
     read = read_planning_scene(_write(tmp_path, "mesh.yaml", scene))
     (o,) = read.world.obstacles
     assert o.shape.inline and o.shape.triangles.shape == (12, 3)
-    q0 = panda.neutral()
+    q0 = panda.space.neutral()
     robot = attach(panda, [b for a in read.attached for b in attached_bodies(panda, a, q0)])
     as_box = World((o.__class__(o.name, Box((0.1, 0.1, 0.1)), o.pose),))
     checkers = [make_checker(robot, read.world), make_checker(robot, read.world, "python-fcl")]
     truth = make_checker(robot, as_box)
     hits = 0
     for _ in range(200):
-        q = rng.uniform(robot.lower, robot.upper)
+        q = rng.uniform(robot.space.lower, robot.space.upper)
         expected = truth.is_valid(q)  # a closed cube's surface: touching it is hitting it
         assert [c.is_valid(q) for c in checkers] == [expected] * 2
         hits += not expected

@@ -36,7 +36,7 @@ FLANGE = "panda_link8"
 @pytest.fixture(scope="module")
 def config(panda):
     rng = np.random.default_rng(21)
-    return panda.random_configuration(rng), rng
+    return panda.space.random_configuration(rng), rng
 
 
 def test_null_space_motion_does_not_move_the_task(panda, config):
@@ -139,17 +139,19 @@ def test_liegeois_gradient_matches_finite_differences(panda, config):
     h = 1e-6
     fd = np.array([(obj.value(q + h * e) - obj.value(q - h * e)) / (2 * h) for e in np.eye(7)])
     np.testing.assert_allclose(obj.gradient(q), fd, atol=1e-8)
-    assert obj.value(panda.neutral()) == 0.0 and obj.value(q) < 0.0
+    assert obj.value(panda.space.neutral()) == 0.0 and obj.value(q) < 0.0
 
 
 def test_joint_limit_margin_increases_by_self_motion(panda):
-    q = np.array([panda.upper[0] - 0.05, 0.5, 0.3, -1.8, 0.4, 1.5, 0.2])  # joint 1 near its limit
+    q = np.array(
+        [panda.space.upper[0] - 0.05, 0.5, 0.3, -1.8, 0.4, 1.5, 0.2]
+    )  # joint 1 near its limit
     T = Kinematics(panda).frame_placement(q, FLANGE)
     solver = IkSolver(panda, FLANGE, IkSettings(tolerance=1e-6))
     res = null_space_ascent(solver, T, q, JointLimitObjective(panda))
     assert res.value_after > res.value_before
     assert limit_margin(panda, res.q) > limit_margin(panda, q) + 0.05
-    assert res.error <= 1e-6 and panda.within_limits(res.q)
+    assert res.error <= 1e-6 and panda.space.within_limits(res.q)
     M = Kinematics(panda).frame_pose(res.q, FLANGE)
     np.testing.assert_allclose(M, T.homogeneous, atol=1e-5)
 
@@ -200,7 +202,7 @@ def test_obstacle_clearance_increases_by_self_motion(panda, near_ball):
     solver = IkSolver(panda, FLANGE)
     res = null_space_ascent(solver, T, q, ClearanceObjective(panda, query))
     assert query.nearest(res.q).distance > query.nearest(q).distance + 0.02
-    assert res.error <= 1e-5 and panda.within_limits(res.q)
+    assert res.error <= 1e-5 and panda.space.within_limits(res.q)
     both = WeightedSum([(1.0, JointLimitObjective(panda)), (1.0, ClearanceObjective(panda, query))])
     res2 = null_space_ascent(solver, T, q, both)
     assert res2.value_after > res2.value_before

@@ -48,7 +48,7 @@ class ViaPoint:
             return np.array([start, goal])
         rng = np.random.default_rng(job.settings.seed)
         for _ in range(job.planner_settings.attempts):
-            q = p.robot.random_configuration(rng)
+            q = p.robot.space.random_configuration(rng)
             if job.checker.is_valid(q) and checks.coarse.check(start, q):
                 if checks.coarse.check(q, goal):
                     return np.array([start, q, goal])

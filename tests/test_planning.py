@@ -169,7 +169,7 @@ def test_continuous_joints_take_the_short_way_round():
 
     pr2 = Robot.from_name("pr2")  # right arm: forearm and wrist roll are continuous
     i = pr2.joint_names.index("r_wrist_roll_joint")
-    start = pr2.neutral()
+    start = pr2.space.neutral()
     start[i] = 3.0
     goal = start.copy()
     goal[i] = -3.0
@@ -184,9 +184,9 @@ def test_prismatic_torso_moves_along_the_path():
     from planner.model.robot import Robot
 
     tiago = Robot.from_name("tiago")  # no SRDF: adjacent links are not checked against each other
-    start = tiago.neutral()
+    start = tiago.space.neutral()
     goal = start.copy()
-    goal[0] = 0.9 * tiago.upper[0]
+    goal[0] = 0.9 * tiago.space.upper[0]
     goal[2] += 0.5
     r = plan(Problem(tiago, World(), start, goal), bounded())
     assert r.solved and tiago.joints[0].kind == "prismatic"
@@ -197,7 +197,7 @@ def test_kpiece_on_a_space_with_continuous_joints_and_informed_planners_refused(
     from planner.model.robot import Robot
 
     pr2 = Robot.from_name("pr2")
-    start = pr2.neutral()
+    start = pr2.space.neutral()
     goal = start.copy()
     goal[0] += 0.5
     goal[6] = 3.0
@@ -210,11 +210,11 @@ def test_kpiece_on_a_space_with_continuous_joints_and_informed_planners_refused(
 def test_values_just_outside_a_limit_are_clamped_with_a_warning_farther_ones_are_errors(panda):
     problem = _easy_problem(panda)
     goal = problem.goal.q.copy()
-    goal[6] = panda.upper[6] + 3e-5  # float rounding of a captured state
+    goal[6] = panda.space.upper[6] + 3e-5  # float rounding of a captured state
     with pytest.warns(PlannerWarning, match=r"goal: clamped onto the joint limits.*panda_joint7"):
         clamped = Problem(panda, problem.world, problem.start, goal)
-    assert clamped.goal.q[6] == panda.upper[6]
-    goal[6] = panda.upper[6] + 2e-4  # beyond the tolerance: kept, and rejected with digits
+    assert clamped.goal.q[6] == panda.space.upper[6]
+    goal[6] = panda.space.upper[6] + 2e-4  # beyond the tolerance: kept, and rejected with digits
     far = Problem(panda, problem.world, problem.start, goal)
     with pytest.raises(JointLimitViolation, match=repr(float(goal[6]))):
         plan(far, PlanSettings())

@@ -141,7 +141,7 @@ def test_octree_is_every_voxel_whole(panda, rng):
     truth = make_checker(panda, boxes)
     hits = 0
     for _ in range(300):
-        q = rng.uniform(panda.lower, panda.upper)
+        q = rng.uniform(panda.space.lower, panda.space.upper)
         expected = truth.is_valid(q)
         assert [c.is_valid(q) for c in checkers] == [expected] * 3, q
         hits += not expected
@@ -240,9 +240,9 @@ def test_self_filter_removes_voxels_inside_a_link(panda):
     """A voxel deep inside a link mesh touches no triangle, yet it is on the robot."""
     import pinocchio as pin
 
-    q = panda.neutral()
+    q = panda.space.neutral()
     data, gd = panda.model.createData(), pin.GeometryData(panda.collision_model)
-    pin.forwardKinematics(panda.model, data, panda.q_pin(q))
+    pin.forwardKinematics(panda.model, data, panda.space.q_pin(q))
     pin.updateGeometryPlacements(panda.model, data, panda.collision_model, gd)
     i = next(
         i for i in range(panda.collision_model.ngeoms) if panda.geometry_link(i) == "panda_link0"
@@ -284,7 +284,7 @@ def test_voxel_margin_bounds_hold_against_every_voxel_cube(panda, rng):
     }
     proofs = 0
     for _ in range(100):
-        q = rng.uniform(panda.lower, panda.upper)
+        q = rng.uniform(panda.space.lower, panda.space.upper)
         wanted = rng.uniform(1e-3, 0.1, size=len(grid))
         for exact in (False, True):
             got = cloud._distances(q, grid, wanted, exact=exact)
@@ -322,7 +322,7 @@ def test_wide_voxel_sets_prove_collisions_the_cubes_confirm(panda, rng):
         )
     )
     truth = make_checker(panda, boxes)
-    Q = rng.uniform(panda.lower, panda.upper, size=(400, panda.dof))
+    Q = rng.uniform(panda.space.lower, panda.space.upper, size=(400, panda.dof))
     proven = 0
     for q in Q:
         verdict = cloud.decide_states(q[None])[0]

@@ -51,13 +51,13 @@ def test_prismatic_and_continuous_joints_in_one_group():
     kinds = [j.kind for j in r.joints]
     assert kinds[0] == "prismatic" and kinds.count("continuous") == 2
     i = kinds.index("continuous")
-    assert r.lower[i] == -np.inf and r.upper[i] == np.inf
-    q0, q1 = r.neutral(), r.neutral()
+    assert r.space.lower[i] == -np.inf and r.space.upper[i] == np.inf
+    q0, q1 = r.space.neutral(), r.space.neutral()
     q0[i], q1[i] = 3.0, -3.0
-    d = r.difference(q0, q1)
+    d = r.space.difference(q0, q1)
     assert d[i] == pytest.approx(2 * np.pi - 6.0)  # the shorter way, through pi
     # the planning vector maps to Pinocchio's (cos, sin) and back
-    assert np.allclose(r.q_from_pin(r.q_pin(q0)), q0)
+    assert np.allclose(r.space.q_from_pin(r.space.q_pin(q0)), q0)
 
 
 def test_group_from_joint_list_locks_the_rest():
@@ -73,7 +73,7 @@ def test_locked_values_move_the_locked_links():
     closed = Robot.from_name(
         "panda", locked={"panda_finger_joint1": 0.0, "panda_finger_joint2": 0.0}
     )
-    q = open_.neutral()
+    q = open_.space.neutral()
     a = Kinematics(open_).frame_pose(q, "panda_leftfinger")[:3, 3]
     b = Kinematics(closed).frame_pose(q, "panda_leftfinger")[:3, 3]
     assert np.linalg.norm(a - b) == pytest.approx(0.04, abs=1e-9)
@@ -89,25 +89,25 @@ def test_bad_names_are_clear_errors(panda):
 
 
 def test_configuration_checks_name_the_joint(panda):
-    q = panda.neutral()
+    q = panda.space.neutral()
     q[3] = 1.0  # panda_joint4 must be negative
     with pytest.raises(JointLimitViolation, match="panda_joint4.*1"):
-        panda.check_configuration(q, "start")
+        panda.space.check_configuration(q, "start")
     with pytest.raises(InvalidValue, match="expected 7 values"):
-        panda.check_configuration([0.0] * 6, "start")
-    bad = panda.neutral()
+        panda.space.check_configuration([0.0] * 6, "start")
+    bad = panda.space.neutral()
     bad[2] = np.nan
     with pytest.raises(InvalidValue, match="panda_joint3"):
-        panda.check_configuration(bad, "goal")
+        panda.space.check_configuration(bad, "goal")
     with pytest.raises(InvalidValue, match="no value for joint"):
-        panda.configuration_from_names(["panda_joint1"], [0.0], "goal")
+        panda.space.configuration_from_names(["panda_joint1"], [0.0], "goal")
 
 
 def test_named_state_from_srdf(panda):
-    q = panda.named_state("default")
+    q = panda.space.named_state("default")
     assert q[3] == pytest.approx(-2.35619)
     with pytest.raises(InvalidValue, match="default"):
-        panda.named_state("folded")
+        panda.space.named_state("folded")
 
 
 @needs_mbm
@@ -126,7 +126,7 @@ def test_malformed_urdf(tmp_path):
 
 
 def test_frame_jacobian_matches_finite_differences(panda, rng):
-    q = panda.random_configuration(rng)
+    q = panda.space.random_configuration(rng)
     J = Kinematics(panda).frame_jacobian(q, "panda_hand", "local_world_aligned")
     eps = 1e-6
     for i in range(panda.dof):

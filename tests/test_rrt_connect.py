@@ -188,7 +188,7 @@ def test_several_goal_roots_end_the_path_on_one_of_them(shelf, checker):
     rng = np.random.default_rng(0)
     goals = [problem.goal.q]
     while len(goals) < 4:
-        res = solver.solve(T, robot.random_configuration(rng))
+        res = solver.solve(T, robot.space.random_configuration(rng))
         if res.solved and checker.is_valid(res.q):
             goals.append(res.q)
     goals = np.array(goals[::-1])  # the MBM-like original goal last

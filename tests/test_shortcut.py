@@ -82,11 +82,11 @@ def test_a_budgeted_certificate_stops_on_a_prefix_and_never_certifies_more(shelf
     seen, stopped = set(), 0
     with callback.registered(checker) as token:
         for _ in range(40):
-            qa = robot.neutral() + rng.normal(0.0, 0.3, robot.dof)
-            qa = np.clip(qa, robot.lower, robot.upper)
+            qa = robot.space.neutral() + rng.normal(0.0, 0.3, robot.dof)
+            qa = np.clip(qa, robot.space.lower, robot.space.upper)
             if not checker.is_valid(qa):
                 continue
-            qb = np.clip(qa + rng.normal(0.0, 0.6, robot.dof), robot.lower, robot.upper)
+            qb = np.clip(qa + rng.normal(0.0, 0.6, robot.dof), robot.space.lower, robot.space.upper)
             status, _, T, _ = _kernel(checker, qa, qb, token)
             seen.add(int(status))
             cut, _, Tc, _ = _kernel(checker, qa, qb, token, max_states=4)

@@ -64,8 +64,10 @@ def ratios(traj, dt=1e-3):
 
 
 def random_path(robot, rng, n):
-    mid, span = robot.neutral(), 0.6 * (robot.upper - robot.lower)
-    return np.clip(mid + rng.uniform(-0.5, 0.5, (n, robot.dof)) * span, robot.lower, robot.upper)
+    mid, span = robot.space.neutral(), 0.6 * (robot.space.upper - robot.space.lower)
+    return np.clip(
+        mid + rng.uniform(-0.5, 0.5, (n, robot.dof)) * span, robot.space.lower, robot.space.upper
+    )
 
 
 # -- limits ------------------------------------------------------------------------------
@@ -118,7 +120,7 @@ def test_missing_acceleration_uses_the_documented_default_and_warns(panda):
     np.testing.assert_allclose(lim.acceleration, lim.velocity / 0.5)
     assert lim.defaulted_acceleration == tuple(panda.joint_names)
     with pytest.warns(PlannerWarning, match="no acceleration limit for panda_joint1"):
-        time_parameterize(panda, [panda.neutral(), panda.neutral() + 0.1])
+        time_parameterize(panda, [panda.space.neutral(), panda.space.neutral() + 0.1])
 
 
 def test_scene_limits_block(tmp_path):

@@ -28,7 +28,7 @@ def test_recheck_finds_a_collision_between_two_free_waypoints(panda):
 
 
 def test_recheck_reports_limits_and_bad_shapes(panda):
-    q = panda.neutral()
+    q = panda.space.neutral()
     out = q.copy()
     out[3] = 0.5  # panda_joint4 must be negative
     check = recheck_path(panda, World(), np.array([q, out]))

@@ -84,7 +84,7 @@ def keys(clip: dict, name: str) -> list[dict]:
 def geometry_positions(robot, q: np.ndarray) -> list[np.ndarray]:
     """World positions of the visual geometries, by Pinocchio's own geometry placement."""
     data, gdata = robot.model.createData(), pin.GeometryData(robot.visual_model)
-    pin.forwardKinematics(robot.model, data, robot.q_pin(q))
+    pin.forwardKinematics(robot.model, data, robot.space.q_pin(q))
     pin.updateGeometryPlacements(robot.model, data, robot.visual_model, gdata)
     return [gdata.oMg[i].translation.copy() for i in range(robot.visual_model.ngeoms)]
 
@@ -141,7 +141,7 @@ def test_ghosts_add_their_poses_not_their_meshes(planned):
     spec, result = planned
     robot = spec.robot
     rng = np.random.default_rng(3)
-    qs = [robot.random_configuration(rng) for _ in range(4)]
+    qs = [robot.space.random_configuration(rng) for _ in range(4)]
     collision = sum(mesh_files(robot.collision_model).values())
     assert collision > 50_000  # base64 copies would add 1.34 x this per ghost
     sizes = []

@@ -92,7 +92,7 @@ def box_triangles(size, pose: np.ndarray) -> np.ndarray:
 def robot_triangles(robot, q: np.ndarray) -> np.ndarray:
     """World triangles of the robot's collision meshes at `q` (boxes and spheres left out)."""
     data, gdata = robot.model.createData(), pin.GeometryData(robot.collision_model)
-    pin.forwardKinematics(robot.model, data, robot.q_pin(q))
+    pin.forwardKinematics(robot.model, data, robot.space.q_pin(q))
     pin.updateGeometryPlacements(robot.model, data, robot.collision_model, gdata)
     out = []
     for i, g in enumerate(robot.collision_model.geometryObjects):
@@ -266,7 +266,7 @@ def test_live_page_gets_the_scene_over_its_websocket(tmp_path):
     x, y, z = viewer.target
     np.testing.assert_allclose(state["target"], [x, z, -y], atol=1e-6)  # three.js is y-up
     data, gdata = spec.robot.model.createData(), pin.GeometryData(spec.robot.visual_model)
-    pin.forwardKinematics(spec.robot.model, data, spec.robot.q_pin(q))
+    pin.forwardKinematics(spec.robot.model, data, spec.robot.space.q_pin(q))
     pin.updateGeometryPlacements(spec.robot.model, data, spec.robot.visual_model, gdata)
     for i, name in enumerate(names):
         np.testing.assert_allclose(state["positions"][name], gdata.oMg[i].translation, atol=1e-5)

@@ -17,7 +17,7 @@ from tests.test_viz import animation_clips, keys, page_commands
 @pytest.fixture(scope="module")
 def trajectory(panda):
     spec = JointLimitsSpec({n: JointLimitEntry(max_acceleration=10.0) for n in panda.joint_names})
-    q0 = panda.neutral()
+    q0 = panda.space.neutral()
     path = np.array([q0, q0 + 0.4, q0 + np.r_[0.8, 0.4, 0.0, 0.2, 0.0, 0.3, 0.4]])
     return time_parameterize(panda, path, spec)
 

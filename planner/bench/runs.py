@@ -253,11 +253,12 @@ def smoothness(robot: Robot, path: np.ndarray) -> float:
     """
     if len(path) < 3:
         return 0.0
-    seg = [np.linalg.norm(robot.difference(p, q)) for p, q in zip(path[:-1], path[1:], strict=True)]
+    diff = robot.space.difference
+    seg = [np.linalg.norm(diff(p, q)) for p, q in zip(path[:-1], path[1:], strict=True)]
     s = 0.0
     for i in range(2, len(path)):
         a, b = seg[i - 2], seg[i - 1]
-        c = np.linalg.norm(robot.difference(path[i - 2], path[i]))
+        c = np.linalg.norm(diff(path[i - 2], path[i]))
         if a <= 0 or b <= 0:
             continue
         cos = (a * a + b * b - c * c) / (2.0 * a * b)

@@ -220,7 +220,7 @@ class PairClearance(MotionCertification):
     ) -> MotionVerdict:
         """`certificate.advance` along the segment, on `clearances` (see `MotionCertification`)."""
         qa = np.asarray(qa, dtype=float)
-        d = self.robot.difference(qa, np.asarray(qb, dtype=float))
+        d = self.robot.space.difference(qa, np.asarray(qb, dtype=float))
         rate = self.motion_weights @ np.abs(d)
         return advance(
             segment(qa, d), 1.0, rate, self.clearances, rule, deadline=deadline, trace=trace

@@ -72,7 +72,7 @@ def call(token, kind, q, marks):  # pragma: no cover - compiled
 
 def warm_up(checker) -> None:
     """Set up the call back (on its first use, numba builds the way out of compiled code)."""
-    q = checker.robot.neutral()
+    q = checker.robot.space.neutral()
     counts = checker.checks, checker.exact_checks
     with registered(checker) as token:
         call(token, VALID, q, np.zeros(len(checker.pairs)))

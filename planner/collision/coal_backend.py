@@ -90,7 +90,7 @@ class CoalChecker(CollisionChecker, PairClearance):
         self._manager = pin.BroadPhaseManager_DynamicAABBTreeCollisionManager(
             self._model, gm, self.geometry_data
         )
-        self._q_pin = robot.q_pin
+        self._q_pin = robot.space.q_pin
         self._pair_names = [p.names for p in self.pairs]
         # Convex hulls contain their meshes: a state free for the hulls is free for the
         # meshes, and hull queries are cheaper (GJK instead of BVH traversal). So a plain

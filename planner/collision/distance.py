@@ -86,7 +86,7 @@ class ClearanceQuery:
             self._data,
             self.geometry_model,
             self.geometry_data,
-            self.robot.q_pin(q),
+            self.robot.space.q_pin(q),
         )
         return self._clearance(int(k))
 
@@ -99,7 +99,7 @@ class ClearanceQuery:
             self._data,
             self.geometry_model,
             self.geometry_data,
-            self.robot.q_pin(q),
+            self.robot.space.q_pin(q),
         )
         return [self._clearance(k) for k in range(len(self._pairs))]
 

@@ -78,6 +78,7 @@ class FclChecker(CollisionChecker):
         self._gd = pin.GeometryData(gm)
         self._model = robot.model
         self._data = robot.model.createData()
+        self._q_pin = robot.space.q_pin
         self._robot_objects = [
             fcl.CollisionObject(fcl_geometry(g.geometry, f"link geometry '{g.name}'"))
             for g in gm.geometryObjects
@@ -111,7 +112,7 @@ class FclChecker(CollisionChecker):
         ]
 
     def _place(self, q: np.ndarray) -> None:
-        pin.forwardKinematics(self._model, self._data, self.robot.q_pin(q))
+        pin.forwardKinematics(self._model, self._data, self._q_pin(q))
         pin.updateGeometryPlacements(self._model, self._data, self._gm, self._gd)
         for obj, M in zip(self._robot_objects, self._gd.oMg, strict=True):
             obj.setTransform(fcl.Transform(M.rotation, M.translation))

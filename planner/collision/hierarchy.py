@@ -517,7 +517,7 @@ class HierarchicalChecker(CollisionChecker, PairClearance, CompiledDecisions):
 
         The first call of a process loads (or, on a new machine, compiles) a kernel.
         """
-        q = self.robot.neutral()
+        q = self.robot.space.neutral()
         self.decide_states(np.vstack([q, q]))
         self.motion_states_valid(q, np.zeros_like(q), np.array([1.0, 0.5]))
         self.clearance_bounds(q)
@@ -735,7 +735,7 @@ class HierarchicalChecker(CollisionChecker, PairClearance, CompiledDecisions):
         ends after at most about log2(motion / tolerance) levels of splitting.
         """
         qa = np.ascontiguousarray(qa, dtype=float)
-        d = np.ascontiguousarray(self.robot.difference(qa, np.asarray(qb, dtype=float)))
+        d = np.ascontiguousarray(self.robot.space.difference(qa, np.asarray(qb, dtype=float)))
         handoff = rule.handoff if rule.finishes else 0.0
         with callback.registered(self) as token:
             status, t, T, C = K.certify_motion(

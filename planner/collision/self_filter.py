@@ -46,7 +46,7 @@ def self_filter(
     keep = np.ones(len(centres), dtype=bool)
     model, gm = robot.model, robot.collision_model
     data, gd = model.createData(), pin.GeometryData(gm)
-    pin.forwardKinematics(model, data, robot.q_pin(np.asarray(q, dtype=float)))
+    pin.forwardKinematics(model, data, robot.space.q_pin(np.asarray(q, dtype=float)))
     pin.updateGeometryPlacements(model, data, gm, gd)
     voxel = 0.5 * np.sqrt(3.0) * float(resolution)
     request = coal.CollisionRequest()

@@ -242,9 +242,9 @@ def _moveit_scene_read(s: ProblemInput, o: Overrides) -> LoadedProblem:
     scene_file = _given(s.scene, "a PlanningScene file")
     scene = read_planning_scene(scene_file)
     robot = _robot(s)
-    start = robot.neutral()
+    start = robot.space.neutral()
     if scene.joint_names:
-        start = robot.configuration_from_names(
+        start = robot.space.configuration_from_names(
             scene.joint_names, scene.joint_positions, "scene robot_state", ignore_unknown=True
         )
     robot = robot_in_scene(robot, scene, None, start)

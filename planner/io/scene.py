@@ -162,13 +162,13 @@ def read_robot(d: Any, base: str, *, locked_extra: Mapping[str, float] | None = 
 def read_configuration(robot: Robot, v: Any, what: str) -> np.ndarray:
     """A configuration: a list in group order, a {joint: value} mapping, or an SRDF state name."""
     if isinstance(v, str):
-        return robot.named_state(v)
+        return robot.space.named_state(v)
     if isinstance(v, Mapping):
         names = [read_name(k, what) for k in v]
         values = [number(x, f"{what}.{n}") for n, x in zip(names, v.values(), strict=True)]
-        return robot.configuration_from_names(names, values, what)
+        return robot.space.configuration_from_names(names, values, what)
     if isinstance(v, list):
-        return robot.as_configuration(numbers(v, None, what), what)
+        return robot.space.as_configuration(numbers(v, None, what), what)
     raise InvalidValue(
         what, f"expected a list, a mapping of joint values or a state name, got {quote(v)}"
     )

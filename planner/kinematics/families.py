@@ -171,7 +171,7 @@ class FamilySampler:
         return x if ok else None
 
     def _within(self, q: np.ndarray) -> bool:
-        return self.robot.within_limits(q, tol=0.0)
+        return self.robot.space.within_limits(q, tol=0.0)
 
     def trace(self, q0: np.ndarray, target) -> tuple[np.ndarray, bool, tuple[str, ...]]:
         """The self-motion arc (m, dof) through q0, whether it closes, and why each way stopped.
@@ -211,7 +211,7 @@ class FamilySampler:
                 if not self._within(q_new):
                     end = "limit"
                     break
-                if k > 3 and np.linalg.norm(self.robot.difference(q_new, q0)) < h:
+                if k > 3 and np.linalg.norm(self.robot.space.difference(q_new, q0)) < h:
                     closed, end = True, "closed"
                     break
                 branch.append(q_new)
@@ -230,7 +230,7 @@ class FamilySampler:
         s = self.settings
         q = np.array(q_from, dtype=float)
         for _ in range(s.walk_steps):
-            d = self.robot.difference(q, q_to)
+            d = self.robot.space.difference(q, q_to)
             dist = np.linalg.norm(d)
             if dist < s.join_distance:
                 return True
@@ -246,7 +246,7 @@ class FamilySampler:
             q_new = self._correct(q + min(s.trace_step, norm) * t / norm, T)
             if q_new is None:
                 return False
-            if np.linalg.norm(self.robot.difference(q_new, q_to)) < s.join_distance:
+            if np.linalg.norm(self.robot.space.difference(q_new, q_to)) < s.join_distance:
                 return True  # arrived (q_to itself is within limits, maybe on one)
             if not self._within(q_new):
                 return False
@@ -256,7 +256,7 @@ class FamilySampler:
     # -- families ------------------------------------------------------------------------
 
     def _nearest(self, points: np.ndarray, q: np.ndarray) -> tuple[int, float]:
-        d = np.linalg.norm(self.robot.difference(points, q[None, :]), axis=1)
+        d = np.linalg.norm(self.robot.space.difference(points, q[None, :]), axis=1)
         k = int(np.argmin(d))
         return k, float(d[k])
 
@@ -266,11 +266,12 @@ class FamilySampler:
         s = self.settings
         T = as_target(target, position_only=self.solver.settings.position_only)
         index = FamilyIndex(self, T)
+        space = self.robot.space
         found = 0
         for i in range(s.samples):
-            seed = (q_seed if q_seed is not None else self.robot.neutral()) if i == 0 else None
+            seed = (q_seed if q_seed is not None else space.neutral()) if i == 0 else None
             if seed is None:
-                seed = self.robot.random_configuration(self.rng)
+                seed = space.random_configuration(self.rng)
             res = self.solver.solve(T, seed, rng=self.rng)
             if not res.solved or not self._within(res.q):
                 continue

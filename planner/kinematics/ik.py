@@ -185,7 +185,8 @@ class WeightedPseudoInverse(IkMethod):
 
     def __init__(self, robot: Robot, settings: IkSettings):
         super().__init__(robot, settings)
-        ranges = robot.sampling_upper - robot.sampling_lower  # continuous joints: 2 pi
+        space = robot.space
+        ranges = space.sampling_upper - space.sampling_lower  # continuous joints: 2 pi
         self.W_inv = ranges / ranges.mean()  # (n,) diagonal of W^-1; large range, large motion
 
     def step(self, J: np.ndarray, e: np.ndarray) -> np.ndarray:
@@ -360,8 +361,9 @@ class _KernelInputs:
             ],
             dtype=np.int64,
         )
+        space = robot.space
         bounds = np.array(
-            [robot.lower, robot.upper, robot.sampling_lower, robot.sampling_upper], dtype=float
+            [space.lower, space.upper, space.sampling_lower, space.sampling_upper], dtype=float
         )
         inputs = cls(Chain.of(robot, solver.frame_id), bounds, weights, fparams, iparams)
         inputs.q_out = np.empty(robot.dof)
@@ -439,9 +441,9 @@ class IkSolver:
         self.rng = np.random.default_rng(self.settings.seed)
         self.kin = Kinematics(robot)
         self.rows = slice(0, 3) if self.settings.position_only else slice(0, 6)
-        self._lower = robot.lower.copy()
-        self._upper = robot.upper.copy()
-        self._neutral = robot.neutral()
+        self._lower = robot.space.lower.copy()
+        self._upper = robot.space.upper.copy()
+        self._neutral = robot.space.neutral()
         self._kernel: _KernelInputs | None = None
         if self.settings.compiled and self.settings.method in ik_kernel.METHOD_CODES:
             self._kernel = _KernelInputs.of(self)
@@ -453,16 +455,17 @@ class IkSolver:
 
     def _restart_seed(self, rng: np.random.Generator, T: pin.SE3) -> np.ndarray:
         """The uniform sample of least error among `restart_candidates` (one FK each)."""
-        robot = self.robot
+        space = self.robot.space
         n = self.settings.restart_candidates
         if n == 1:
-            return robot.random_configuration(rng)
-        candidates = rng.uniform(robot.sampling_lower, robot.sampling_upper, (n, robot.dof))
+            return space.random_configuration(rng)
+        candidates = rng.uniform(space.sampling_lower, space.sampling_upper, (n, space.dof))
+        q_pin = space.q_pin
         model, data, fid = self.kin.model, self.kin.data, self.frame_id
         self.kin.invalidate()
         best, best_e2 = 0, np.inf
         for i in range(n):
-            pin.forwardKinematics(model, data, robot.q_pin(candidates[i]))
+            pin.forwardKinematics(model, data, q_pin(candidates[i]))
             M = pin.updateFramePlacement(model, data, fid)
             e = (
                 M.actInv(T.translation)
@@ -520,7 +523,8 @@ class IkSolver:
         if q_seed is None:
             q = self._neutral
         else:
-            q = np.clip(self.robot.as_configuration(q_seed, "IK seed"), self._lower, self._upper)
+            q = self.robot.space.as_configuration(q_seed, "IK seed")
+            q = np.clip(q, self._lower, self._upper)
         search = _Search(q=q, best_q=q)
         budget = s.iteration_budget if s.iteration_budget is not None else 1 << 62
         tol2 = s.tolerance**2
@@ -568,7 +572,7 @@ class IkSolver:
         else:
             q0 = np.array(q_seed, dtype=float)  # contiguous, writeable: the compiled layout
             if q0.shape != (self.robot.dof,):
-                q0 = self.robot.as_configuration(q_seed, "IK seed")  # raises, naming the fault
+                q0 = self.robot.space.as_configuration(q_seed, "IK seed")  # raises, naming it
         if rng is not None:
             k.state[0] = rng.integers(0, 1 << 63)
         stats = k.stats
@@ -589,7 +593,7 @@ class IkSolver:
             stats,
         )
         if stats[0] < 0.0:
-            self.robot.as_configuration(q_seed, "IK seed")  # raises: not finite
+            self.robot.space.as_configuration(q_seed, "IK seed")  # raises: not finite
         return IkResult(
             q=k.q_out.copy(),
             solved=stats[0] > 0.0,
@@ -606,7 +610,7 @@ class IkSolver:
         """FK and Jacobians at the iterate; the error; the bookkeeping of best and stall."""
         kin, fid = self.kin, self.frame_id
         kin.invalidate()  # the hot loop writes the data itself (one frame placement, not all)
-        pin.computeJointJacobians(kin.model, kin.data, self.robot.q_pin(search.q))
+        pin.computeJointJacobians(kin.model, kin.data, self.robot.space.q_pin(search.q))
         M = pin.updateFramePlacement(kin.model, kin.data, fid)
         e = M.actInv(T.translation) if self.settings.position_only else pin.log6(M.actInv(T)).vector
         e2 = e.dot(e)
@@ -669,7 +673,7 @@ class IkSolver:
         return qn
 
     def _result(self, search: _Search, T: pin.SE3, elapsed: float) -> IkResult:
-        q_out = self.robot.wrap(search.best_q).copy()
+        q_out = self.robot.space.wrap(search.best_q).copy()
         e = self.error(q_out, T)
         return IkResult(
             q=q_out,

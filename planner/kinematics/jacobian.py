@@ -87,7 +87,7 @@ def finite_difference_jacobian(
     robot, model = kin.robot, kin.model
     fid = kin.frame(frame)
     data = model.createData()  # its own: the truth shares nothing with what it checks
-    qp = robot.q_pin(np.asarray(q, dtype=float))
+    qp = robot.space.q_pin(np.asarray(q, dtype=float))
 
     def placement(dv: np.ndarray) -> pin.SE3:
         pin.framesForwardKinematics(model, data, pin.integrate(model, qp, dv))

@@ -42,7 +42,7 @@ class Kinematics:
         self.model = robot.model
         self.data = robot.model.createData()
         self._q = np.full(robot.dof, np.nan)
-        self._q_pin = robot.q_pin
+        self._q_pin = robot.space.q_pin
 
     def __repr__(self) -> str:
         return f"Kinematics({self.robot.name!r})"

@@ -73,9 +73,10 @@ class JointLimitObjective(Objective):
 
     def __init__(self, robot: Robot):
         self.robot = robot
-        bounded = ~robot.continuous
-        self._mid = np.where(bounded, 0.5 * (robot.lower + robot.upper), 0.0)
-        rng = np.where(bounded, robot.upper - robot.lower, 1.0)
+        lower, upper = robot.space.lower, robot.space.upper
+        bounded = ~robot.space.continuous
+        self._mid = np.where(bounded, 0.5 * (lower + upper), 0.0)
+        rng = np.where(bounded, upper - lower, 1.0)
         self._inv_range2 = np.where(bounded, 1.0 / rng**2, 0.0)
         self._n = max(1, int(bounded.sum()))
 
@@ -91,10 +92,10 @@ class JointLimitObjective(Objective):
 
 def limit_margin(robot: Robot, q: np.ndarray) -> float:
     """The smallest distance to a joint limit as a fraction of that joint's range (0.5 at mid)."""
-    bounded = ~robot.continuous
+    bounded = ~robot.space.continuous
     if not bounded.any():
         return 0.5
-    lo, hi = robot.lower[bounded], robot.upper[bounded]
+    lo, hi = robot.space.lower[bounded], robot.space.upper[bounded]
     qb = np.asarray(q)[bounded]
     return float(np.min(np.minimum(qb - lo, hi - qb) / (hi - lo)))
 
@@ -298,7 +299,7 @@ def null_space_ascent(
     solver's tolerance within limits; otherwise the step length is halved.
     """
     s = settings or NullSpaceSettings()
-    robot = solver.robot
+    lower, upper = solver.robot.space.lower, solver.robot.space.upper
     T = as_target(target, position_only=solver.settings.position_only)
 
     q = np.asarray(q, dtype=float).copy()
@@ -313,7 +314,7 @@ def null_space_ascent(
         peak = np.abs(h).max()
         if peak < 1e-12:
             break
-        q_new = np.clip(q + Jp @ solver.error(q, T) + (step / peak) * h, robot.lower, robot.upper)
+        q_new = np.clip(q + Jp @ solver.error(q, T) + (step / peak) * h, lower, upper)
         corrected = solver.correct(q_new, T, s.corrections)
         v_new = -np.inf if corrected is None else objective.value(corrected)
         if corrected is not None and v_new > value:

@@ -24,7 +24,7 @@ def workspace_reach(robot: Robot, frame_id: int) -> tuple[np.ndarray, float]:
     model = robot.model
     first = model.getJointId(robot.joints[0].name)
     data = model.createData()
-    pin.framesForwardKinematics(model, data, robot.q_pin(robot.neutral()))
+    pin.framesForwardKinematics(model, data, robot.space.q_pin(robot.space.neutral()))
     origin = (data.oMi[model.parents[first]] * model.jointPlacements[first]).translation.copy()
     travel = {
         model.getJointId(j.name): max(abs(j.lower), abs(j.upper))

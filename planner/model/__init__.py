@@ -1,10 +1,12 @@
 """The robot model: URDF/SRDF or DH tables to a Pinocchio model reduced to a planning group."""
 
+from planner.model.configuration_space import ConfigurationSpace, Joint
 from planner.model.dh import DhRow, DhTable, dh_forward_kinematics, robot_from_dh
 from planner.model.erd import RobotSource, erd_robot, erd_robot_names
-from planner.model.robot import Joint, Robot
+from planner.model.robot import Robot
 
 __all__ = [
+    "ConfigurationSpace",
     "DhRow",
     "DhTable",
     "Joint",

@@ -1,10 +1,8 @@
-"""The robot: a Pinocchio model reduced to a planning group, with limits, FK and frame Jacobians.
+"""The robot: a Pinocchio model reduced to a planning group, its joints, frames and geometry.
 
-The planning vector `q` (shape `(dof,)`) holds one value per group joint, in the model's
-joint order: an angle [rad] for revolute and continuous joints, a distance [m] for
-prismatic ones. Joints outside the group are locked at given values (MoveIt semantics:
-the request's start state). Continuous joints are unbounded; their distance and
-interpolation wrap around (see `planner.planning.ompl_bridge`).
+Joints outside the group are locked at given values (MoveIt semantics: the request's
+start state). The planning vector, its bounds and its checks belong to the robot's
+`ConfigurationSpace` (`robot.space`, `planner.model.configuration_space`).
 """
 
 from __future__ import annotations
@@ -12,23 +10,17 @@ from __future__ import annotations
 import copy
 import os
 from collections.abc import Iterable, Mapping, Sequence
-from dataclasses import dataclass, replace
+from dataclasses import replace
 from functools import cached_property
 from pathlib import Path
-from typing import Any, Literal
+from typing import Any
 
 import coal
 import numpy as np
 import pinocchio as pin
 
-from planner.errors import (
-    FrameNotFound,
-    InvalidValue,
-    JointLimitViolation,
-    JointNotFound,
-    SceneFileError,
-    warn,
-)
+from planner.errors import FrameNotFound, InvalidValue, JointNotFound, SceneFileError
+from planner.model.configuration_space import ConfigurationSpace, Joint, JointKind
 from planner.model.erd import RobotSource, erd_robot, erd_share_dir
 from planner.model.urdf import (
     SrdfInfo,
@@ -39,8 +31,6 @@ from planner.model.urdf import (
     read_srdf,
     read_urdf,
 )
-
-JointKind = Literal["revolute", "continuous", "prismatic"]
 
 _REVOLUTE = ("JointModelRX", "JointModelRY", "JointModelRZ", "JointModelRevoluteUnaligned")
 _CONTINUOUS = (
@@ -64,20 +54,6 @@ def joint_axis(joint_model) -> np.ndarray:
         axis = np.array(joint_model.extract().axis, dtype=float)
         return axis / np.linalg.norm(axis)
     return _AXES[short[-1]]
-
-
-LIMIT_TOLERANCE = 1e-4  # [rad] or [m]: start/goal values this close outside a limit are clamped
-
-
-@dataclass(frozen=True)
-class Joint:
-    """A joint of the planning group."""
-
-    name: str
-    kind: JointKind
-    lower: float  # [rad] or [m]; -inf for a continuous joint
-    upper: float  # [rad] or [m]; +inf for a continuous joint
-    index: int  # position in the planning vector
 
 
 def _default_package_dirs(urdf: str) -> list[str]:
@@ -120,8 +96,10 @@ def _locked_configuration(
 class Robot:
     """A robot model reduced to its planning group.
 
-    Owns the Pinocchio model, data and geometry models; every other module asks it
-    for poses and Jacobians in terms of the planning vector `q`.
+    Owns the Pinocchio model and geometry models, the group's joint table, frames,
+    links and collision geometry. Its `space` (a `ConfigurationSpace`) owns the planning
+    vector `q`: bounds, wrapping, the map to Pinocchio's configuration, and the checks
+    of user configurations.
     """
 
     def __init__(
@@ -222,9 +200,9 @@ class Robot:
         return sorted(names, key=full.getJointId)
 
     def _set_joints(self, names: Sequence[str], what: str) -> None:
-        """The joint table of `self.model` (kinds, limits, Pinocchio slices) for `names`."""
+        """The joint table of `self.model` (kinds, limits) for `names`, and its space."""
         jl: list[Joint] = []
-        self._pin_slices: list[tuple[int, int]] = []
+        pin_slices: list[tuple[int, int]] = []
         for i, n in enumerate(names):
             jm = self.model.joints[self.model.getJointId(n)]
             kind = _kind(jm.shortname(), n)
@@ -236,15 +214,19 @@ class Robot:
                 if not lo < hi:
                     raise InvalidValue(f"joint '{n}'", f"limits [{lo}, {hi}] are empty")
             jl.append(Joint(n, kind, lo, hi, i))
-            self._pin_slices.append((jm.idx_q, jm.nq))
+            pin_slices.append((jm.idx_q, jm.nq))
         if not jl or self.model.nv != len(jl):
             raise InvalidValue(what, "needs one-degree-of-freedom joints only")
         self.joints: tuple[Joint, ...] = tuple(jl)
         self.dof = len(jl)
-        self.lower = np.array([j.lower for j in jl])
-        self.upper = np.array([j.upper for j in jl])
-        self.continuous = np.array([j.kind == "continuous" for j in jl])
-        self._identity = not self.continuous.any()
+        self.space = ConfigurationSpace(
+            self.joints,
+            tuple(pin_slices),
+            self.model.nq,
+            locked=tuple(self.locked),
+            other_joints=frozenset(self.locked) | frozenset(self.urdf.joints),
+            group_states=_group_states(self.srdf, self.group_name),
+        )
 
     @classmethod
     def from_source(
@@ -391,181 +373,10 @@ class Robot:
     def __repr__(self) -> str:
         return f"Robot({self.name!r}, group={self.group_name!r}, dof={self.dof})"
 
-    # -- configurations ---------------------------------------------------------------
-
     @property
     def joint_names(self) -> list[str]:
         """Names of the planning group's joints, in planning-vector order."""
         return [j.name for j in self.joints]
-
-    @cached_property
-    def sampling_lower(self) -> np.ndarray:
-        """Lower bounds used for sampling (continuous joints: -pi)."""
-        return np.where(self.continuous, -np.pi, self.lower)
-
-    @cached_property
-    def sampling_upper(self) -> np.ndarray:
-        """Upper bounds used for sampling (continuous joints: +pi)."""
-        return np.where(self.continuous, np.pi, self.upper)
-
-    def neutral(self) -> np.ndarray:
-        """The middle of the joint ranges (0 for continuous joints), shape (dof,)."""
-        return np.where(self.continuous, 0.0, 0.5 * (self.sampling_lower + self.sampling_upper))
-
-    def random_configuration(self, rng: np.random.Generator) -> np.ndarray:
-        """A configuration drawn uniformly within the limits, shape (dof,)."""
-        return rng.uniform(self.sampling_lower, self.sampling_upper)
-
-    def q_pin(self, q: np.ndarray) -> np.ndarray:
-        """Planning vector (dof,) to Pinocchio configuration (nq,)."""
-        if self._identity:
-            return q
-        out = np.empty(self.model.nq)
-        for (iq, nq), v in zip(self._pin_slices, q, strict=True):
-            if nq == 1:
-                out[iq] = v
-            else:
-                out[iq] = np.cos(v)
-                out[iq + 1] = np.sin(v)
-        return out
-
-    def q_from_pin(self, qp: np.ndarray) -> np.ndarray:
-        """Pinocchio configuration (nq,) to planning vector (dof,)."""
-        if self._identity:
-            return np.array(qp, dtype=float)
-        out = np.empty(self.dof)
-        for i, (iq, nq) in enumerate(self._pin_slices):
-            out[i] = qp[iq] if nq == 1 else np.arctan2(qp[iq + 1], qp[iq])
-        return out
-
-    def wrap(self, q: np.ndarray) -> np.ndarray:
-        """Continuous joints wrapped into [-pi, pi)."""
-        if self._identity:
-            return q
-        q = np.array(q, dtype=float)
-        q[..., self.continuous] = (q[..., self.continuous] + np.pi) % (2 * np.pi) - np.pi
-        return q
-
-    def difference(self, q0: np.ndarray, q1: np.ndarray) -> np.ndarray:
-        """q1 - q0, the shortest way around for continuous joints."""
-        d = np.asarray(q1, dtype=float) - np.asarray(q0, dtype=float)
-        if not self._identity:
-            d[..., self.continuous] = (d[..., self.continuous] + np.pi) % (2 * np.pi) - np.pi
-        return d
-
-    def as_configuration(self, values, what: str = "configuration") -> np.ndarray:
-        """Normalise to a float array (dof,); raise on wrong length or NaN."""
-        try:
-            q = np.asarray(values, dtype=float).reshape(-1)
-        except (TypeError, ValueError):
-            raise InvalidValue(what, f"not a vector of numbers: {values!r}") from None
-        if q.shape != (self.dof,):
-            raise InvalidValue(
-                what, f"expected {self.dof} values ({', '.join(self.joint_names)}), got {q.size}"
-            )
-        if not np.all(np.isfinite(q)):
-            bad = [self.joint_names[i] for i in np.flatnonzero(~np.isfinite(q))]
-            raise InvalidValue(what, f"non-finite value for joint(s) {', '.join(bad)}")
-        return q
-
-    def configuration_from_names(
-        self,
-        names: Sequence[str],
-        values: Sequence[float],
-        what: str,
-        *,
-        base=None,
-        ignore_unknown: bool = False,
-    ) -> np.ndarray:
-        """A planning vector from (name, value) pairs; joints not named keep `base`'s values.
-
-        Names of locked or fixed joints are accepted and ignored (a MoveIt start state
-        lists every joint). Unknown names raise `JointNotFound`, or with `ignore_unknown`
-        (robot states captured on a fuller robot, e.g. MBM Fetch's wheels) are skipped
-        with one warning.
-        """
-        if len(names) != len(values):
-            raise InvalidValue(what, f"{len(names)} joint names but {len(values)} positions")
-        q = self.neutral() if base is None else np.array(base, dtype=float)
-        given = set()
-        unknown = []
-        index = {n: i for i, n in enumerate(self.joint_names)}
-        for n, v in zip(names, values, strict=True):
-            if n in index:
-                q[index[n]] = float(v)
-                given.add(n)
-            elif n in self.locked or n in self.urdf.joints:
-                continue
-            elif ignore_unknown:
-                unknown.append(n)
-            else:
-                raise JointNotFound(n, list(index) + list(self.locked))
-        if unknown:
-            warn(f"{what}: ignoring joint(s) this robot does not have: {', '.join(unknown)}")
-        if base is None and len(given) != self.dof:
-            missing = [n for n in self.joint_names if n not in given]
-            raise InvalidValue(what, f"no value for joint(s) {', '.join(missing)}")
-        return self.as_configuration(q, what)
-
-    def clamp_near_limits(
-        self, q: np.ndarray, what: str, tolerance: float = LIMIT_TOLERANCE
-    ) -> np.ndarray:
-        """`q` with values at most `tolerance` outside a limit put onto it, with a warning.
-
-        Real robot states sit outside a limit by float rounding (a URDF that says 3.14159,
-        a state that says pi); MoveIt's start-state bounds fixing does the same. Values
-        farther out are left for `check_configuration` to reject.
-        """
-        below = (q < self.lower) & (q >= self.lower - tolerance)
-        above = (q > self.upper) & (q <= self.upper + tolerance)
-        if not (below.any() or above.any()):
-            return q
-        fixed = np.where(below, self.lower, np.where(above, self.upper, q))
-        moved = [
-            f"{self.joint_names[i]} {float(q[i])!r} -> {float(fixed[i])!r}"
-            for i in np.flatnonzero(below | above)
-        ]
-        warn(f"{what}: clamped onto the joint limits (within {tolerance:g}): {', '.join(moved)}")
-        return fixed
-
-    def limit_violation(self, q: np.ndarray, tol: float = 1e-9) -> tuple[int, float] | None:
-        """The first joint (index, value) outside its limits, or None."""
-        bad = np.flatnonzero((q < self.lower - tol) | (q > self.upper + tol))
-        return (int(bad[0]), float(q[bad[0]])) if bad.size else None
-
-    def within_limits(self, q: np.ndarray, tol: float = 1e-9) -> bool:
-        """True if every joint is inside its limits."""
-        return bool(np.all(q >= self.lower - tol) and np.all(q <= self.upper + tol))
-
-    def check_configuration(self, values, what: str = "configuration") -> np.ndarray:
-        """Normalise and check limits; raise `JointLimitViolation` naming the joint."""
-        q = self.as_configuration(values, what)
-        bad = self.limit_violation(q)
-        if bad is not None:
-            j = self.joints[bad[0]]
-            raise JointLimitViolation(what, j.name, bad[1], j.lower, j.upper)
-        return q
-
-    def named_state(self, name: str) -> np.ndarray:
-        """A configuration from the SRDF's group states (e.g. 'ready'), shape (dof,)."""
-        for (group, sname), values in self.srdf.group_states.items():
-            if sname == name and (self.group_name is None or group in (self.group_name, "")):
-                return self.configuration_from_names(
-                    list(values),
-                    list(values.values()),
-                    f"group state '{name}'",
-                    base=self.neutral(),
-                )
-        for (_, sname), values in self.srdf.group_states.items():
-            if sname == name:
-                return self.configuration_from_names(
-                    list(values),
-                    list(values.values()),
-                    f"group state '{name}'",
-                    base=self.neutral(),
-                )
-        known = sorted({s for _, s in self.srdf.group_states})
-        raise InvalidValue(f"named state '{name}'", f"not in the SRDF; known: {', '.join(known)}")
 
     # -- kinematics -------------------------------------------------------------------
 
@@ -637,6 +448,17 @@ class Robot:
 
 
 _CACHED = tuple(k for k, v in vars(Robot).items() if isinstance(v, cached_property))
+
+
+def _group_states(srdf: SrdfInfo, group: str | None) -> dict[str, dict[str, float]]:
+    """The SRDF's group states by name: the group's own (or a group-less one) first, else any."""
+    own: dict[str, dict[str, float]] = {}
+    any_group: dict[str, dict[str, float]] = {}
+    for (g, name), values in srdf.group_states.items():
+        any_group.setdefault(name, values)
+        if group is None or g in (group, ""):
+            own.setdefault(name, values)
+    return any_group | own
 
 
 def _urdf_info_from_model(model: pin.Model, name: str) -> UrdfInfo:

@@ -207,7 +207,7 @@ class _Manifold:
     def valid_ambient(self, x: np.ndarray) -> bool:
         """OMPL's state validity on x = [q; slacks]: limits, slack regions, collisions."""
         q = x[: self.n]
-        if np.any(q < self.robot.lower) or np.any(q > self.robot.upper):
+        if np.any(q < self.robot.space.lower) or np.any(q > self.robot.space.upper):
             return False
         if self.manifold.balls and not self.manifold.in_regions(x, 1e-6):
             return False

@@ -137,7 +137,7 @@ class GoalSampler:
             clearance = ClearanceObjective(robot, ClearanceQuery(robot, checker.world))
             objective = WeightedSum([(1.0, objective), (1.0, clearance)])
         self._objective = objective
-        self._seeds: list[np.ndarray] = [robot.neutral()]
+        self._seeds: list[np.ndarray] = [robot.space.neutral()]
         self._stale = 0  # attempts since the last new goal
         self.origin: np.ndarray | None = None  # goals nearest to it are handed out first
 
@@ -154,7 +154,7 @@ class GoalSampler:
                 continue
             if self.origin is None:
                 return i
-            d = float(np.linalg.norm(self.robot.difference(self.origin, g.q)))
+            d = float(np.linalg.norm(self.robot.space.difference(self.origin, g.q)))
             if d < best_d:
                 best, best_d = i, d
         return best
@@ -193,10 +193,10 @@ class GoalSampler:
         if self._seeds:
             seed = self._seeds.pop(0)  # the start first (a goal near it is easy to reach)
         else:
-            seed = self.robot.random_configuration(self.rng)
+            seed = self.robot.space.random_configuration(self.rng)
         res = self.solver.solve(T, seed, rng=self.rng)
         self.stats.best_distance = min(self.stats.best_distance, res.position_error)
-        if not res.solved or not self.robot.within_limits(res.q):
+        if not res.solved or not self.robot.space.within_limits(res.q):
             return None
         self.stats.ik_solved += 1
         q = res.q
@@ -209,7 +209,7 @@ class GoalSampler:
             pushed = null_space_ascent(
                 self.solver, T, q, self._objective, NullSpaceSettings(steps=s.push_steps)
             ).q
-            if self.robot.within_limits(pushed) and self._signs(pushed) == self._signs(q):
+            if self.robot.space.within_limits(pushed) and self._signs(pushed) == self._signs(q):
                 q = pushed
                 valid = self.checker.is_valid(q)
         if not valid:
@@ -229,7 +229,7 @@ class GoalSampler:
 
     def _near_kept(self, q: np.ndarray) -> bool:
         return any(
-            np.linalg.norm(self.robot.difference(g.q, q)) < self.settings.min_separation
+            np.linalg.norm(self.robot.space.difference(g.q, q)) < self.settings.min_separation
             for g in self.goals
         )
 
@@ -314,7 +314,7 @@ class GoalSampler:
         """The kept goal closest to `q` in joint space."""
         if not self.goals:
             return None
-        d = [np.linalg.norm(self.robot.difference(g.q, q)) for g in self.goals]
+        d = [np.linalg.norm(self.robot.space.difference(g.q, q)) for g in self.goals]
         return self.goals[int(np.argmin(d))]
 
 

@@ -83,7 +83,7 @@ class MotionChecks:
             checker
             if rrt.compiled
             and isinstance(checker, CompiledDecisions)
-            and not robot.continuous.any()
+            and not robot.space.continuous.any()
             else None
         )
         self.exploration: Exploration = rrt.exploration  # of the compiled RRT-Connect
@@ -211,7 +211,7 @@ def _compiled_segment(
     straight segment clips is usually near it, and extensions as long as OMPL's default
     (0.2 x the space's extent) wander off in a narrow passage.
     """
-    length = float(np.linalg.norm(checks.robot.difference(qa, qb)))
+    length = float(np.linalg.norm(checks.robot.space.difference(qa, qb)))
     sol = rrt_connect.solve(
         compiled,
         qa,
@@ -330,9 +330,9 @@ class CompiledRRTConnect:
         if ps.range is not None:
             return float(ps.range)
         robot = job.problem.robot
-        if robot.continuous.any():
+        if robot.space.continuous.any():
             return None
-        return 0.2 * float(np.linalg.norm(robot.upper - robot.lower))
+        return 0.2 * float(np.linalg.norm(robot.space.upper - robot.space.lower))
 
     def solve(self, job: SolveJob) -> np.ndarray | None:
         """The raw path, compiled where the request allows (else OMPL's RRT-Connect)."""
@@ -454,7 +454,7 @@ def order_goals(
     scale with.
     """
     G = np.array(goals, dtype=float)
-    cost = np.abs(robot.difference(start[None, :], G)) @ speed_bounds
+    cost = np.abs(robot.space.difference(start[None, :], G)) @ speed_bounds
     return G[np.argsort(cost, kind="stable")]
 
 

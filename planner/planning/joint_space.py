@@ -42,7 +42,7 @@ def plan_joint_space(
         check_state(problem, checker, problem.goal.q, "goal")
     else:
         sampler = make_goal_sampler(problem, checker, settings.goal_sampling, seed=settings.seed)
-    if spec.informed and robot.continuous.any():
+    if spec.informed and robot.space.continuous.any():
         names = [j.name for j in robot.joints if j.kind == "continuous"]
         raise InvalidValue(
             f"planner {settings.planner}",

@@ -108,8 +108,8 @@ class Manifold:
             raise InvalidValue(
                 constraint.name, f"{len(self.eq)} equality rows leave no freedom to a {n}-joint arm"
             )
-        self.lower = np.concatenate([robot.sampling_lower, -np.ones(self.m)])
-        self.upper = np.concatenate([robot.sampling_upper, np.ones(self.m)])
+        self.lower = np.concatenate([robot.space.sampling_lower, -np.ones(self.m)])
+        self.upper = np.concatenate([robot.space.sampling_upper, np.ones(self.m)])
         self._J = np.zeros((k, self.ambient_dim))
         self._J[self.free, n + np.arange(self.m)] = -self.scale
         self._F = np.zeros(k)

@@ -95,7 +95,7 @@ class SegmentValidator:
         self.states_valid = states_valid
         self.step = float(step)
         self.r = point_speed_bounds(robot) if speed_bounds is None else speed_bounds
-        self._diff = robot.difference
+        self._diff = robot.space.difference
 
     def _count(self, d: np.ndarray) -> int:
         return max(1, int(np.ceil(float(self.r @ np.abs(d)) / self.step)))
@@ -179,19 +179,20 @@ def path_length(robot: Robot, path: np.ndarray) -> float:
     """Sum of L2 joint-space segment lengths [rad] (continuous joints the short way)."""
     if len(path) < 2:
         return 0.0
-    steps = robot.difference(path[:-1], path[1:])
+    steps = robot.space.difference(path[:-1], path[1:])
     return float(np.linalg.norm(steps, axis=1).sum())
 
 
 def interpolate_path(robot: Robot, path: np.ndarray, max_step: float) -> np.ndarray:
     """The path with every segment cut so that no joint-space step exceeds `max_step` (L2)."""
+    space = robot.space
     out = [path[0]]
     for a, b in zip(path[:-1], path[1:], strict=True):
-        d = robot.difference(a, b)
+        d = space.difference(a, b)
         n = max(1, int(np.ceil(np.linalg.norm(d) / max_step)))
         for k in range(1, n + 1):
             out.append(a + d * (k / n))
-    return robot.wrap(np.array(out))
+    return space.wrap(np.array(out))
 
 
 __all__ = [

@@ -37,7 +37,7 @@ from planner.planning.settings import PlanSettings
 def check_state(problem: Problem, checker: CollisionChecker, q: np.ndarray, what: str) -> None:
     """Raise if `q` is outside the joint limits or in collision (naming joint or pair)."""
     robot = problem.robot
-    bad = robot.limit_violation(q)
+    bad = robot.space.limit_violation(q)
     if bad is not None:
         j = robot.joints[bad[0]]
         raise JointLimitViolation(what, j.name, bad[1], j.lower, j.upper)

@@ -48,14 +48,14 @@ class Problem:
 
     def __post_init__(self):
         robot = self.robot
-        start = robot.as_configuration(self.start, "start")
-        object.__setattr__(self, "start", robot.clamp_near_limits(start, "start"))
+        start = robot.space.as_configuration(self.start, "start")
+        object.__setattr__(self, "start", robot.space.clamp_near_limits(start, "start"))
         goal: object = self.goal
         if isinstance(goal, np.ndarray | list | tuple):
             goal = JointGoal(np.asarray(goal, dtype=float))
         if isinstance(goal, JointGoal):
-            q = robot.as_configuration(goal.q, "goal")
-            goal = JointGoal(robot.clamp_near_limits(q, "goal"))
+            q = robot.space.as_configuration(goal.q, "goal")
+            goal = JointGoal(robot.space.clamp_near_limits(q, "goal"))
         elif not isinstance(goal, GOAL_TYPES):
             raise InvalidValue("goal", f"expected one of {_names(GOAL_TYPES)}, got {goal!r}")
         object.__setattr__(self, "goal", goal)

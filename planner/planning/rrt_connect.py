@@ -427,18 +427,18 @@ def solve(
     `exploration` the departures from OMPL's algorithm (`Exploration`). The
     checker's counters count this run's checks as `motion_states_valid` counts them.
     """
-    robot = checker.robot
-    from_robot = robot.sampling_lower, robot.sampling_upper  # continuous joints: [-pi, pi]
+    space = checker.robot.space
+    from_robot = space.sampling_lower, space.sampling_upper  # continuous joints: [-pi, pi]
     counters = np.zeros(3, dtype=np.int64)
     with callback.registered(checker) as token:
         cfg = (
-            np.array(robot.continuous, dtype=np.bool_),
+            np.array(space.continuous, dtype=np.bool_),
             np.array(speed_bounds, dtype=float),
             float(step),
             token,
             checker.decide_arrays,
             counters,
-            np.flatnonzero(~robot.continuous).astype(np.int64),  # kd-tree split joints
+            np.flatnonzero(~space.continuous).astype(np.int64),  # kd-tree split joints
         )
         status, path, n0, n1, it = plan(
             # writeable copies: numba compiles read-only arrays as other types
@@ -463,7 +463,7 @@ def solve(
 
 def warm_up(checker: CompiledDecisions) -> None:
     """Load (or compile) the planner once, outside any timed call: a run that stops at once."""
-    q = checker.robot.neutral()
+    q = checker.robot.space.neutral()
     checks = checker.checks
     r = np.ones(len(q))
     solve(checker, q, q, speed_bounds=r, step=0.05, reach=1.0, seed=0, deadline=-np.inf)

@@ -429,7 +429,7 @@ def simplify(
 
 def warm_up(checker: CompiledDecisions, rule: CertificateRule, refine_cap: float) -> None:
     """Load (or compile) the simplifier once, outside any timed call."""
-    q = checker.robot.neutral()
+    q = checker.robot.space.neutral()
     counts = checker.checks, checker.decided_free, checker.decided_colliding, checker.exact_checks
     path = np.vstack([q, q, q])
     r = np.ones(len(q))

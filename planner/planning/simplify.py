@@ -80,16 +80,18 @@ def _point_at(
     k = int(np.clip(np.searchsorted(cum, s, side="right") - 1, 0, len(path) - 2))
     seg = cum[k + 1] - cum[k]
     t = 0.0 if seg <= 0 else (s - cum[k]) / seg
-    return k, path[k] + t * robot.difference(path[k], path[k + 1])
+    return k, path[k] + t * robot.space.difference(path[k], path[k + 1])
 
 
 def _arc_lengths(robot: Robot, path: list[np.ndarray]) -> np.ndarray:
-    d = [np.linalg.norm(robot.difference(a, b)) for a, b in zip(path[:-1], path[1:], strict=True)]
+    diff = robot.space.difference
+    d = [np.linalg.norm(diff(a, b)) for a, b in zip(path[:-1], path[1:], strict=True)]
     return np.concatenate([[0.0], np.cumsum(d)])
 
 
 def _pick_anywhere(robot: Robot):
     """Shortcut candidates between two points drawn uniformly along the path's arc length."""
+    diff = robot.space.difference
 
     def pick(path: list[np.ndarray], rng: np.random.Generator) -> ShortcutChoice | None:
         cum = _arc_lengths(robot, path)
@@ -101,8 +103,8 @@ def _pick_anywhere(robot: Robot):
         k2, p2 = _point_at(robot, path, cum, s2)
         if k2 <= k1:  # both points on one segment: nothing to gain
             return None
-        old = np.linalg.norm(robot.difference(p1, path[k1 + 1])) + (cum[k2] - cum[k1 + 1])
-        old += np.linalg.norm(robot.difference(path[k2], p2))
+        old = np.linalg.norm(diff(p1, path[k1 + 1])) + (cum[k2] - cum[k1 + 1])
+        old += np.linalg.norm(diff(path[k2], p2))
         return ShortcutChoice(k1, p1, k2, p2, float(old))
 
     return pick
@@ -131,14 +133,15 @@ def _smooth(
     robot: Robot, path: list[np.ndarray], ok: _Checks, passes: int, min_segment: float
 ) -> list[np.ndarray]:
     """Chaikin corner cutting: a corner becomes two points at 1/4 and 3/4 of its edges."""
+    diff = robot.space.difference
     for _ in range(passes):
         if len(path) < 3 or ok.expired():
             break
         out = [path[0]]
         for i in range(1, len(path) - 1):
             prev, corner, nxt = path[i - 1], path[i], path[i + 1]
-            a = corner + 0.25 * robot.difference(corner, prev)
-            b = corner + 0.25 * robot.difference(corner, nxt)
+            a = corner + 0.25 * diff(corner, prev)
+            b = corner + 0.25 * diff(corner, nxt)
             too_short = (
                 min(np.linalg.norm(a - corner), np.linalg.norm(b - corner)) < min_segment / 4
             )
@@ -216,7 +219,7 @@ def simplify_path(
             seed=seed,
             settings=shortcut_settings,
         )
-        return robot.wrap(out)
+        return robot.space.wrap(out)
     settings = settings or SimplifySettings()
     ok = _Checks(coarse, fine, time.perf_counter() + settings.time_limit)
     rng = np.random.default_rng(seed)
@@ -224,4 +227,4 @@ def simplify_path(
     pts = _reduce_vertices(robot, pts, ok)
     pts = _shortcuts(robot, pts, ok, rng, settings.shortcut_attempts)
     pts = _smooth(robot, pts, ok, settings.smoothing_passes, settings.min_segment)
-    return robot.wrap(np.array(pts))
+    return robot.space.wrap(np.array(pts))

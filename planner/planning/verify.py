@@ -53,8 +53,9 @@ def recheck_path(
         return PathCheck(False, 0, limit_violation=f"path has shape {path.shape}")
     checker = checker or make_checker(robot, world, backend)
     states = interpolate_path(robot, path, step)
+    limit_violation = robot.space.limit_violation
     for i, q in enumerate(states):
-        bad = robot.limit_violation(q, tol=1e-7)
+        bad = limit_violation(q, tol=1e-7)
         if bad is not None:
             j = robot.joints[bad[0]]
             msg = f"joint '{j.name}' = {bad[1]:.6g} outside [{j.lower:.6g}, {j.upper:.6g}]"
@@ -123,7 +124,7 @@ class PathCertificate:
 
 def _state_failure(robot: Robot, checker: CollisionChecker, q: np.ndarray) -> tuple[str, bool]:
     """(reason, in collision) for a waypoint: ("", False) when it is valid."""
-    bad = robot.limit_violation(q, tol=1e-7)
+    bad = robot.space.limit_violation(q, tol=1e-7)
     if bad is not None:
         j = robot.joints[bad[0]]
         return f"joint '{j.name}' = {bad[1]:.6g} outside [{j.lower:.6g}, {j.upper:.6g}]", False
@@ -182,7 +183,7 @@ def _certify_segment(k, qa, qb, checker, rule, robot) -> SegmentCertificate:
         return SegmentCertificate(k, True)
     if not verdict.collides:
         return SegmentCertificate(k, False, reason=verdict.reason or "not certified")
-    d = robot.difference(qa, qb)
+    d = robot.space.difference(qa, qb)
     W = checker.motion_weights if isinstance(checker, PairClearance) else None
     motion = float((W @ np.abs(d)).max()) if W is not None and len(W) else 1.0
     resolution = min(0.5, rule.tolerance / max(motion, 1e-12))
@@ -212,7 +213,7 @@ def recheck_segments(
     segments = []
     for k in range(len(path) - 1):
         qa, qb = path[k], path[k + 1]
-        d = robot.difference(qa, qb)
+        d = robot.space.difference(qa, qb)
         n = max(1, int(np.ceil(np.linalg.norm(d) / step)))
         verdict = SegmentCertificate(k, True)
         for i in range(0 if k == 0 else 1, n + 1):

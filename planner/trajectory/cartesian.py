@@ -243,7 +243,7 @@ class _Stepper:
             peak = float(np.abs(n).max())
             if peak > 1e-12:
                 dq += n * (self.s.null_space_step / peak)
-        return np.clip(q + dq, self.robot.lower, self.robot.upper)
+        return np.clip(q + dq, self.robot.space.lower, self.robot.space.upper)
 
     def step(self, q: np.ndarray, line: CartesianLine, u0: float, u1: float):
         """(q at u1, None) if the step is accepted, else (None, the reason)."""
@@ -252,9 +252,8 @@ class _Stepper:
         T = pin.SE3(R, p)
         q_new = self.solver.correct(q_pred, T, self.s.ik_iterations)
         if q_new is None:
-            at_limit = np.any(
-                (q_pred <= self.robot.lower + 1e-9) | (q_pred >= self.robot.upper - 1e-9)
-            )
+            lower, upper = self.robot.space.lower, self.robot.space.upper
+            at_limit = np.any((q_pred <= lower + 1e-9) | (q_pred >= upper - 1e-9))
             return None, CartesianStop.JOINT_LIMIT if at_limit else CartesianStop.SINGULARITY
         if np.abs(q_new - q).max() > self.s.jump_threshold:
             return None, CartesianStop.JUMP
@@ -351,7 +350,7 @@ def plan_cartesian(
     """
     t0 = time.perf_counter()
     s = settings or CartesianSettings()
-    q0 = robot.check_configuration(start, "start")
+    q0 = robot.space.check_configuration(start, "start")
     fid = robot.frame_id(frame)
     targets = check_waypoints(robot, fid, waypoints)
     checker = checker if checker is not None else make_checker(robot, world)

@@ -90,8 +90,9 @@ def check_path(robot: Robot, path) -> np.ndarray:
         raise InvalidValue("path", f"expected shape (N, {robot.dof}), got {p.shape}")
     if not np.all(np.isfinite(p)):
         raise InvalidValue("path", "holds NaN or infinite values")
+    limit_violation = robot.space.limit_violation
     for i, q in enumerate(p):
-        bad = robot.limit_violation(q, tol=1e-7)
+        bad = limit_violation(q, tol=1e-7)
         if bad is not None:
             j = robot.joints[bad[0]]
             raise InvalidValue(

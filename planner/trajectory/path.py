@@ -139,9 +139,9 @@ class BlendedPath:
 def unwrap(robot: Robot, path: np.ndarray) -> np.ndarray:
     """The path (N, dof) with continuous joints unwrapped (each step the shorter way)."""
     path = np.asarray(path, dtype=float)
-    if len(path) < 2 or not robot.continuous.any():
+    if len(path) < 2 or not robot.space.continuous.any():
         return path.copy()
-    steps = robot.difference(path[:-1], path[1:])
+    steps = robot.space.difference(path[:-1], path[1:])
     return np.vstack([path[:1], path[0] + np.cumsum(steps, axis=0)])
 
 

@@ -131,20 +131,20 @@ def result_goal_configurations(
 
 def path_length(robot: Robot, path: np.ndarray) -> float:
     """Joint-space length [rad] of a path (N, dof) (continuous joints the shorter way)."""
-    return float(np.linalg.norm(robot.difference(path[:-1], path[1:]), axis=1).sum())
+    return float(np.linalg.norm(robot.space.difference(path[:-1], path[1:]), axis=1).sum())
 
 
 def sample_path(robot: Robot, path: np.ndarray, count: int) -> np.ndarray:
     """`count` configurations (count, dof) evenly spaced in joint-space arc length along `path`."""
     if len(path) == 1:
         return np.repeat(path, count, axis=0)
-    seg = robot.difference(path[:-1], path[1:])
+    seg = robot.space.difference(path[:-1], path[1:])
     lengths = np.linalg.norm(seg, axis=1)
     knots = np.r_[0.0, np.cumsum(lengths)]
     s = np.linspace(0.0, knots[-1], count)
     i = np.clip(np.searchsorted(knots, s, side="right") - 1, 0, len(path) - 2)
     frac = (s - knots[i]) / np.where(lengths[i] > 0, lengths[i], 1.0)
-    return robot.wrap(path[i] + np.clip(frac, 0.0, 1.0)[:, None] * seg[i])
+    return robot.space.wrap(path[i] + np.clip(frac, 0.0, 1.0)[:, None] * seg[i])
 
 
 @dataclass(frozen=True)

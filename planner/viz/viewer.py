@@ -184,8 +184,8 @@ class Viewer:
         if self.path is not None:
             start = self.path[0] if start is None else start
             markers.q = self.path[-1] if markers.q is None else markers.q
-        q_show = next((q for q in (start, markers.q) if q is not None), robot.neutral())
-        q_show = robot.as_configuration(q_show, "start")
+        q_show = next((q for q in (start, markers.q) if q is not None), robot.space.neutral())
+        q_show = robot.space.as_configuration(q_show, "start")
 
         visual = _Poser(robot, robot.visual_model)
         points = [self._draw_obstacles(world), self._draw_robot(visual, q_show)]
@@ -343,7 +343,7 @@ class Viewer:
         if self.robot is None:
             raise InvalidValue("viewer", "has no robot drawn")
         visual = _Poser(self.robot, self.robot.visual_model)
-        q = self.robot.as_configuration(q, "configuration")
+        q = self.robot.space.as_configuration(q, "configuration")
         for n, T in zip(visual.names, visual.poses(q), strict=True):
             self.root["robot"][n].set_transform(T)
 
@@ -406,11 +406,11 @@ def _ghosts(
     """(node, q (dof,), rgba) of each ghost: start, goal, goal and result configurations."""
     ghosts: list[tuple[str, np.ndarray, tuple[float, ...]]] = []
     if start is not None:
-        ghosts.append(("start", robot.as_configuration(start, "start"), START_RGBA))
+        ghosts.append(("start", robot.space.as_configuration(start, "start"), START_RGBA))
     if markers.q is not None:
-        ghosts.append(("goal", robot.as_configuration(markers.q, "goal"), GOAL_RGBA))
+        ghosts.append(("goal", robot.space.as_configuration(markers.q, "goal"), GOAL_RGBA))
     for label, q in labelled:
-        q = robot.as_configuration(q, f"goal configuration of family {label}")
+        q = robot.space.as_configuration(q, f"goal configuration of family {label}")
         ghosts.append((f"family_{_node_name(label)}", q, FAMILY_RGBA))
     return ghosts
 

@@ -67,7 +67,7 @@ def fixed_frame_pose(robot: Robot, header: Any, where: str) -> np.ndarray:
         raise InvalidValue(
             f"{where}.header.frame_id", f"'{frame}' moves with the joints; use a fixed frame"
         )
-    return Kinematics(robot).frame_pose(robot.neutral(), fid)
+    return Kinematics(robot).frame_pose(robot.space.neutral(), fid)
 
 
 def _orientation(robot: Robot, d: Any, where: str) -> Constraint:

@@ -53,16 +53,16 @@ def problem_from_moveit(robot, scene: MoveItScene, request: MoveItRequest, name:
     may name joints the URDF lacks (captured on a fuller robot): they are ignored with a
     warning; goal constraints, which are the user's intent, may not.
     """
-    base = robot.neutral()
+    base = robot.space.neutral()
     if scene.joint_names:
-        base = robot.configuration_from_names(
+        base = robot.space.configuration_from_names(
             scene.joint_names,
             scene.joint_positions,
             "scene robot_state",
             base=base,
             ignore_unknown=True,
         )
-    start = robot.configuration_from_names(
+    start = robot.space.configuration_from_names(
         request.start_names,
         request.start_positions,
         "request start_state",
@@ -75,7 +75,7 @@ def problem_from_moveit(robot, scene: MoveItScene, request: MoveItRequest, name:
     else:
         g = request.joint_goals[0]
         goal = JointGoal(
-            robot.configuration_from_names(
+            robot.space.configuration_from_names(
                 list(g), list(g.values()), "goal joint_constraints", base=start
             )
         )

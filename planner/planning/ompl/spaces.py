@@ -31,10 +31,10 @@ class JointSpace:
     def __init__(self, robot: Robot):
         self.robot = robot
         self.dof = robot.dof
-        cont = robot.continuous
+        cont = robot.space.continuous
         self.compound = bool(cont.any())
         if not self.compound:
-            self.space = real_vector_space(robot.lower, robot.upper)
+            self.space = real_vector_space(robot.space.lower, robot.space.upper)
             self._layout: list[tuple[str, list[int]]] = [("rv", list(range(self.dof)))]
         else:
             self.space = ob.CompoundStateSpace()
@@ -58,9 +58,10 @@ class JointSpace:
                 self._projection = ob.SubspaceProjectionEvaluator(self.space, max(real)[1])
                 self.space.registerDefaultProjection(self._projection)
         self._subspaces = [(k, kind, idx) for k, (kind, idx) in enumerate(self._layout)]
+        self._wrap = robot.space.wrap
 
     def _add_real(self, idx: list[int]) -> None:
-        lower, upper = self.robot.lower[idx], self.robot.upper[idx]
+        lower, upper = self.robot.space.lower[idx], self.robot.space.upper[idx]
         self.space.addSubspace(real_vector_space(lower, upper), 1.0)
         self._layout.append(("rv", list(idx)))
 
@@ -83,7 +84,7 @@ class JointSpace:
         if not self.compound:
             state[0 : self.dof] = [float(v) for v in q]
             return
-        q = self.robot.wrap(q)
+        q = self._wrap(q)
         for k, kind, idx in self._subspaces:
             sub = state[k]
             if kind == "so2":
