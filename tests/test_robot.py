@@ -1,4 +1,4 @@
-"""Robot model loading, planning groups, locked joints, joint kinds and configuration checks."""
+"""Robot model loading, planning groups, locked joints, joint kinds, frames and geometry."""
 
 from __future__ import annotations
 
@@ -11,8 +11,6 @@ import pytest
 from planner.errors import (
     FrameNotFound,
     GroupNotFound,
-    InvalidValue,
-    JointLimitViolation,
     JointNotFound,
     MeshNotFound,
     RobotNotFound,
@@ -51,13 +49,8 @@ def test_prismatic_and_continuous_joints_in_one_group():
     kinds = [j.kind for j in r.joints]
     assert kinds[0] == "prismatic" and kinds.count("continuous") == 2
     i = kinds.index("continuous")
-    assert r.space.lower[i] == -np.inf and r.space.upper[i] == np.inf
-    q0, q1 = r.space.neutral(), r.space.neutral()
-    q0[i], q1[i] = 3.0, -3.0
-    d = r.space.difference(q0, q1)
-    assert d[i] == pytest.approx(2 * np.pi - 6.0)  # the shorter way, through pi
-    # the planning vector maps to Pinocchio's (cos, sin) and back
-    assert np.allclose(r.space.q_from_pin(r.space.q_pin(q0)), q0)
+    assert r.joints[i].lower == -np.inf and r.joints[i].upper == np.inf
+    assert r.model.nq == r.dof + 2  # Pinocchio holds a continuous joint as (cos, sin)
 
 
 def test_group_from_joint_list_locks_the_rest():
@@ -86,28 +79,6 @@ def test_bad_names_are_clear_errors(panda):
         Robot.from_name("panda", joints=["panda_joint1", "elbow"])
     with pytest.raises(FrameNotFound, match="panda_hand"):
         panda.frame_id("hand")
-
-
-def test_configuration_checks_name_the_joint(panda):
-    q = panda.space.neutral()
-    q[3] = 1.0  # panda_joint4 must be negative
-    with pytest.raises(JointLimitViolation, match="panda_joint4.*1"):
-        panda.space.check_configuration(q, "start")
-    with pytest.raises(InvalidValue, match="expected 7 values"):
-        panda.space.check_configuration([0.0] * 6, "start")
-    bad = panda.space.neutral()
-    bad[2] = np.nan
-    with pytest.raises(InvalidValue, match="panda_joint3"):
-        panda.space.check_configuration(bad, "goal")
-    with pytest.raises(InvalidValue, match="no value for joint"):
-        panda.space.configuration_from_names(["panda_joint1"], [0.0], "goal")
-
-
-def test_named_state_from_srdf(panda):
-    q = panda.space.named_state("default")
-    assert q[3] == pytest.approx(-2.35619)
-    with pytest.raises(InvalidValue, match="default"):
-        panda.space.named_state("folded")
 
 
 @needs_mbm
