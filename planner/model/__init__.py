@@ -1,4 +1,4 @@
-"""The robot model: URDF/SRDF or DH tables to a Pinocchio model reduced to a planning group."""
+"""Robot models (URDF/SRDF or DH tables, reduced to a planning group), configuration spaces."""
 
 from planner.model.configuration_space import ConfigurationSpace, Joint
 from planner.model.dh import DhRow, DhTable, dh_forward_kinematics, robot_from_dh
