@@ -1,4 +1,4 @@
-"""Robot model loading, planning groups, locked joints, joint kinds and configuration checks."""
+"""Robot model loading, planning groups, locked joints, joint kinds, frames and geometry."""
 
 from __future__ import annotations
 
@@ -11,8 +11,6 @@ import pytest
 from planner.errors import (
     FrameNotFound,
     GroupNotFound,
-    InvalidValue,
-    JointLimitViolation,
     JointNotFound,
     MeshNotFound,
     RobotNotFound,
@@ -51,13 +49,8 @@ def test_prismatic_and_continuous_joints_in_one_group():
     kinds = [j.kind for j in r.joints]
     assert kinds[0] == "prismatic" and kinds.count("continuous") == 2
     i = kinds.index("continuous")
-    assert r.lower[i] == -np.inf and r.upper[i] == np.inf
-    q0, q1 = r.neutral(), r.neutral()
-    q0[i], q1[i] = 3.0, -3.0
-    d = r.difference(q0, q1)
-    assert d[i] == pytest.approx(2 * np.pi - 6.0)  # the shorter way, through pi
-    # the planning vector maps to Pinocchio's (cos, sin) and back
-    assert np.allclose(r.q_from_pin(r.q_pin(q0)), q0)
+    assert r.joints[i].lower == -np.inf and r.joints[i].upper == np.inf
+    assert r.model.nq == r.dof + 2  # Pinocchio holds a continuous joint as (cos, sin)
 
 
 def test_group_from_joint_list_locks_the_rest():
@@ -73,7 +66,7 @@ def test_locked_values_move_the_locked_links():
     closed = Robot.from_name(
         "panda", locked={"panda_finger_joint1": 0.0, "panda_finger_joint2": 0.0}
     )
-    q = open_.neutral()
+    q = open_.space.neutral()
     a = Kinematics(open_).frame_pose(q, "panda_leftfinger")[:3, 3]
     b = Kinematics(closed).frame_pose(q, "panda_leftfinger")[:3, 3]
     assert np.linalg.norm(a - b) == pytest.approx(0.04, abs=1e-9)
@@ -86,28 +79,6 @@ def test_bad_names_are_clear_errors(panda):
         Robot.from_name("panda", joints=["panda_joint1", "elbow"])
     with pytest.raises(FrameNotFound, match="panda_hand"):
         panda.frame_id("hand")
-
-
-def test_configuration_checks_name_the_joint(panda):
-    q = panda.neutral()
-    q[3] = 1.0  # panda_joint4 must be negative
-    with pytest.raises(JointLimitViolation, match="panda_joint4.*1"):
-        panda.check_configuration(q, "start")
-    with pytest.raises(InvalidValue, match="expected 7 values"):
-        panda.check_configuration([0.0] * 6, "start")
-    bad = panda.neutral()
-    bad[2] = np.nan
-    with pytest.raises(InvalidValue, match="panda_joint3"):
-        panda.check_configuration(bad, "goal")
-    with pytest.raises(InvalidValue, match="no value for joint"):
-        panda.configuration_from_names(["panda_joint1"], [0.0], "goal")
-
-
-def test_named_state_from_srdf(panda):
-    q = panda.named_state("default")
-    assert q[3] == pytest.approx(-2.35619)
-    with pytest.raises(InvalidValue, match="default"):
-        panda.named_state("folded")
 
 
 @needs_mbm
@@ -126,7 +97,7 @@ def test_malformed_urdf(tmp_path):
 
 
 def test_frame_jacobian_matches_finite_differences(panda, rng):
-    q = panda.random_configuration(rng)
+    q = panda.space.random_configuration(rng)
     J = Kinematics(panda).frame_jacobian(q, "panda_hand", "local_world_aligned")
     eps = 1e-6
     for i in range(panda.dof):

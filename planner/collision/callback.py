@@ -79,7 +79,7 @@ def warm_up(checker) -> None:
     global _warmed
     if _warmed:
         return
-    q = checker.robot.neutral()
+    q = checker.robot.space.neutral()
     counts = checker.checks, checker.exact_checks
     with registered(checker) as token:
         call(token, VALID, q, np.zeros(len(checker.pairs)))

@@ -533,7 +533,7 @@ class HierarchicalChecker(CollisionChecker, PairClearance, CompiledDecisions):
         kinds = tuple(_kind(a) for a in self.decide_arrays)
         if kinds in _WARM_TYPES:
             return
-        q = self.robot.neutral()
+        q = self.robot.space.neutral()
         self.decide_states(np.vstack([q, q]))
         self.motion_states_valid(q, np.zeros_like(q), np.array([1.0, 0.5]))
         self.clearance_bounds(q)
@@ -752,7 +752,7 @@ class HierarchicalChecker(CollisionChecker, PairClearance, CompiledDecisions):
         ends after at most about log2(motion / tolerance) levels of splitting.
         """
         qa = np.ascontiguousarray(qa, dtype=float)
-        d = np.ascontiguousarray(self.robot.difference(qa, np.asarray(qb, dtype=float)))
+        d = np.ascontiguousarray(self.robot.space.difference(qa, np.asarray(qb, dtype=float)))
         handoff = rule.handoff if rule.finishes else 0.0
         with callback.registered(self) as token:
             status, t, T, C = K.certify_motion(
