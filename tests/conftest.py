@@ -14,6 +14,9 @@ HERE = os.path.dirname(os.path.abspath(__file__))
 ROOT = os.path.dirname(HERE)
 SCENES = os.path.join(ROOT, "scenes")
 MBM = os.environ.get("PLANNER_MBM", os.path.join(ROOT, "..", "shared", "mbm", "panda"))
+# `planner plan` in tests (and the commands they start) compiles missing kernels in its own
+# process, as library calls do, never in a background job (`planner.cli.first_run`)
+os.environ.setdefault("PLANNER_COMPILE", "now")
 
 
 # Planning in tests is bounded by work, never by the clock: a check budget that no test

@@ -14,7 +14,7 @@ import sys
 
 import pytest
 
-import planner.cli.plan as plan_command
+import planner.cli.first_run as first_run
 from planner import __version__
 from planner.cli import main
 from tests.conftest import BOUNDED_ARGS, MBM, ROOT, SCENES, needs_mbm
@@ -152,7 +152,7 @@ def test_internal_errors_exit_3_with_one_line_and_a_hint(capsys, monkeypatch):
     def broken(problem, settings):
         raise ZeroDivisionError("something inside")
 
-    monkeypatch.setattr(plan_command, "plan", broken)
+    monkeypatch.setattr(first_run, "plan", broken)
     assert main(["plan", SHELF]) == 3
     assert capsys.readouterr().err == (
         "planner plan: internal error: ZeroDivisionError: something inside "

@@ -136,6 +136,7 @@ def main(argv: list[str] | None = None) -> int:
     """Entry point of the `planner` command."""
     words = sys.argv[1:] if argv is None else argv
     args = build_parser(chosen_command(words)).parse_args(words)
+    args.argv = list(words)  # for a command that restarts itself (`first_run.start_job`)
     prog = f"planner {args.command}"
     with warnings.catch_warnings():
         warnings.simplefilter("always", PlannerWarning)  # every input's warnings, every run

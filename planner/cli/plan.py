@@ -5,13 +5,12 @@ from __future__ import annotations
 import argparse
 import sys
 
-from planner.cli import trajectory_options
+from planner.cli import first_run, trajectory_options
 from planner.cli._common import check_output_file, write_json
 from planner.cli.problem_options import add_moveit_arguments, problem_input
 from planner.collision.padding import geometry_report
 from planner.errors import InvalidValue
 from planner.io.problems import LoadedProblem, Overrides, read_problem
-from planner.planning import plan
 
 # Files `planner plan` may write: each is checked before planning, so a bad path loses no result.
 OUTPUT_OPTIONS = ("--json", "--html", "--moveit-trajectory", "--velocity-plot")
@@ -93,7 +92,7 @@ def run(args: argparse.Namespace) -> int:
         check_output_file(getattr(args, option[2:].replace("-", "_"), None), option)
     loaded = load_problem(args)
     problem = loaded.problem
-    result = plan(problem, loaded.settings)
+    result = first_run.plan_first_run(problem, loaded.settings, args.argv)
     print(summary_line(result))
     result = trajectory_options.apply(args, loaded, result)
     if args.json:

@@ -15,10 +15,15 @@ values: `f(x, True)` and `f(x, False)` called from compiled code share one machi
 (numba's default compiles the whole callee once per constant), which halves the first
 compile of the collision kernels. The first cache miss of a process prints one line on
 stderr (`COMPILE_NOTICE`), so a first run does not look hung.
+
+Inside `cached_only()` a cache miss raises `NotCompiled` instead of compiling: a caller
+that would rather not wait for the compiler (the command line's first run,
+`planner.cli.first_run`) takes another path. `quiet()` compiles without the notice.
 """
 
 from __future__ import annotations
 
+import contextlib
 import functools
 import hashlib
 import os
@@ -26,7 +31,7 @@ import pathlib
 import re
 import sys
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Iterator
 
 from numba.core import types
 from numba.core.caching import CompileResultCacheImpl, FunctionCache, _CacheLocator
@@ -170,10 +175,49 @@ class _StampedImpl(CompileResultCacheImpl):
     _locator_classes = [StampedLocator]
 
 
+def cache_writable() -> bool:
+    """Whether compiled functions cache on disk: `cache_root()/numba` exists or can be made."""
+    folder = cache_root() / "numba"
+    try:
+        folder.mkdir(parents=True, exist_ok=True)
+    except OSError:
+        return False
+    return os.access(folder, os.W_OK)
+
+
 # [s] the first compile of what `planner plan` runs (panda_shelf), on an idle 2-core machine
 FIRST_COMPILE_SECONDS = 45
 COMPILE_NOTICE = "planner: compiling collision kernels once: about {seconds} s (cached in {path})"
 _noticed = False
+_cached_only = False
+
+
+class NotCompiled(RuntimeError):
+    """A compiled function has no cached machine code and compiling is off (`cached_only`)."""
+
+
+@contextlib.contextmanager
+def cached_only() -> Iterator[None]:
+    """Within the block a compiled function without cached machine code raises `NotCompiled`."""
+    global _cached_only
+    before = _cached_only
+    _cached_only = True
+    try:
+        yield
+    finally:
+        _cached_only = before
+
+
+@contextlib.contextmanager
+def quiet() -> Iterator[None]:
+    """Within the block cache misses compile without `COMPILE_NOTICE`."""
+    global _noticed
+    before = _noticed
+    _noticed = True
+    try:
+        yield
+    finally:
+        _noticed = before
 
 
 def _notice_compiling(path: str) -> None:
@@ -191,9 +235,15 @@ class StampedCache(FunctionCache):
     _impl_class = _StampedImpl
 
     def load_overload(self, sig, target_context):
-        """The cached machine code of `sig`, or None (then, once, `COMPILE_NOTICE`)."""
+        """The cached machine code of `sig`, or None (then, once, `COMPILE_NOTICE`).
+
+        Raises `NotCompiled` instead inside `cached_only`.
+        """
         cres = super().load_overload(sig, target_context)
         if cres is None:
+            if _cached_only:
+                f = self._py_func
+                raise NotCompiled(f"{f.__module__}.{f.__qualname__} has no cached machine code")
             _notice_compiling(str(cache_root() / "numba"))
         return cres
 
@@ -230,10 +280,14 @@ def compiled(fn: Callable | None = None, **options):
 
 __all__ = [
     "COMPILE_NOTICE",
+    "NotCompiled",
     "StampedCache",
     "StampedLocator",
     "TypeDispatcher",
     "cache_root",
+    "cache_writable",
+    "cached_only",
     "compiled",
+    "quiet",
     "source_stamp",
 ]
