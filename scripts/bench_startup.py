@@ -1,7 +1,10 @@
 """Start-up of `planner plan`: the first run after installation, a warm run, their phases.
 
-Each run is a fresh process. Cold: an empty `$PLANNER_CACHE` (a temporary folder), so
-numba compiles every kernel the plan runs. Warm: the same cache again. The baseline is
+Each run is a fresh process. Cold: an empty `$PLANNER_CACHE` (a temporary folder), once
+per `--modes` value of `PLANNER_COMPILE` (`planner.cli.first_run`): `now` compiles every
+kernel the plan runs before planning; `background` plans at once without them while a
+detached job compiles them, which the script waits for (its wall and CPU seconds, from
+the job's log line) before the next run. Warm: the same cache again. The baseline is
 `python -c "import numpy, pinocchio, ompl"`, the libraries every plan needs. The phases
 of a warm run are timed inside one process: the core libraries, numba, the command line's
 modules, reading the scene and robot, the plan call (planning, simplifying, and the rest:
@@ -12,13 +15,19 @@ Python's bytecode caching is switched on for the runs (`PYTHONDONTWRITEBYTECODE`
 caches under a temporary `PYTHONPYCACHEPREFIX`), as after `pip install`, which compiles it.
 
     python scripts/bench_startup.py --repeats 3 --cold 1 --json startup.json
+
+`--root` times another checkout of the package (its `planner` first on `PYTHONPATH`),
+for a side-by-side comparison; a checkout without `planner.cli.first_run` compiles
+in-process in every mode.
 """
 
 from __future__ import annotations
 
 import argparse
+import fcntl
 import json
 import os
+import re
 import resource
 import statistics
 import subprocess
@@ -63,12 +72,40 @@ print(json.dumps(out))
 """
 
 
-def _env(cache: str, pycache: str) -> dict[str, str]:
+JOB_DONE = re.compile(r"done in ([\d.]+) s, ([\d.]+) s CPU")
+
+
+def _env(cache: str, pycache: str, root: str, mode: str = "background") -> dict[str, str]:
     env = {k: v for k, v in os.environ.items() if k != "PYTHONDONTWRITEBYTECODE"}
     env["PLANNER_CACHE"] = cache
+    env["PLANNER_COMPILE"] = mode
     env["PYTHONPYCACHEPREFIX"] = pycache
-    env["PYTHONPATH"] = os.pathsep.join([ROOT, *filter(None, [env.get("PYTHONPATH")])])
+    env["PYTHONPATH"] = os.pathsep.join([root, *filter(None, [env.get("PYTHONPATH")])])
     return env
+
+
+def _wait_for_job(cache: str, timeout: float = 1800.0) -> dict[str, float] | None:
+    """Wait for the cache's background compile job; its wall and CPU [s], None if none ran."""
+    numba = os.path.join(cache, "numba")
+    lock, log = os.path.join(numba, "compile-job.lock"), os.path.join(numba, "compile-job.log")
+    if not os.path.exists(log):
+        return None
+    t0 = time.perf_counter()
+    with open(lock, "a+") as f:  # the job holds it from before it starts until it is done
+        while True:
+            try:
+                fcntl.flock(f, fcntl.LOCK_EX | fcntl.LOCK_NB)
+                break
+            except OSError:
+                if time.perf_counter() - t0 > timeout:
+                    raise SystemExit(f"the compile job of {cache} ran past {timeout} s") from None
+                time.sleep(0.2)
+    waited = time.perf_counter() - t0
+    with open(log, encoding="utf-8") as f:
+        found = JOB_DONE.search(f.read())
+    if found is None:
+        raise SystemExit(f"the compile job of {cache} did not finish: see {log}")
+    return {"wall": float(found[1]), "cpu": float(found[2]), "waited": waited}
 
 
 def _timed(cmd: list[str], env: dict[str, str]) -> tuple[float, float, str, str]:
@@ -92,7 +129,15 @@ def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--scene", default="scenes/panda_shelf.yaml", help="native scene YAML")
     ap.add_argument("--repeats", type=int, default=3, help="warm runs (and baseline, phases)")
-    ap.add_argument("--cold", type=int, default=1, help="cold runs (each compiles everything)")
+    ap.add_argument("--cold", type=int, default=1, help="cold runs per mode")
+    ap.add_argument(
+        "--modes",
+        nargs="+",
+        default=["now", "background"],
+        choices=["now", "background"],
+        help="PLANNER_COMPILE of the cold runs",
+    )
+    ap.add_argument("--root", default=ROOT, help="the checkout whose `planner` is timed")
     ap.add_argument(
         "--warm-cache",
         default=None,
@@ -106,17 +151,23 @@ def main() -> int:
     with tempfile.TemporaryDirectory(prefix="bench-startup-") as tmp:
         pycache = os.path.join(tmp, "pycache")
         # the warm runs reuse the last cold run's cache: one compile fewer
-        warm_cache = args.warm_cache or os.path.join(tmp, f"cold-{args.cold - 1}")
+        last = f"cold-{args.cold - 1}-{args.modes[-1]}"
+        warm_cache = args.warm_cache or os.path.join(tmp, last)
         if not args.warm_cache and args.cold < 1:
             warm_cache = os.path.join(tmp, "warm-cache")
-        warm_env = _env(warm_cache, pycache)
+        warm_env = _env(warm_cache, pycache, args.root)
         _timed([sys.executable, "-c", BASELINE], warm_env)  # bytecode of the libraries
         cold = []
         for k in range(args.cold):
-            wall, cpu, out, err = _timed(plan_cmd, _env(os.path.join(tmp, f"cold-{k}"), pycache))
-            notice = [line for line in err.splitlines() if "compiling" in line]
-            cold.append({"wall": wall, "cpu": cpu, "notice": notice[0] if notice else ""})
-        _timed(plan_cmd, warm_env)  # fills the warm cache (when empty)
+            for mode in args.modes:
+                cache = os.path.join(tmp, f"cold-{k}-{mode}")
+                wall, cpu, out, err = _timed(plan_cmd, _env(cache, pycache, args.root, mode))
+                notice = [line for line in err.splitlines() if "compil" in line]
+                row = {"mode": mode, "wall": wall, "cpu": cpu, "line": out.strip()}
+                row["notice"] = notice[0] if notice else ""
+                row["job"] = _wait_for_job(cache)
+                cold.append(row)
+        _timed(plan_cmd, _env(warm_cache, pycache, args.root, "now"))  # fills an empty cache
         baseline, warm, phases = [], [], []
         for _ in range(args.repeats):
             wall, cpu, _, _ = _timed([sys.executable, "-c", BASELINE], warm_env)
@@ -127,15 +178,25 @@ def main() -> int:
             phases.append(json.loads(out))
 
     names = [k for k in phases[0] if k != "solved"]
+    modes = [m for m in args.modes if any(c["mode"] == m for c in cold)]
+    jobs = {m: [c["job"] for c in cold if c["mode"] == m and c["job"]] for m in modes}
     report = {
         "scene": args.scene,
+        "root": args.root,
         "cold": cold,
         "warm": warm,
         "baseline": baseline,
         "phases": phases,
         "median": {
-            "cold_wall": _median(cold, "wall") if cold else None,
-            "cold_cpu": _median(cold, "cpu") if cold else None,
+            "cold": {
+                m: {
+                    "wall": _median([c for c in cold if c["mode"] == m], "wall"),
+                    "cpu": _median([c for c in cold if c["mode"] == m], "cpu"),
+                    "job_wall": _median(jobs[m], "wall") if jobs[m] else None,
+                    "job_cpu": _median(jobs[m], "cpu") if jobs[m] else None,
+                }
+                for m in modes
+            },
             "warm_wall": _median(warm, "wall"),
             "warm_cpu": _median(warm, "cpu"),
             "baseline_wall": _median(baseline, "wall"),
@@ -150,18 +211,21 @@ def main() -> int:
 
     print(f"planner plan {args.scene}: medians, [s]")
     print(f"{'run':<34} {'wall':>8} {'cpu':>8}")
-    if cold:
-        row(f"cold (empty cache) x{len(cold)}", m["cold_wall"], m["cold_cpu"])
+    for mode, c in m["cold"].items():
+        row(f"cold, PLANNER_COMPILE={mode} x{args.cold}", c["wall"], c["cpu"])
+        if c["job_wall"] is not None:
+            row("  its background compile job", c["job_wall"], c["job_cpu"])
     row(f"warm x{len(warm)}", m["warm_wall"], m["warm_cpu"])
     row("import numpy, pinocchio, ompl", m["baseline_wall"], m["baseline_cpu"])
     row("warm - baseline", m["warm_wall"] - m["baseline_wall"], m["warm_cpu"] - m["baseline_cpu"])
     print("phases of a warm run (wall)")
     for n, v in m["phases"].items():
         print(f"  {n:<36} {v:8.3f}")
-    for c in cold:
+    for mode in modes:
+        c = next(c for c in cold if c["mode"] == mode)
+        print(f"cold run, {mode}: {c['line']}")
         if c["notice"]:
-            print(f"stderr of the cold run: {c['notice']}")
-            break
+            print(f"  stderr: {c['notice']}")
     if args.json:
         with open(args.json, "w", encoding="utf-8") as f:
             json.dump(report, f, indent=2)

@@ -77,7 +77,9 @@ def test_a_running_compile_job_is_not_started_twice(tmp_path, monkeypatch):
 
 def test_compile_mode_names_the_variable_on_a_bad_value(monkeypatch):
     monkeypatch.setenv("PLANNER_COMPILE", "sometimes")
-    with pytest.raises(InvalidValue, match="PLANNER_COMPILE: expected one of background, now, never"):
+    with pytest.raises(
+        InvalidValue, match="PLANNER_COMPILE: expected one of background, now, never"
+    ):
         first_run.compile_mode()
     monkeypatch.setenv("PLANNER_COMPILE", "")
     assert first_run.compile_mode() is first_run.CompileMode.BACKGROUND

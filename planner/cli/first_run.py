@@ -41,6 +41,7 @@ from planner.planning.settings import PlanSettings
 
 MODE_VARIABLE = "PLANNER_COMPILE"
 JOB_MODULE = "planner.cli.compile_job"
+LOCK_FD_VARIABLE = "PLANNER_COMPILE_LOCK_FD"  # the job lock's descriptor, held by a started job
 
 
 class CompileMode(enum.StrEnum):
@@ -103,14 +104,20 @@ def job_running() -> bool:
     return False
 
 
-def start_job(argv: list[str]) -> None:
+def start_job(argv: list[str]) -> bool:
     """Start `planner.cli.compile_job` on `argv` (the plan command's words), detached.
 
-    Its own session (a Ctrl-C of this command does not stop it), output to
-    `job_log_path()`, `PLANNER_COMPILE=now`.
+    False if a job runs already. The job lock is taken here and handed to the job (its
+    descriptor in `LOCK_FD_VARIABLE`), so two commands never start two jobs. The job
+    runs in its own session (a Ctrl-C of this command does not stop it), writes to
+    `job_log_path()`, and compiles (`PLANNER_COMPILE=now`).
     """
-    env = {**os.environ, MODE_VARIABLE: CompileMode.NOW.value}
-    with open(job_log_path(), "a", encoding="utf-8") as log:
+    lock = hold_job_lock()
+    if lock is None:
+        return False
+    with lock, open(job_log_path(), "a", encoding="utf-8") as log:
+        fd = lock.fileno()
+        env = {**os.environ, MODE_VARIABLE: CompileMode.NOW.value, LOCK_FD_VARIABLE: str(fd)}
         subprocess.Popen(  # noqa: S603 - our own interpreter and module
             [sys.executable, "-m", JOB_MODULE, *argv],
             stdin=subprocess.DEVNULL,
@@ -118,7 +125,9 @@ def start_job(argv: list[str]) -> None:
             stderr=log,
             env=env,
             start_new_session=True,
+            pass_fds=(fd,),
         )
+    return True
 
 
 def plan_first_run(
@@ -144,12 +153,11 @@ def plan_first_run(
     log = job_log_path()
     if mode is CompileMode.NEVER:
         doing = f"they are not compiled ({MODE_VARIABLE}=never)"
-    elif job_running():
-        doing = f"they are compiling in the background already (log: {log})"
-    else:
-        start_job(argv)
+    elif start_job(argv):
         seconds = jit.FIRST_COMPILE_SECONDS
         doing = f"they compile in the background, about {seconds} s (log: {log})"
+    else:
+        doing = f"they are compiling in the background already (log: {log})"
     print(
         "planner: compiled kernels not cached yet; this plan runs without them (exact checks, "
         f"OMPL's RRT-Connect; the same seed may give another path than compiled runs) and {doing}",
@@ -160,6 +168,7 @@ def plan_first_run(
 
 
 __all__ = [
+    "LOCK_FD_VARIABLE",
     "MODE_VARIABLE",
     "CompileMode",
     "compile_mode",
