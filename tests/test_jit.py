@@ -10,6 +10,7 @@ import os
 import pathlib
 import subprocess
 import sys
+import time
 
 import pytest
 
@@ -141,3 +142,10 @@ def test_a_compile_prints_one_line_on_stderr_and_a_cache_hit_none(package, tmp_p
     assert len(first) == 1 and first[0].startswith("planner: compiling collision kernels once")
     assert str(tmp_path / "cache") in first[0]
     assert stderr() == []
+
+
+def test_compiled_code_reads_the_clock_of_perf_counter():
+    before = time.perf_counter()
+    now = jit.perf_counter()
+    after = time.perf_counter()
+    assert before <= now <= after

@@ -16,6 +16,10 @@ values: `f(x, True)` and `f(x, False)` called from compiled code share one machi
 compile of the collision kernels. The first cache miss of a process prints one line on
 stderr (`COMPILE_NOTICE`), so a first run does not look hung.
 
+`perf_counter` reads `time.perf_counter`'s clock from compiled code without leaving it
+(a `numba.objmode` block costs about 1 us per reading, and its compile a tenth of a
+second in every process, objmode code not being cacheable).
+
 Inside `cached_only()` a cache miss raises `NotCompiled` instead of compiling: a caller
 that would rather not wait for the compiler (the command line's first run,
 `planner.cli.first_run`) takes another path. `quiet()` compiles without the notice.
@@ -24,6 +28,7 @@ that would rather not wait for the compiler (the command line's first run,
 from __future__ import annotations
 
 import contextlib
+import ctypes
 import functools
 import hashlib
 import os
@@ -33,6 +38,8 @@ import sys
 import time
 from collections.abc import Callable, Iterator
 
+import numpy as np
+from llvmlite import binding as llvm
 from numba.core import types
 from numba.core.caching import CompileResultCacheImpl, FunctionCache, _CacheLocator
 from numba.core.registry import CPUDispatcher
@@ -278,6 +285,22 @@ def compiled(fn: Callable | None = None, **options):
     return wrap(fn) if fn is not None else wrap
 
 
+# `time.perf_counter` is clock_gettime(CLOCK_MONOTONIC) (Linux, macOS): compiled code calls
+# the C function itself, by a symbol registered before any compiled code loads
+CLOCK = time.CLOCK_MONOTONIC
+_CLOCK_SYMBOL = "planner_clock_gettime"
+llvm.add_symbol(_CLOCK_SYMBOL, ctypes.cast(ctypes.CDLL(None).clock_gettime, ctypes.c_void_p).value)
+_clock_gettime = types.ExternalFunction(_CLOCK_SYMBOL, types.int32(types.int32, types.voidptr))
+
+
+@compiled
+def perf_counter():  # pragma: no cover - compiled
+    """`time.perf_counter()` [s], read in compiled code (a C call, tens of nanoseconds)."""
+    ts = np.empty(2, dtype=np.int64)  # struct timespec: seconds, nanoseconds
+    _clock_gettime(CLOCK, ts.ctypes.data)
+    return ts[0] + 1e-9 * ts[1]
+
+
 __all__ = [
     "COMPILE_NOTICE",
     "NotCompiled",
@@ -288,6 +311,7 @@ __all__ = [
     "cache_writable",
     "cached_only",
     "compiled",
+    "perf_counter",
     "quiet",
     "source_stamp",
 ]

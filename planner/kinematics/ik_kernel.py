@@ -21,12 +21,9 @@ by the caller, so a call is reproducible given its seed and iteration budget.
 
 from __future__ import annotations
 
-import time
-
-import numba
 import numpy as np
 
-from planner.collision.jit import compiled
+from planner.collision.jit import compiled, perf_counter
 from planner.kinematics.chain import chain_pose, chain_pose_jacobian
 
 DLS, PINV, WPINV = 0, 1, 2
@@ -38,10 +35,6 @@ TOL2, MAX_STEP, EPS2, LAM2, ERR2, RCOND2 = range(6)
 MAX_ITERATIONS, STALL, CANDIDATES, RESTARTS, BUDGET, METHOD, ROWS = range(7)
 # stats (out)
 SOLVED, ITERATIONS, RESTART_COUNT, BEST_E2, POSITION_ERROR, ROTATION_ERROR = range(6)
-
-
-def _now() -> float:
-    return time.perf_counter()
 
 
 @compiled(inline="always")
@@ -339,9 +332,7 @@ def solve_pose(  # pragma: no cover - compiled
         if k > ip[MAX_ITERATIONS] or since >= ip[STALL]:
             if ip[RESTARTS] == 0 or iterations >= ip[BUDGET]:
                 break
-            with numba.objmode(now="float64"):
-                now = _now()
-            if now > deadline:
+            if perf_counter() > deadline:
                 break
             # restart from the best (least |e|) of a few uniform samples
             best_c = np.inf
@@ -369,9 +360,7 @@ def solve_pose(  # pragma: no cover - compiled
         if iterations >= ip[BUDGET]:
             break
         if (iterations & 31) == 0:
-            with numba.objmode(now="float64"):
-                now = _now()
-            if now > deadline:
+            if perf_counter() > deadline:
                 break
         # the step, with joint limits by an active set
         for c in range(n):

@@ -24,15 +24,13 @@ sphere hierarchy (`RRTConnectSettings.compiled`).
 
 from __future__ import annotations
 
-import time
 from dataclasses import dataclass
 
-import numba
 import numpy as np
 
 from planner.collision import CompiledDecisions, callback
 from planner.collision import kernels as K
-from planner.collision.jit import compiled
+from planner.collision.jit import compiled, perf_counter
 from planner.planning.motion import fill_end_then_bisection
 from planner.planning.planners import OMPL_EXPLORATION, Exploration
 
@@ -42,10 +40,6 @@ FOUND, STOPPED = 1, 0
 # spheres, decided colliding by the spheres (the exact checks count themselves)
 CHECKS, FREE, COLLIDING = 0, 1, 2
 CLOCK_EVERY = 32  # checks or iterations between two readings of the clock
-
-
-def _now() -> float:
-    return time.perf_counter()
 
 
 @compiled(inline="always")
@@ -336,14 +330,10 @@ def plan(start, goals, lower, upper, reach, seed, deadline, budget, cfg, opts): 
     it = 0
     seen = (-CLOCK_EVERY, 0)  # (checks, iterations) when the clock was last read
     while True:
-        # the clock costs about 1 us (a way out of compiled code), as much as a sphere
-        # check, and most iterations in a narrow passage are one check: read it every
-        # CLOCK_EVERY checks or iterations, at most that many checks late
+        # the clock every CLOCK_EVERY checks or iterations, at most that many checks late
         if counters[CHECKS] - seen[0] >= CLOCK_EVERY or it - seen[1] >= CLOCK_EVERY:
             seen = (counters[CHECKS], it)
-            with numba.objmode(now="float64"):
-                now = _now()
-            if now > deadline:
+            if perf_counter() > deadline:
                 return STOPPED, empty, ns[0], ns[1], it
         if counters[CHECKS] >= budget:
             return STOPPED, empty, ns[0], ns[1], it
