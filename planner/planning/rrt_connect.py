@@ -48,6 +48,17 @@ def _wrapped(e):  # pragma: no cover - compiled
     return (e + np.pi) % (2.0 * np.pi) - np.pi
 
 
+@compiled(inline="always")
+def assign(dst, src):  # pragma: no cover - compiled
+    """dst[:] = src for 1-D arrays, element by element.
+
+    numba compiles a slice or row assignment's broadcast checks and error messages for
+    every pair of array types it sees, seconds of the first compile in all.
+    """
+    for i in range(src.shape[0]):
+        dst[i] = src[i]
+
+
 @compiled
 def _motion(qa, qb, cfg, work):  # pragma: no cover - compiled
     """True if the motion qa -> qb is collision-free at `step` [m] (qa assumed valid).
@@ -166,7 +177,12 @@ def _insert(T, L, i, sd):  # pragma: no cover - compiled
         k = c
 
 
-@compiled
+# `_extend` and `_along` are inlined into `plan`: a compiled function of their own would
+# optimise again the kernels `_motion` calls (numba links every callee's code into each
+# caller), seconds of the first compile each.
+
+
+@compiled(inline="always")
 def _extend(T, P, L, ns, t, x, reach, cfg, work, nn):  # pragma: no cover - compiled
     """Grow tree t by at most `reach` towards x: (TRAPPED | ADVANCED | REACHED, new index).
 
@@ -191,7 +207,7 @@ def _extend(T, P, L, ns, t, x, reach, cfg, work, nn):  # pragma: no cover - comp
     if not _motion(qn, y, cfg, work):
         return TRAPPED, -1
     i = ns[t]
-    T[t, i] = y
+    assign(T[t, i], y)
     P[t, i] = k
     _insert(T[t], L[t], i, sd)
     ns[t] += 1
@@ -200,12 +216,15 @@ def _extend(T, P, L, ns, t, x, reach, cfg, work, nn):  # pragma: no cover - comp
 
 @compiled
 def _grown(T, P, L, cap):  # pragma: no cover - compiled
+    """The trees' arrays with room for cap states each (copied element by element)."""
     T2 = np.empty((2, cap, T.shape[2]))
     P2 = np.empty((2, cap), dtype=np.int64)
     L2 = np.empty((2, cap, 3), dtype=np.int64)
-    T2[:, : T.shape[1]] = T
-    P2[:, : P.shape[1]] = P
-    L2[:, : L.shape[1]] = L
+    for t in range(2):
+        for k in range(T.shape[1]):
+            assign(T2[t, k], T[t, k])
+            assign(L2[t, k], L[t, k])
+            P2[t, k] = P[t, k]
     return T2, P2, L2
 
 
@@ -220,12 +239,12 @@ def _chain(T, P, t, k):  # pragma: no cover - compiled
     out = np.empty((n, T.shape[2]))
     j = k
     for m in range(n):
-        out[m] = T[t, j]
+        assign(out[m], T[t, j])
         j = P[t, j]
     return out
 
 
-@compiled
+@compiled(inline="always")
 def _along(T, P, L, ns, a, ia, target, m, cfg, work):  # pragma: no cover - compiled
     """Grow tree a from node ia towards `target` in m equal motions (VAMP's connect).
 
@@ -246,13 +265,13 @@ def _along(T, P, L, ns, a, ia, target, m, cfg, work):  # pragma: no cover - comp
             else:
                 y[i] = T[a, ia, i] + f * e
         if j == m:
-            y[:] = target
+            assign(y, target)
         if not _motion(T[a, prior], y, cfg, work):
             return -1
         if j == m:
             return prior
         k = ns[a]
-        T[a, k] = y
+        assign(T[a, k], y)
         P[a, k] = prior
         _insert(T[a], L[a], k, sd)
         ns[a] += 1
@@ -266,12 +285,15 @@ def _joined(T, P, ks, kg, shared):  # pragma: no cover - compiled
 
     `shared`: the two are the same state, kept once.
     """
-    head = _chain(T, P, 0, ks)[::-1]
+    head = _chain(T, P, 0, ks)  # goal side first
     tail = _chain(T, P, 1, kg)
     o = 1 if shared else 0
-    path = np.empty((head.shape[0] + tail.shape[0] - o, T.shape[2]))
-    path[: head.shape[0]] = head
-    path[head.shape[0] :] = tail[o:]
+    nh = head.shape[0]
+    path = np.empty((nh + tail.shape[0] - o, T.shape[2]))
+    for m in range(nh):
+        assign(path[m], head[nh - 1 - m])
+    for m in range(o, tail.shape[0]):
+        assign(path[nh + m - o], tail[m])
     return path
 
 
@@ -298,12 +320,12 @@ def plan(start, goals, lower, upper, reach, seed, deadline, budget, cfg, opts): 
     P = np.empty((2, cap), dtype=np.int64)
     ns = np.ones(2, dtype=np.int64)
     ns[1] = ng
-    T[0, 0] = start
+    assign(T[0, 0], start)
     P[0, 0] = -1
     L = np.empty((2, cap, 3), dtype=np.int64)  # kd-trees of the two trees (`_insert`)
     _insert(T[0], L[0], 0, cfg[6])
     for g in range(ng):
-        T[1, g] = goals[g]
+        assign(T[1, g], goals[g])
         P[1, g] = -1
         _insert(T[1], L[1], g, cfg[6])
     nn = (np.empty(cap + 1, dtype=np.int64), np.empty(cap + 1))  # `_nearest`'s scratch
@@ -324,7 +346,8 @@ def plan(start, goals, lower, upper, reach, seed, deadline, budget, cfg, opts): 
         wd = (np.empty(nd), np.empty(5 * nd, dtype=np.int64), d, q, y, np.empty((nd, npairs)))
         if _motion(start, goal, cfg, wd):
             path = np.empty((2, dof))
-            path[0], path[1] = start, goal
+            assign(path[0], start)
+            assign(path[1], goal)
             return FOUND, path, ns[0], ns[1], 0
     a = 0
     it = 0
@@ -360,7 +383,7 @@ def plan(start, goals, lower, upper, reach, seed, deadline, budget, cfg, opts): 
                 ks, kg = (ja, kb) if a == 0 else (kb, ja)
                 return FOUND, _joined(T, P, ks, kg, False), ns[0], ns[1], it
         elif st == ADVANCED or st == REACHED:
-            xc[:] = T[a, ia]
+            assign(xc, T[a, ia])
             while True:
                 if ns[b] + 2 > cap:
                     cap *= 2

@@ -37,7 +37,7 @@ import numpy as np
 from planner.collision import CertificateRule, CompiledDecisions, PairClearance, callback
 from planner.collision import kernels as K
 from planner.collision.jit import compiled
-from planner.planning.rrt_connect import CHECKS, _motion
+from planner.planning.rrt_connect import CHECKS, _motion, assign
 
 # counters (int64 array) the compiled loop keeps, after rrt_connect's three
 # (CHECKS, FREE, COLLIDING): certificates asked, certificates given up at the budget
@@ -102,7 +102,12 @@ class _BudgetedExact:
 # -- the checks of one candidate -------------------------------------------------------
 
 
-@compiled
+# The checks of a candidate and the steps are inlined into `run`: a compiled function of
+# their own would optimise again all the kernels it calls (numba links every callee's
+# code into each caller), seconds of the first compile per function.
+
+
+@compiled(inline="always")
 def _certified(qa, qb, fine, counters, scale):  # pragma: no cover - compiled
     """True if qa -> qb is certified (`kernels.certify_motion`) within the budgets.
 
@@ -145,7 +150,7 @@ def _certified(qa, qb, fine, counters, scale):  # pragma: no cover - compiled
     return status == K.FREE
 
 
-@compiled
+@compiled(inline="always")
 def _ok(qa, qb, coarse, work, fine, counters, scale):  # pragma: no cover - compiled
     """The coarse check (`rrt_connect._motion`), then the certificate (budgets x scale)."""
     counters[COARSE] += 1
@@ -197,10 +202,10 @@ def _deduplicated(path, n):  # pragma: no cover - compiled
     m = 1
     for k in range(1, n):
         if _length(path[m - 1], path[k]) > 0.0:
-            path[m] = path[k]
+            assign(path[m], path[k])
             m += 1
     if m == 1:
-        path[1] = path[0]
+        assign(path[1], path[0])
         m = 2
     return m
 
@@ -208,11 +213,11 @@ def _deduplicated(path, n):  # pragma: no cover - compiled
 # -- the steps -------------------------------------------------------------------------
 
 
-@compiled
+@compiled(inline="always")
 def _reduce_vertices(path, n, coarse, work, fine, counters):  # pragma: no cover - compiled
     """Greedy: from each kept vertex, jump to the farthest vertex it reaches directly."""
-    out = np.empty_like(path)
-    out[0] = path[0]
+    out = np.empty((n, path.shape[1]))
+    assign(out[0], path[0])
     m = 1
     i = 0
     while i < n - 1:
@@ -221,14 +226,15 @@ def _reduce_vertices(path, n, coarse, work, fine, counters):  # pragma: no cover
             if _ok(path[i], path[j], coarse, work, fine, counters, 1.0):
                 break
             j -= 1
-        out[m] = path[j]
+        assign(out[m], path[j])
         m += 1
         i = j
-    path[:m] = out[:m]
+    for k in range(m):
+        assign(path[k], out[k])
     return m
 
 
-@compiled
+@compiled(inline="always")
 def _shortcuts(path, n, opts, coarse, work, fine, counters):  # pragma: no cover - compiled
     """Random shortcuts between two points of the path, until they stop paying.
 
@@ -263,17 +269,20 @@ def _shortcuts(path, n, opts, coarse, work, fine, counters):  # pragma: no cover
             continue
         stall = 0
         # path[: k1 + 1], p1, p2, path[k2 + 1 :]
-        tail = path[k2 + 1 : n].copy()
+        tail = np.empty((n - k2 - 1, dof))
+        for k in range(tail.shape[0]):
+            assign(tail[k], path[k2 + 1 + k])
         m = k1 + 1
-        path[m] = p1
-        path[m + 1] = p2
+        assign(path[m], p1)
+        assign(path[m + 1], p2)
         m += 2
-        path[m : m + tail.shape[0]] = tail
+        for k in range(tail.shape[0]):
+            assign(path[m + k], tail[k])
         n = _deduplicated(path, m + tail.shape[0])
     return path, n
 
 
-@compiled
+@compiled(inline="always")
 def _smooth(path, n, passes, min_segment, coarse, work, fine, counters):  # pragma: no cover
     """Chaikin corner cutting: a corner becomes two points at 1/4 and 3/4 of its edges.
 
@@ -286,7 +295,7 @@ def _smooth(path, n, passes, min_segment, coarse, work, fine, counters):  # prag
         if n < 3:
             break
         out = np.empty((2 * n, dof))
-        out[0] = path[0]
+        assign(out[0], path[0])
         m = 1
         for i in range(1, n - 1):
             for j in range(dof):
@@ -294,13 +303,13 @@ def _smooth(path, n, passes, min_segment, coarse, work, fine, counters):  # prag
                 b[j] = path[i, j] + 0.25 * (path[i + 1, j] - path[i, j])
             short = min(_length(a, path[i]), _length(b, path[i])) < 0.25 * min_segment
             if not short and _ok(a, b, coarse, work, fine, counters, 1.0):
-                out[m] = a
-                out[m + 1] = b
+                assign(out[m], a)
+                assign(out[m + 1], b)
                 m += 2
             else:
-                out[m] = path[i]
+                assign(out[m], path[i])
                 m += 1
-        out[m] = path[n - 1]
+        assign(out[m], path[n - 1])
         m += 1
         path, n = out, m
     return path, n
@@ -314,13 +323,17 @@ def run(path, opts, seed, coarse, work, fine, counters):  # pragma: no cover - c
     """
     np.random.seed(seed)
     n = path.shape[0]
-    buf = np.empty((n + int(opts[0]) + 2, path.shape[1]))  # a shortcut adds a state at most
-    buf[:n] = path
-    path = buf
-    n = _reduce_vertices(path, n, coarse, work, fine, counters)
-    path, n = _shortcuts(path, n, opts, coarse, work, fine, counters)
-    path, n = _smooth(path, n, int(opts[3]), opts[4], coarse, work, fine, counters)
-    return path[:n].copy()
+    dof = path.shape[1]
+    buf = np.empty((n + int(opts[0]) + 2, dof))  # a shortcut adds a state at most
+    for k in range(n):
+        assign(buf[k], path[k])
+    n = _reduce_vertices(buf, n, coarse, work, fine, counters)
+    buf, n = _shortcuts(buf, n, opts, coarse, work, fine, counters)
+    buf, n = _smooth(buf, n, int(opts[3]), opts[4], coarse, work, fine, counters)
+    out = np.empty((n, dof))
+    for k in range(n):
+        assign(out[k], buf[k])
+    return out
 
 
 @dataclass(frozen=True)
