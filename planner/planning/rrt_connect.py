@@ -24,15 +24,13 @@ sphere hierarchy (`RRTConnectSettings.compiled`).
 
 from __future__ import annotations
 
-import time
 from dataclasses import dataclass
 
-import numba
 import numpy as np
 
 from planner.collision import CompiledDecisions, callback
 from planner.collision import kernels as K
-from planner.collision.jit import compiled
+from planner.collision.jit import compiled, perf_counter
 from planner.planning.motion import fill_end_then_bisection
 from planner.planning.planners import OMPL_EXPLORATION, Exploration
 
@@ -44,14 +42,21 @@ CHECKS, FREE, COLLIDING = 0, 1, 2
 CLOCK_EVERY = 32  # checks or iterations between two readings of the clock
 
 
-def _now() -> float:
-    return time.perf_counter()
-
-
 @compiled(inline="always")
 def _wrapped(e):  # pragma: no cover - compiled
     """An angle difference into [-pi, pi)."""
     return (e + np.pi) % (2.0 * np.pi) - np.pi
+
+
+@compiled(inline="always")
+def assign(dst, src):  # pragma: no cover - compiled
+    """dst[:] = src for 1-D arrays, element by element.
+
+    numba compiles a slice or row assignment's broadcast checks and error messages for
+    every pair of array types it sees, seconds of the first compile in all.
+    """
+    for i in range(src.shape[0]):
+        dst[i] = src[i]
 
 
 @compiled
@@ -172,7 +177,12 @@ def _insert(T, L, i, sd):  # pragma: no cover - compiled
         k = c
 
 
-@compiled
+# `_extend` and `_along` are inlined into `plan`: a compiled function of their own would
+# optimise again the kernels `_motion` calls (numba links every callee's code into each
+# caller), seconds of the first compile each.
+
+
+@compiled(inline="always")
 def _extend(T, P, L, ns, t, x, reach, cfg, work, nn):  # pragma: no cover - compiled
     """Grow tree t by at most `reach` towards x: (TRAPPED | ADVANCED | REACHED, new index).
 
@@ -197,7 +207,7 @@ def _extend(T, P, L, ns, t, x, reach, cfg, work, nn):  # pragma: no cover - comp
     if not _motion(qn, y, cfg, work):
         return TRAPPED, -1
     i = ns[t]
-    T[t, i] = y
+    assign(T[t, i], y)
     P[t, i] = k
     _insert(T[t], L[t], i, sd)
     ns[t] += 1
@@ -206,12 +216,15 @@ def _extend(T, P, L, ns, t, x, reach, cfg, work, nn):  # pragma: no cover - comp
 
 @compiled
 def _grown(T, P, L, cap):  # pragma: no cover - compiled
+    """The trees' arrays with room for cap states each (copied element by element)."""
     T2 = np.empty((2, cap, T.shape[2]))
     P2 = np.empty((2, cap), dtype=np.int64)
     L2 = np.empty((2, cap, 3), dtype=np.int64)
-    T2[:, : T.shape[1]] = T
-    P2[:, : P.shape[1]] = P
-    L2[:, : L.shape[1]] = L
+    for t in range(2):
+        for k in range(T.shape[1]):
+            assign(T2[t, k], T[t, k])
+            assign(L2[t, k], L[t, k])
+            P2[t, k] = P[t, k]
     return T2, P2, L2
 
 
@@ -226,12 +239,12 @@ def _chain(T, P, t, k):  # pragma: no cover - compiled
     out = np.empty((n, T.shape[2]))
     j = k
     for m in range(n):
-        out[m] = T[t, j]
+        assign(out[m], T[t, j])
         j = P[t, j]
     return out
 
 
-@compiled
+@compiled(inline="always")
 def _along(T, P, L, ns, a, ia, target, m, cfg, work):  # pragma: no cover - compiled
     """Grow tree a from node ia towards `target` in m equal motions (VAMP's connect).
 
@@ -252,13 +265,13 @@ def _along(T, P, L, ns, a, ia, target, m, cfg, work):  # pragma: no cover - comp
             else:
                 y[i] = T[a, ia, i] + f * e
         if j == m:
-            y[:] = target
+            assign(y, target)
         if not _motion(T[a, prior], y, cfg, work):
             return -1
         if j == m:
             return prior
         k = ns[a]
-        T[a, k] = y
+        assign(T[a, k], y)
         P[a, k] = prior
         _insert(T[a], L[a], k, sd)
         ns[a] += 1
@@ -272,12 +285,15 @@ def _joined(T, P, ks, kg, shared):  # pragma: no cover - compiled
 
     `shared`: the two are the same state, kept once.
     """
-    head = _chain(T, P, 0, ks)[::-1]
+    head = _chain(T, P, 0, ks)  # goal side first
     tail = _chain(T, P, 1, kg)
     o = 1 if shared else 0
-    path = np.empty((head.shape[0] + tail.shape[0] - o, T.shape[2]))
-    path[: head.shape[0]] = head
-    path[head.shape[0] :] = tail[o:]
+    nh = head.shape[0]
+    path = np.empty((nh + tail.shape[0] - o, T.shape[2]))
+    for m in range(nh):
+        assign(path[m], head[nh - 1 - m])
+    for m in range(o, tail.shape[0]):
+        assign(path[nh + m - o], tail[m])
     return path
 
 
@@ -304,12 +320,12 @@ def plan(start, goals, lower, upper, reach, seed, deadline, budget, cfg, opts): 
     P = np.empty((2, cap), dtype=np.int64)
     ns = np.ones(2, dtype=np.int64)
     ns[1] = ng
-    T[0, 0] = start
+    assign(T[0, 0], start)
     P[0, 0] = -1
     L = np.empty((2, cap, 3), dtype=np.int64)  # kd-trees of the two trees (`_insert`)
     _insert(T[0], L[0], 0, cfg[6])
     for g in range(ng):
-        T[1, g] = goals[g]
+        assign(T[1, g], goals[g])
         P[1, g] = -1
         _insert(T[1], L[1], g, cfg[6])
     nn = (np.empty(cap + 1, dtype=np.int64), np.empty(cap + 1))  # `_nearest`'s scratch
@@ -330,20 +346,17 @@ def plan(start, goals, lower, upper, reach, seed, deadline, budget, cfg, opts): 
         wd = (np.empty(nd), np.empty(5 * nd, dtype=np.int64), d, q, y, np.empty((nd, npairs)))
         if _motion(start, goal, cfg, wd):
             path = np.empty((2, dof))
-            path[0], path[1] = start, goal
+            assign(path[0], start)
+            assign(path[1], goal)
             return FOUND, path, ns[0], ns[1], 0
     a = 0
     it = 0
     seen = (-CLOCK_EVERY, 0)  # (checks, iterations) when the clock was last read
     while True:
-        # the clock costs about 1 us (a way out of compiled code), as much as a sphere
-        # check, and most iterations in a narrow passage are one check: read it every
-        # CLOCK_EVERY checks or iterations, at most that many checks late
+        # the clock every CLOCK_EVERY checks or iterations, at most that many checks late
         if counters[CHECKS] - seen[0] >= CLOCK_EVERY or it - seen[1] >= CLOCK_EVERY:
             seen = (counters[CHECKS], it)
-            with numba.objmode(now="float64"):
-                now = _now()
-            if now > deadline:
+            if perf_counter() > deadline:
                 return STOPPED, empty, ns[0], ns[1], it
         if counters[CHECKS] >= budget:
             return STOPPED, empty, ns[0], ns[1], it
@@ -370,7 +383,7 @@ def plan(start, goals, lower, upper, reach, seed, deadline, budget, cfg, opts): 
                 ks, kg = (ja, kb) if a == 0 else (kb, ja)
                 return FOUND, _joined(T, P, ks, kg, False), ns[0], ns[1], it
         elif st == ADVANCED or st == REACHED:
-            xc[:] = T[a, ia]
+            assign(xc, T[a, ia])
             while True:
                 if ns[b] + 2 > cap:
                     cap *= 2
