@@ -48,10 +48,10 @@ from planner.planning.motion import (
     CertifiedSegmentValidator,
     SegmentValidator,
     interpolate_path,
-    path_length,
 )
 from planner.planning.ompl import ConstrainedSetup, seed_ompl
-from planner.planning.pipeline import Run, ShortcutChoice, check_state, shortcut, splice
+from planner.planning.manifold_shortcut import ShortenStats, shorten
+from planner.planning.pipeline import Run, check_state, splice
 from planner.planning.planners import PlannerSettings, planner_spec
 from planner.planning.problem import JointGoal, Problem
 from planner.planning.result import (
@@ -162,6 +162,7 @@ class _Manifold:
             robot, self.valid, self.planning_step, speed_bounds=point_speed_bounds(robot)
         )
         self.inserted = 0
+        self.shortened: ShortenStats | None = None
 
     def _nullspace(self, problem: Problem, cset: ConstrainedSettings) -> None:
         """The clearance field and the null-space step, with `projection="nullspace"`."""
@@ -277,7 +278,19 @@ class _Manifold:
         check_state(self.problem, self.checker, x[: self.n], what)
         return x
 
-    # -- checking returned segments ------------------------------------------------------
+    # -- checking returned segments (also `manifold_shortcut.ManifoldChecks`) ------------
+
+    def project(self, x: np.ndarray) -> bool:
+        """Project x onto the manifold in place, to the returned states' tolerance."""
+        return self.projector.newton(x)
+
+    def piece(self, xa: np.ndarray, xb: np.ndarray) -> list[np.ndarray] | None:
+        """`refine`: states to insert so that xa -> xb is in tolerance and certified, or None."""
+        return self.refine(xa, xb)
+
+    def geodesic(self, xa: np.ndarray, xb: np.ndarray) -> list[np.ndarray] | None:
+        """`geodesic_checked`."""
+        return self.geodesic_checked(xa, xb)
 
     def segment_residual_ok(self, qa: np.ndarray, qb: np.ndarray) -> bool:
         """True if every state of the straight segment (at `check_step`) is within tolerance."""
@@ -498,28 +511,16 @@ def _replan(ctx: _Manifold, xa: np.ndarray, xb: np.ndarray, time_limit: float) -
     return None if bad else dense
 
 
-def _pick_vertices(path: list[np.ndarray], rng: np.random.Generator, ctx: _Manifold):
-    i, j = np.sort(rng.choice(len(path), 2, replace=False))
-    if j - i < 2:
-        return None
-    old = path_length(ctx.robot, np.array(path[i : j + 1])[:, : ctx.n])
-    return ShortcutChoice(int(i) - 1, path[i], int(j), path[j], old)
-
-
 def _shortcut(ctx: _Manifold, dense: np.ndarray, deadline: float, seed: int) -> np.ndarray:
-    """Shortcuts along geodesics: replace dense[i..j] by a checked geodesic when it is shorter."""
-    n = ctx.n
-    out = shortcut(
-        list(dense),
-        attempts=ctx.settings.shortcut_attempts,
-        rng=np.random.default_rng(seed),
-        pick=lambda path, rng: _pick_vertices(path, rng, ctx),
-        connect=ctx.geodesic_checked,
-        length=lambda seg: path_length(ctx.robot, np.array(seg)[:, :n]),
+    """Partial shortcuts along geodesics (`manifold_shortcut.shorten`), each piece checked as in 3."""
+    out, ctx.shortened = shorten(
+        dense,
+        ctx,
+        ctx.settings.shortcut_settings(),
+        np.random.default_rng(seed),
         expired=lambda: time.perf_counter() > deadline,
-        eps=1e-6,
     )
-    return np.array(out)
+    return out
 
 
 def _clearance_sweeps(ctx: _Manifold, dense: np.ndarray, deadline: float) -> np.ndarray:

@@ -16,6 +16,7 @@ from planner.collision import Backend, backend
 from planner.errors import InvalidValue, quote, warn
 from planner.planning.goal_sampling import GoalSamplingSettings
 from planner.planning.manifold import NullSpaceStepSettings
+from planner.planning.manifold_shortcut import ManifoldShortcutSettings
 from planner.planning.planners import OMPL_EXPLORATION, Exploration, PlannerSettings, planner_spec
 from planner.planning.problem import Problem
 from planner.world.world import min_feature_size
@@ -182,7 +183,11 @@ class ConstrainedSettings:
     sample_violation: float = 0.05  # |F| above which a state OMPL projects is taken for a sample
     clearance_sweeps: int = 1  # null-space sweeps over the returned path
     clearance_step: float = 0.05  # [rad] largest joint motion of a state per sweep
-    shortcut_attempts: int = 40  # geodesic shortcuts on the verified path (docs/constraints.md)
+    # partial geodesic shortcuts on the verified path (planner.planning.manifold_shortcut):
+    shortcut_attempts: int = 100  # at most this many
+    shortcut_patience: int = 20  # stop after this many in a row without a gain
+    shortcut_min_gain: float = 0.003  # of the path's length: a chord gaining less is skipped
+    smoothing_passes: int = 0  # corner cutting on the manifold after the shortcuts
     ompl_simplify_fraction: float = 0.5  # of the simplification budget, for OMPL's simplifier
     clearance_margin: float = 0.002  # [m] hull distance to obstacles of states between the ends
     repair_space: Space = Space.ATLAS  # re-plans a segment failing verification
@@ -202,11 +207,21 @@ class ConstrainedSettings:
             v = getattr(self, name)
             if v is not None:
                 _positive(v, f"constrained setting '{name}'")
+        self.shortcut_settings()  # raise early on a bad shortcut knob
         lam = self.lambda_
         if isinstance(lam, bool) or not isinstance(lam, int | float) or not 1 < lam < np.inf:
             raise InvalidValue(
                 "constrained setting 'lambda_'", f"must be > 1, got {quote(self.lambda_)}"
             )
+
+    def shortcut_settings(self) -> ManifoldShortcutSettings:
+        """The knobs of the shortcuts on the manifold."""
+        return ManifoldShortcutSettings(
+            max_attempts=self.shortcut_attempts,
+            patience=self.shortcut_patience,
+            min_gain=self.shortcut_min_gain,
+            smoothing_passes=self.smoothing_passes,
+        )
 
 
 @dataclass(frozen=True)
