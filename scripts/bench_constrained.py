@@ -1,9 +1,10 @@
-"""Benchmark constrained planning: every scene x space x projection variant over N seeds.
+"""Benchmark constrained planning: every scene x space x projection x variant over N seeds.
 
 Scenes: the bundled constrained scenes (scenes/panda_glass_upright.yaml,
 panda_table_slide.yaml, panda_wipe_upright.yaml) and, when ../shared/mbm/panda is
-there, the MotionBenchMaker shelf (bookshelf_small) and cage problems with the hand's
-axis kept within 2 degrees of straight down (start and goal re-solved upright by IK at
+there, the MotionBenchMaker shelf (bookshelf_small), cage, table_pick,
+table_under_pick and box problems with the hand's axis kept within 2 degrees of
+straight down (start and goal re-solved upright by IK at
 the request's hand positions, raised by up to 15 cm where the upright hand does not fit
 there; problems where that fails are skipped). Run k of an MBM
 family plans its k-th upright problem with seed k; run k of a bundled scene plans it
@@ -15,11 +16,13 @@ the time limit), the maximum constraint residual along the path interpolated at
 (at 0.01 rad steps, leaving out 0.1 rad around the start and the goal, which no
 projection may move; hulls contain the meshes, so this is a lower bound), and the
 independent python-fcl re-check at 0.005 rad, and the path length [rad] (median over
-solved runs). Prints one table row per scene x space x
-projection; `--json OUT` writes those records (`success_rate`, `median_time`,
+solved runs) and its ratio to the same problem planned without the constraint. Variants:
+`--deltas` (OMPL's geodesic step) and `--shortcuts` (`none`: no shortcuts on the
+manifold, so `none` against `default` is the length before and after them). Prints one
+table row per scene x space x projection x variant; `--json OUT` writes those records (`success_rate`, `median_time`,
 `p95_time`, `max_residual`, `min_clearance`, ...) and the runs.
 
-    flock /tmp/planner-bench.lock python scripts/bench_constrained.py --seeds 20 --json out.json
+    flock /work/.bench.lock python scripts/bench_constrained.py --seeds 20 --json out.json
 """
 
 from __future__ import annotations
@@ -51,7 +54,19 @@ from planner.planning.verify import recheck_path  # noqa: E402
 
 ROOT = os.path.join(os.path.dirname(__file__), "..")
 SCENES = ["panda_glass_upright", "panda_table_slide", "panda_wipe_upright"]
-MBM_FAMILIES = {"mbm_shelf_upright": "bookshelf_small_panda", "mbm_cage_upright": "cage_panda"}
+MBM_FAMILIES = {
+    "mbm_shelf_upright": "bookshelf_small_panda",
+    "mbm_cage_upright": "cage_panda",
+    "mbm_table_pick_upright": "table_pick_panda",
+    "mbm_table_under_pick_upright": "table_under_pick_panda",
+    "mbm_box_upright": "box_panda",
+}
+# shortcut variants on the manifold: ConstrainedSettings fields each changes
+SHORTCUTS: dict[str, dict[str, int]] = {
+    "default": {},
+    "none": {"shortcut_attempts": 0},  # the verified path as planned (OMPL's simplifier only)
+    "corners": {"smoothing_passes": 1},  # plus one pass of corner cutting on the manifold
+}
 MBM_FRAME = "panda_hand"
 MBM_CONE = np.deg2rad(2.0)  # [rad] the hand's z axis within 2 degrees of straight down
 MBM_RAISE = (0.0, 0.05, 0.10, 0.15)  # [m] candidate raises of an end's hand position
@@ -74,6 +89,7 @@ class Run:
     recheck: bool | None
     path_length: float | None
     delta: str = "default"  # OMPL's geodesic step: "default" (the space's) or a number [rad]
+    shortcut: str = "default"  # a SHORTCUTS variant
     within_tolerance: bool | None = None
     unconstrained_length: float | None = None  # [rad] the same problem without the constraint
     length_ratio: float | None = None  # path_length / unconstrained_length
@@ -156,10 +172,13 @@ def unconstrained_length(problem: Problem, settings: PlanSettings, checker) -> f
     return r.path_length if r.solved else None
 
 
-def run_one(scene, problem, settings, cset, checker, query, delta="default", free=None) -> Run:
+def run_one(
+    scene, problem, settings, cset, checker, query, delta="default", free=None, shortcut="default"
+) -> Run:
     robot = problem.robot
     run = dict(
         delta=delta,
+        shortcut=shortcut,
         unconstrained_length=free,
         scene=scene,
         space=cset.space,
@@ -207,6 +226,7 @@ def summarise(runs: list[Run]) -> dict:
         "space": runs[0].space,
         "projection": runs[0].projection,
         "delta": runs[0].delta,
+        "shortcut": runs[0].shortcut,
         "runs": len(runs),
         "infeasible": sum(r.infeasible for r in runs),
         "unsolved": sum(not r.solved and not r.infeasible for r in runs),
@@ -258,10 +278,17 @@ def main() -> int:
     )
     ap.add_argument("--time-limit", type=float, default=10.0, help="[s] per run")
     ap.add_argument(
+        "--shortcuts",
+        nargs="*",
+        default=["default"],
+        choices=sorted(SHORTCUTS),
+        help="shortcut variants on the manifold to compare (default: the planner's)",
+    )
+    ap.add_argument(
         "--shortcut-attempts",
         type=int,
-        default=ConstrainedSettings.shortcut_attempts,
-        help="geodesic shortcuts on each verified path",
+        default=None,
+        help="at most this many geodesic shortcuts on each verified path (default: the planner's)",
     )
     ap.add_argument(
         "--mbm", default=os.path.join(ROOT, "..", "shared", "mbm", "panda"), help="MBM Panda folder"
@@ -287,7 +314,8 @@ def main() -> int:
 
     records, all_runs = [], []
     header = (
-        f"{'scene':20s} {'space':13s} {'projection':10s} {'delta':>7s} {'solved':>7s} "
+        f"{'scene':28s} {'space':13s} {'projection':10s} {'delta':>7s} {'shortcut':>8s} "
+        f"{'solved':>7s} "
         f"{'infeas':>6s} {'unsolv':>6s} {'median s':>9s} "
         f"{'p95 s':>7s} {'max resid':>10s} {'min clear mm':>12s} {'med clear mm':>12s} "
         f"{'recheck':>8s} {'length':>7s} {'/free':>6s}"
@@ -303,12 +331,16 @@ def main() -> int:
             for k in range(args.seeds):
                 p = problems[k % len(problems)]
                 free[k] = unconstrained_length(p, replace(base, seed=k), checkers[id(p.world)])
-        for space, projection, delta in product(args.spaces, args.projections, args.deltas):
+        variants = product(args.spaces, args.projections, args.deltas, args.shortcuts)
+        for space, projection, delta, shortcut in variants:
+            knobs = dict(SHORTCUTS[shortcut])
+            if args.shortcut_attempts is not None and shortcut != "none":
+                knobs["shortcut_attempts"] = args.shortcut_attempts
             cset = ConstrainedSettings(
                 space=space,
                 projection=projection,
-                shortcut_attempts=args.shortcut_attempts,
                 delta=None if delta == "default" else float(delta),
+                **knobs,
             )
             runs = []
             for k in range(args.seeds):
@@ -324,6 +356,7 @@ def main() -> int:
                         queries[id(p.world)],
                         delta,
                         free.get(k),
+                        shortcut,
                     )
                 )
             rec = summarise(runs)
@@ -339,7 +372,7 @@ def main() -> int:
             ln = rec["median_path_length"]
             ratio = rec["median_length_ratio"]
             print(
-                f"{name:20s} {space:13s} {projection:10s} {delta:>7s} "
+                f"{name:28s} {space:13s} {projection:10s} {delta:>7s} {shortcut:>8s} "
                 f"{rec['solved']:>3d}/{rec['runs']:<3d} "
                 f"{rec['infeasible']:>6d} {rec['unsolved']:>6d} "
                 f"{rec['median_time']:9.3f} {rec['p95_time']:7.3f} {mr:>10s} "

@@ -35,7 +35,7 @@ import numpy as np
 from planner.collision import CertificateRule, CollisionChecker, PairClearance
 from planner.constraints.base import Constraint
 from planner.constraints.stack import StackedConstraint
-from planner.errors import ConstraintNotSatisfied, InvalidValue
+from planner.errors import ConstraintNotSatisfied, InvalidValue, warn
 from planner.kinematics.clearance import ClearanceField
 from planner.model.reach import point_speed_bounds
 from planner.planning.manifold import (
@@ -49,7 +49,7 @@ from planner.planning.motion import (
     SegmentValidator,
     interpolate_path,
 )
-from planner.planning.ompl import ConstrainedSetup, seed_ompl
+from planner.planning.ompl import ConstrainedSetup, OmplLog, chart_radius, explain, seed_ompl
 from planner.planning.manifold_shortcut import ShortenStats, shorten
 from planner.planning.pipeline import Run, check_state, splice
 from planner.planning.planners import PlannerSettings, planner_spec
@@ -377,6 +377,23 @@ def plan_constrained(
             "choose e.g. RRTConnect or RRTstar",
         )
     ctx = _Manifold(problem, settings, checker)
+    with OmplLog() as log:
+        result = _plan(ctx, problem, settings)
+    cset = settings.constrained
+    note = explain(
+        log.problems(),
+        space=cset.space.value,
+        rho=chart_radius(ctx.manifold.manifold_dim, cset.atlas_rho),
+        delta=ctx.delta,
+    )
+    if note is not None:
+        warn(note)  # once per plan, whatever OMPL repeated
+    return result
+
+
+def _plan(ctx: _Manifold, problem: Problem, settings: PlanSettings) -> PlanResult:
+    """The pipeline of the module docstring on `ctx`'s manifold."""
+    checker = ctx.checker
     xs = ctx.on_manifold(problem.start, "start")
     xg = ctx.on_manifold(problem.goal.q, "goal")
     ctx.ends = [xs[: ctx.n].copy(), xg[: ctx.n].copy()]

@@ -24,6 +24,15 @@ def _released(*args: object) -> bool:
     raise RuntimeError("a released constraint was called")
 
 
+def chart_radius(manifold_dim: int, rho: float | None = None) -> float:
+    """Atlas and TangentBundle chart radius `rho`: the given one, or 0.2 x the manifold's dimension.
+
+    Measured (scripts/bench_constrained.py): larger charts for larger manifolds; OMPL's
+    default (5 delta) stalls on the 7-dimensional cone manifold. Kept in [0.4, 1.5].
+    """
+    return float(rho) if rho else float(np.clip(0.2 * manifold_dim, 0.4, 1.5))
+
+
 class OmplConstraint(ob.Constraint):
     """A manifold `F(x) = 0` as an OMPL constraint; `project()` is ours."""
 
@@ -114,9 +123,7 @@ class ConstrainedSetup(OmplSetup):
         css.setDelta(float(delta))
         css.setLambda(float(lambda_))
         if space is not Space.PROJECTED:
-            # measured (scripts/bench_constrained.py): larger charts for larger manifolds;
-            # OMPL's default (5 delta) stalls on the 7-dimensional cone manifold
-            css.setRho(rho or float(np.clip(0.2 * manifold.manifold_dim, 0.4, 1.5)))
+            css.setRho(chart_radius(manifold.manifold_dim, rho))
             css.setEpsilon(float(epsilon))
             if exploration is not None:
                 css.setExploration(float(exploration))
@@ -170,4 +177,4 @@ class ConstrainedSetup(OmplSetup):
         self.css = None
 
 
-__all__ = ["ConstrainedSetup", "OmplConstraint"]
+__all__ = ["ConstrainedSetup", "OmplConstraint", "chart_radius"]
