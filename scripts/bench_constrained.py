@@ -19,8 +19,9 @@ independent python-fcl re-check at 0.005 rad, and the path length [rad] (median 
 solved runs) and its ratio to the same problem planned without the constraint. Variants:
 `--deltas` (OMPL's geodesic step) and `--shortcuts` (`none`: no shortcuts on the
 manifold, so `none` against `default` is the length before and after them). Prints one
-table row per scene x space x projection x variant; `--json OUT` writes those records (`success_rate`, `median_time`,
-`p95_time`, `max_residual`, `min_clearance`, ...) and the runs.
+table row per scene x space x projection x variant; `--json OUT` writes those records
+(`success_rate`, `median_time`, `p95_time`, `max_residual`, `min_clearance`, ...) and the
+runs.
 
     flock /work/.bench.lock python scripts/bench_constrained.py --seeds 20 --json out.json
 """

@@ -44,13 +44,13 @@ from planner.planning.manifold import (
     ProjectionSettings,
     Projector,
 )
+from planner.planning.manifold_shortcut import ShortenStats, shorten
 from planner.planning.motion import (
     CertifiedSegmentValidator,
     SegmentValidator,
     interpolate_path,
 )
 from planner.planning.ompl import ConstrainedSetup, OmplLog, chart_radius, explain, seed_ompl
-from planner.planning.manifold_shortcut import ShortenStats, shorten
 from planner.planning.pipeline import Run, check_state, splice
 from planner.planning.planners import PlannerSettings, planner_spec
 from planner.planning.problem import JointGoal, Problem
@@ -385,6 +385,7 @@ def plan_constrained(
         space=cset.space.value,
         rho=chart_radius(ctx.manifold.manifold_dim, cset.atlas_rho),
         delta=ctx.delta,
+        tolerance=ctx.plan_projector.settings.tolerance,
     )
     if note is not None:
         warn(note)  # once per plan, whatever OMPL repeated
@@ -529,7 +530,7 @@ def _replan(ctx: _Manifold, xa: np.ndarray, xb: np.ndarray, time_limit: float) -
 
 
 def _shortcut(ctx: _Manifold, dense: np.ndarray, deadline: float, seed: int) -> np.ndarray:
-    """Partial shortcuts along geodesics (`manifold_shortcut.shorten`), each piece checked as in 3."""
+    """Partial shortcuts along geodesics (`manifold_shortcut.shorten`), pieces checked as in 3."""
     out, ctx.shortened = shorten(
         dense,
         ctx,

@@ -1,4 +1,4 @@
-"""Shortcuts and corner cutting on a constraint manifold: chords projected back, every piece re-checked.
+"""Shortcuts and corner cutting on a constraint manifold: chords projected back, pieces re-checked.
 
 A path on a manifold cannot be shortened by a straight chord: the chord leaves the
 manifold. Here a shortcut between two points anywhere on the path (partial shortcuts:
@@ -70,7 +70,8 @@ class ManifoldShortcutSettings:
             v = getattr(self, name)
             if isinstance(v, bool) or not isinstance(v, int) or v < 0:
                 raise InvalidValue(
-                    f"manifold shortcut setting '{name}'", f"must be an integer >= 0, got {quote(v)}"
+                    f"manifold shortcut setting '{name}'",
+                    f"must be an integer >= 0, got {quote(v)}",
                 )
         for name in ("min_gain", "min_turn"):
             v = getattr(self, name)
@@ -109,9 +110,7 @@ def _point_at(path: np.ndarray, cum: np.ndarray, s: float) -> tuple[int, np.ndar
     return k, path[k] + t * (path[k + 1] - path[k]), t
 
 
-def _joined(
-    checks: ManifoldChecks, a: np.ndarray, b: np.ndarray, out: list[np.ndarray]
-) -> bool:
+def _joined(checks: ManifoldChecks, a: np.ndarray, b: np.ndarray, out: list[np.ndarray]) -> bool:
     """Append the checked piece a -> b (without a) to `out`; False if it fails."""
     extra = checks.piece(a, b)
     if extra is None:

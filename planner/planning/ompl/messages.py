@@ -98,16 +98,18 @@ ADVICE: tuple[Advice, ...] = (
     Advice(
         r"sampleUniform\(\): Took too long; returning center of a random chart",
         "the chart sampler gave up and used a chart's centre",
-        "points sampled within a chart (radius atlas_rho = {rho:.2g}) rarely project back "
-        "onto the manifold, which curves or narrows (a thin cone or slab) within that radius",
-        "set a smaller `atlas_rho` (e.g. {half_rho:.2g}) or `atlas_exploration`, or use "
-        "space Projected; the plan is still correct, but it explores less",
+        "points sampled within a chart (radius atlas_rho = {rho:.2g}) rarely reach the "
+        "manifold within `planning_tolerance` ({tolerance:.2g}) in OMPL's Newton steps: it "
+        "curves or narrows (a thin cone or slab) within that radius, or the tolerance is tight",
+        "set a smaller `atlas_rho` (e.g. {half_rho:.2g}) or `atlas_exploration`, a looser "
+        "`planning_tolerance`, or space Projected; paths stay correct, but explore less",
     ),
     Advice(
         r"sampleUniformNear\(\): Took too long|sampleUniforGaussian\(\): Took too long",
         "the chart sampler could not sample near a state",
-        "no point near the state projects onto the manifold within its chart",
-        "set a smaller `atlas_rho` (e.g. {half_rho:.2g}) or `delta` (now {delta:.2g} rad)",
+        "no point near the state reaches the manifold within its chart",
+        "set a smaller `atlas_rho` (e.g. {half_rho:.2g}) or `delta` (now {delta:.2g} rad), "
+        "or a looser `planning_tolerance` ({tolerance:.2g})",
     ),
     Advice(
         r"manifold looks degenerate|chart creation failed|Treating singularity as an obstacle",
@@ -121,14 +123,19 @@ ADVICE: tuple[Advice, ...] = (
 
 
 def explain(
-    messages: Sequence[OmplMessage], *, space: str, rho: float, delta: float
+    messages: Sequence[OmplMessage],
+    *,
+    space: str,
+    rho: float,
+    delta: float,
+    tolerance: float,
 ) -> str | None:
     """One line on what OMPL reported during a constrained plan, or None if nothing.
 
     Known messages come with their cause and what to change, unknown warnings and
     errors are quoted; each with its count.
     """
-    values = {"rho": rho, "half_rho": rho / 2, "delta": delta}
+    values = {"rho": rho, "half_rho": rho / 2, "delta": delta, "tolerance": tolerance}
     known: dict[int, tuple[int, str]] = {}  # advice -> (count, first text)
     unknown: list[OmplMessage] = []
     for message in messages:
