@@ -67,12 +67,19 @@ class Circle:
         right = None if left is None else self.piece(xm, xb, depth + 1)
         return None if right is None else [*left, xm, *right]
 
-    def geodesic(self, xa, xb):
+    def screen(self, xa, xb):
+        return True
+
+    def geodesic(self, xa, xb, max_length):
         out = [xa]
         x = xa.copy()
+        walked = 0.0
         while np.linalg.norm(xb - x) > STEP:
             y = x + STEP * (xb - x) / np.linalg.norm(xb - x)
             if not self.project(y) or np.linalg.norm(xb - y) >= np.linalg.norm(xb - x):
+                return None
+            walked += float(np.linalg.norm(y - x))
+            if walked + np.linalg.norm(xb - y) > max_length:
                 return None
             extra = self.piece(out[-1], y)
             if extra is None:

@@ -163,6 +163,7 @@ class _Manifold:
         )
         self.inserted = 0
         self.shortened: ShortenStats | None = None
+        self.screen_chords = True
 
     def _nullspace(self, problem: Problem, cset: ConstrainedSettings) -> None:
         """The clearance field and the null-space step, with `projection="nullspace"`."""
@@ -284,13 +285,21 @@ class _Manifold:
         """Project x onto the manifold in place, to the returned states' tolerance."""
         return self.projector.newton(x)
 
+    def screen(self, xa: np.ndarray, xb: np.ndarray) -> bool:
+        """The straight chord's coarse check: where it collides, the geodesic next to it
+        most often does too, and finding that out costs a few checks, not a walk."""
+        n = self.n
+        return not self.screen_chords or self.coarse_margin.check(xa[:n], xb[:n])
+
     def piece(self, xa: np.ndarray, xb: np.ndarray) -> list[np.ndarray] | None:
         """`refine`: states to insert so that xa -> xb is in tolerance and certified, or None."""
         return self.refine(xa, xb)
 
-    def geodesic(self, xa: np.ndarray, xb: np.ndarray) -> list[np.ndarray] | None:
+    def geodesic(
+        self, xa: np.ndarray, xb: np.ndarray, max_length: float
+    ) -> list[np.ndarray] | None:
         """`geodesic_checked`."""
-        return self.geodesic_checked(xa, xb)
+        return self.geodesic_checked(xa, xb, max_length)
 
     def segment_residual_ok(self, qa: np.ndarray, qb: np.ndarray) -> bool:
         """True if every state of the straight segment (at `check_step`) is within tolerance."""
@@ -342,11 +351,22 @@ class _Manifold:
                 pts.append(x)
         return np.array(pts), bad
 
-    def geodesic_checked(self, xa: np.ndarray, xb: np.ndarray) -> list[np.ndarray] | None:
-        """A densified, verified geodesic xa -> xb (coarse collision check first), or None."""
+    def geodesic_checked(
+        self, xa: np.ndarray, xb: np.ndarray, max_length: float = np.inf
+    ) -> list[np.ndarray] | None:
+        """A densified, verified geodesic xa -> xb (coarse collision check first), or None.
+
+        None too if the geodesic's joint-space length exceeds `max_length`.
+        """
         n = self.n
         coarse = self.coarse_margin.check
-        seg = self.projector.geodesic(xa, xb, self.step, accept=lambda a, b: coarse(a[:n], b[:n]))
+        seg = self.projector.geodesic(
+            xa,
+            xb,
+            self.step,
+            accept=lambda a, b: coarse(a[:n], b[:n]),
+            max_length=max_length,
+        )
         if seg is None:
             return None
         out = [seg[0]]

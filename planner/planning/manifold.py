@@ -226,6 +226,7 @@ class Projector:
         *,
         accept=None,
         max_states: int = 10_000,
+        max_length: float = np.inf,
     ) -> np.ndarray | None:
         """States (N, n + m) from xa to xb on the manifold, at most `step` apart, or None.
 
@@ -233,17 +234,24 @@ class Projector:
         repeat; give up when a projection fails, jumps (more than 2 steps) or makes no
         progress. xa and xb must be on the manifold. `accept(x_prev, x_next)`, if given,
         is asked about every new piece as it is made, and a False ends the walk (None).
+        The walk also ends (None) once its joint-space length so far plus the joint-space
+        distance left exceeds `max_length` (it can no longer be shorter than that).
         """
+        n = self.manifold.n
         pts = [np.array(xa, dtype=float)]
         x = pts[0].copy()
         xb = np.array(xb, dtype=float)
         d = float(np.linalg.norm(xb - x))
+        walked = 0.0
         while d > step:
             y = x + (step / d) * (xb - x)
             if not self.newton(y) or np.linalg.norm(y - x) > 2 * step:
                 return None
             nd = float(np.linalg.norm(xb - y))
             if nd >= d or len(pts) >= max_states:
+                return None
+            walked += float(np.linalg.norm((y - x)[:n]))
+            if walked + float(np.linalg.norm((xb - y)[:n])) > max_length:
                 return None
             if accept is not None and not accept(x, y):
                 return None

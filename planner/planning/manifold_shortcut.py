@@ -46,12 +46,24 @@ class ManifoldChecks(Protocol):
         """Move x onto the manifold in place; True on success."""
         ...
 
+    def screen(self, xa: np.ndarray, xb: np.ndarray) -> bool:
+        """A cheap test that may reject the shortcut xa -> xb before its geodesic is walked.
+
+        False only; a True proves nothing (the geodesic is checked in full after it).
+        """
+        ...
+
     def piece(self, xa: np.ndarray, xb: np.ndarray) -> list[np.ndarray] | None:
         """States to insert so that every straight piece of xa -> xb passes; None if not."""
         ...
 
-    def geodesic(self, xa: np.ndarray, xb: np.ndarray) -> list[np.ndarray] | None:
-        """Checked states of the geodesic xa -> xb, both ends included; None if it fails."""
+    def geodesic(
+        self, xa: np.ndarray, xb: np.ndarray, max_length: float
+    ) -> list[np.ndarray] | None:
+        """Checked states of the geodesic xa -> xb, both ends included; None if it fails.
+
+        None too (early, before its checks) once it is longer than `max_length` [rad].
+        """
         ...
 
 
@@ -166,10 +178,14 @@ def _shortcut_once(
     )
     if old - bound < min_gain:
         return None, False
+    if not checks.screen(y1, y2):
+        return None, True
     new: list[np.ndarray] = [path[a]]
     if v1 < 0 and not _joined(checks, path[a], y1, new):
         return None, True
-    geo = checks.geodesic(y1, y2)
+    # the geodesic may be at most what the old path spends between the two ends
+    ends = float(np.linalg.norm((y1 - path[a])[:n]) + np.linalg.norm((path[b] - y2)[:n]))
+    geo = checks.geodesic(y1, y2, old - min_gain - ends)
     if geo is None:
         return None, True
     new += geo[1:]
