@@ -91,6 +91,7 @@ class Run:
     path_length: float | None
     delta: str = "default"  # OMPL's geodesic step: "default" (the space's) or a number [rad]
     shortcut: str = "default"  # a SHORTCUTS variant
+    checker: str = "coal"  # the collision checker of the constrained plan (CHECKERS)
     within_tolerance: bool | None = None
     unconstrained_length: float | None = None  # [rad] the same problem without the constraint
     length_ratio: float | None = None  # path_length / unconstrained_length
@@ -163,23 +164,44 @@ def interior_clearance(query: MovingClearanceQuery, robot, path: np.ndarray) -> 
     return float(min((c.distance for c in found if c is not None), default=np.inf))
 
 
-def unconstrained_length(problem: Problem, settings: PlanSettings, checker) -> float | None:
-    """Path length [rad] of the same problem planned without its constraints (same seed)."""
+def plan_checker(problem: Problem, settings: PlanSettings, name: str = "plan"):
+    """The collision checker `plan()` builds from `settings.motion`, or with the hierarchy
+    forced on ("hierarchy") or off ("coal")."""
+    m = settings.motion
+    hierarchy = m.hierarchy if name == "plan" else name == "hierarchy"
+    return make_checker(
+        problem.robot, problem.world, m.backend, convex_hulls=m.convex_hulls, hierarchy=hierarchy
+    )
+
+
+def unconstrained_length(problem: Problem, settings: PlanSettings) -> float | None:
+    """Path length [rad] of the same problem planned without its constraints (same seed),
+    as `plan()` plans it (its default checker: compiled planning and simplification)."""
     free = Problem(problem.robot, problem.world, problem.start, problem.goal.q, name=problem.name)
     try:
-        r = plan(free, replace(settings, constrained=ConstrainedSettings()), checker=checker)
+        r = plan(free, replace(settings, constrained=ConstrainedSettings()))
     except PlannerError:
         return None
     return r.path_length if r.solved else None
 
 
 def run_one(
-    scene, problem, settings, cset, checker, query, delta="default", free=None, shortcut="default"
+    scene,
+    problem,
+    settings,
+    cset,
+    checker,
+    query,
+    delta="default",
+    free=None,
+    shortcut="default",
+    checker_name="coal",
 ) -> Run:
     robot = problem.robot
     run = dict(
         delta=delta,
         shortcut=shortcut,
+        checker=checker_name,
         unconstrained_length=free,
         scene=scene,
         space=cset.space,
@@ -228,6 +250,7 @@ def summarise(runs: list[Run]) -> dict:
         "projection": runs[0].projection,
         "delta": runs[0].delta,
         "shortcut": runs[0].shortcut,
+        "checker": runs[0].checker,
         "runs": len(runs),
         "infeasible": sum(r.infeasible for r in runs),
         "unsolved": sum(not r.solved and not r.infeasible for r in runs),
@@ -286,6 +309,13 @@ def main() -> int:
         help="shortcut variants on the manifold to compare (default: the planner's)",
     )
     ap.add_argument(
+        "--checkers",
+        nargs="*",
+        default=["coal"],
+        choices=["coal", "hierarchy"],
+        help="collision checkers of the constrained plans: coal alone, or behind sphere covers",
+    )
+    ap.add_argument(
         "--shortcut-attempts",
         type=int,
         default=None,
@@ -316,6 +346,7 @@ def main() -> int:
     records, all_runs = [], []
     header = (
         f"{'scene':28s} {'space':13s} {'projection':10s} {'delta':>7s} {'shortcut':>8s} "
+        f"{'checker':>9s} "
         f"{'solved':>7s} "
         f"{'infeas':>6s} {'unsolv':>6s} {'median s':>9s} "
         f"{'p95 s':>7s} {'max resid':>10s} {'min clear mm':>12s} {'med clear mm':>12s} "
@@ -325,15 +356,19 @@ def main() -> int:
     print("-" * len(header))
     for name, problems, base in cases:
         robot = problems[0].robot
-        checkers = {id(p.world): make_checker(robot, p.world) for p in problems}
+        checkers = {
+            (id(p.world), c): plan_checker(p, base, c) for p in problems for c in args.checkers
+        }
         queries = {id(p.world): MovingClearanceQuery(robot, p.world) for p in problems}
         free: dict[int, float | None] = {}
         if not args.no_unconstrained:
             for k in range(args.seeds):
                 p = problems[k % len(problems)]
-                free[k] = unconstrained_length(p, replace(base, seed=k), checkers[id(p.world)])
-        variants = product(args.spaces, args.projections, args.deltas, args.shortcuts)
-        for space, projection, delta, shortcut in variants:
+                free[k] = unconstrained_length(p, replace(base, seed=k))
+        variants = product(
+            args.spaces, args.projections, args.deltas, args.shortcuts, args.checkers
+        )
+        for space, projection, delta, shortcut, checker_name in variants:
             knobs = dict(SHORTCUTS[shortcut])
             if args.shortcut_attempts is not None and shortcut != "none":
                 knobs["shortcut_attempts"] = args.shortcut_attempts
@@ -353,11 +388,12 @@ def main() -> int:
                         p,
                         settings,
                         cset,
-                        checkers[id(p.world)],
+                        checkers[(id(p.world), checker_name)],
                         queries[id(p.world)],
                         delta,
                         free.get(k),
                         shortcut,
+                        checker_name,
                     )
                 )
             rec = summarise(runs)
@@ -374,6 +410,7 @@ def main() -> int:
             ratio = rec["median_length_ratio"]
             print(
                 f"{name:28s} {space:13s} {projection:10s} {delta:>7s} {shortcut:>8s} "
+                f"{checker_name:>9s} "
                 f"{rec['solved']:>3d}/{rec['runs']:<3d} "
                 f"{rec['infeasible']:>6d} {rec['unsolved']:>6d} "
                 f"{rec['median_time']:9.3f} {rec['p95_time']:7.3f} {mr:>10s} "

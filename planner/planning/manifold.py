@@ -34,6 +34,7 @@ cost; `planner.kinematics.clearance`), then Newton again to remove the second-or
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -137,7 +138,13 @@ class Manifold:
             out[:] = e - self._offset - self._S.dot(x[self.n :])
         else:
             for rows, region in self._violation:
-                out[rows] = e[rows] - region.closest(e[rows])
+                er = e[rows]
+                if isinstance(region, BallRegion):  # the region's closest(), without its overhead
+                    r2 = float(er.dot(er))
+                    rad = region.radius
+                    out[rows] = 0.0 if r2 <= rad * rad else er * (1.0 - rad / math.sqrt(r2))
+                else:
+                    out[rows] = er - region.closest(er)
         return out
 
     def jacobian(self, x: np.ndarray, out: np.ndarray | None = None) -> np.ndarray:
