@@ -16,9 +16,14 @@ problem has constraints:
    midpoint is inserted where it is too large) and collisions by
    `CertifiedSegmentValidator` (a clearance certificate); a failing segment is re-planned
    on the manifold at half the step;
-4. shortcut along checked geodesics and, with `projection="nullspace"`, push the states
-   near obstacles or joint limits away by null-space motion (a state is moved only if
-   both of its segments still pass the checks of 3).
+4. shorten by partial shortcuts along geodesics (`planner.planning.manifold_shortcut`:
+   two points anywhere on the path projected onto the manifold and joined by the
+   discrete geodesic, every new piece passing the checks of 3) and, with
+   `projection="nullspace"`, push the states near obstacles or joint limits away by
+   null-space motion (a state is moved only if both of its segments still pass the
+   checks of 3). OMPL's warnings during all of this are collected and summarised in
+   one `PlannerWarning` per plan, with their cause and the setting to change
+   (`planner.planning.ompl.messages`).
 
 Every returned path therefore satisfies each constraint within its tolerance at every
 state of its straight-line interpolation, and is certified collision-free.
