@@ -16,9 +16,14 @@ problem has constraints:
    midpoint is inserted where it is too large) and collisions by
    `CertifiedSegmentValidator` (a clearance certificate); a failing segment is re-planned
    on the manifold at half the step;
-4. shortcut along checked geodesics and, with `projection="nullspace"`, push the states
-   near obstacles or joint limits away by null-space motion (a state is moved only if
-   both of its segments still pass the checks of 3).
+4. shorten by partial shortcuts along geodesics (`planner.planning.manifold_shortcut`:
+   two points anywhere on the path projected onto the manifold and joined by the
+   discrete geodesic, every new piece passing the checks of 3) and, with
+   `projection="nullspace"`, push the states near obstacles or joint limits away by
+   null-space motion (a state is moved only if both of its segments still pass the
+   checks of 3). OMPL's warnings during all of this are collected and summarised in
+   one `PlannerWarning` per plan, with their cause and the setting to change
+   (`planner.planning.ompl.messages`).
 
 Every returned path therefore satisfies each constraint within its tolerance at every
 state of its straight-line interpolation, and is certified collision-free.
@@ -35,7 +40,7 @@ import numpy as np
 from planner.collision import CertificateRule, CollisionChecker, PairClearance
 from planner.constraints.base import Constraint
 from planner.constraints.stack import StackedConstraint
-from planner.errors import ConstraintNotSatisfied, InvalidValue
+from planner.errors import ConstraintNotSatisfied, InvalidValue, warn
 from planner.kinematics.clearance import ClearanceField
 from planner.model.reach import point_speed_bounds
 from planner.planning.manifold import (
@@ -44,14 +49,14 @@ from planner.planning.manifold import (
     ProjectionSettings,
     Projector,
 )
+from planner.planning.manifold_shortcut import ShortenStats, shorten
 from planner.planning.motion import (
     CertifiedSegmentValidator,
     SegmentValidator,
     interpolate_path,
-    path_length,
 )
-from planner.planning.ompl import ConstrainedSetup, seed_ompl
-from planner.planning.pipeline import Run, ShortcutChoice, check_state, shortcut, splice
+from planner.planning.ompl import ConstrainedSetup, OmplLog, chart_radius, explain, seed_ompl
+from planner.planning.pipeline import Run, check_state, splice
 from planner.planning.planners import PlannerSettings, planner_spec
 from planner.planning.problem import JointGoal, Problem
 from planner.planning.result import (
@@ -162,6 +167,8 @@ class _Manifold:
             robot, self.valid, self.planning_step, speed_bounds=point_speed_bounds(robot)
         )
         self.inserted = 0
+        self.shortened: ShortenStats | None = None
+        self.screen_chords = True
 
     def _nullspace(self, problem: Problem, cset: ConstrainedSettings) -> None:
         """The clearance field and the null-space step, with `projection="nullspace"`."""
@@ -277,7 +284,27 @@ class _Manifold:
         check_state(self.problem, self.checker, x[: self.n], what)
         return x
 
-    # -- checking returned segments ------------------------------------------------------
+    # -- checking returned segments (also `manifold_shortcut.ManifoldChecks`) ------------
+
+    def project(self, x: np.ndarray) -> bool:
+        """Project x onto the manifold in place, to the returned states' tolerance."""
+        return self.projector.newton(x)
+
+    def screen(self, xa: np.ndarray, xb: np.ndarray) -> bool:
+        """The straight chord's coarse check: where it collides, the geodesic next to it
+        most often does too, and finding that out costs a few checks, not a walk."""
+        n = self.n
+        return not self.screen_chords or self.coarse_margin.check(xa[:n], xb[:n])
+
+    def piece(self, xa: np.ndarray, xb: np.ndarray) -> list[np.ndarray] | None:
+        """`refine`: states to insert so that xa -> xb is in tolerance and certified, or None."""
+        return self.refine(xa, xb)
+
+    def geodesic(
+        self, xa: np.ndarray, xb: np.ndarray, max_length: float
+    ) -> list[np.ndarray] | None:
+        """`geodesic_checked`."""
+        return self.geodesic_checked(xa, xb, max_length)
 
     def segment_residual_ok(self, qa: np.ndarray, qb: np.ndarray) -> bool:
         """True if every state of the straight segment (at `check_step`) is within tolerance."""
@@ -329,11 +356,22 @@ class _Manifold:
                 pts.append(x)
         return np.array(pts), bad
 
-    def geodesic_checked(self, xa: np.ndarray, xb: np.ndarray) -> list[np.ndarray] | None:
-        """A densified, verified geodesic xa -> xb (coarse collision check first), or None."""
+    def geodesic_checked(
+        self, xa: np.ndarray, xb: np.ndarray, max_length: float = np.inf
+    ) -> list[np.ndarray] | None:
+        """A densified, verified geodesic xa -> xb (coarse collision check first), or None.
+
+        None too if the geodesic's joint-space length exceeds `max_length`.
+        """
         n = self.n
         coarse = self.coarse_margin.check
-        seg = self.projector.geodesic(xa, xb, self.step, accept=lambda a, b: coarse(a[:n], b[:n]))
+        seg = self.projector.geodesic(
+            xa,
+            xb,
+            self.step,
+            accept=lambda a, b: coarse(a[:n], b[:n]),
+            max_length=max_length,
+        )
         if seg is None:
             return None
         out = [seg[0]]
@@ -364,6 +402,24 @@ def plan_constrained(
             "choose e.g. RRTConnect or RRTstar",
         )
     ctx = _Manifold(problem, settings, checker)
+    with OmplLog() as log:
+        result = _plan(ctx, problem, settings)
+    cset = settings.constrained
+    note = explain(
+        log.problems(),
+        space=cset.space.value,
+        rho=chart_radius(ctx.manifold.manifold_dim, cset.atlas_rho),
+        delta=ctx.delta,
+        tolerance=ctx.plan_projector.settings.tolerance,
+    )
+    if note is not None:
+        warn(note)  # once per plan, whatever OMPL repeated
+    return result
+
+
+def _plan(ctx: _Manifold, problem: Problem, settings: PlanSettings) -> PlanResult:
+    """The pipeline of the module docstring on `ctx`'s manifold."""
+    checker = ctx.checker
     xs = ctx.on_manifold(problem.start, "start")
     xg = ctx.on_manifold(problem.goal.q, "goal")
     ctx.ends = [xs[: ctx.n].copy(), xg[: ctx.n].copy()]
@@ -498,28 +554,16 @@ def _replan(ctx: _Manifold, xa: np.ndarray, xb: np.ndarray, time_limit: float) -
     return None if bad else dense
 
 
-def _pick_vertices(path: list[np.ndarray], rng: np.random.Generator, ctx: _Manifold):
-    i, j = np.sort(rng.choice(len(path), 2, replace=False))
-    if j - i < 2:
-        return None
-    old = path_length(ctx.robot, np.array(path[i : j + 1])[:, : ctx.n])
-    return ShortcutChoice(int(i) - 1, path[i], int(j), path[j], old)
-
-
 def _shortcut(ctx: _Manifold, dense: np.ndarray, deadline: float, seed: int) -> np.ndarray:
-    """Shortcuts along geodesics: replace dense[i..j] by a checked geodesic when it is shorter."""
-    n = ctx.n
-    out = shortcut(
-        list(dense),
-        attempts=ctx.settings.shortcut_attempts,
-        rng=np.random.default_rng(seed),
-        pick=lambda path, rng: _pick_vertices(path, rng, ctx),
-        connect=ctx.geodesic_checked,
-        length=lambda seg: path_length(ctx.robot, np.array(seg)[:, :n]),
+    """Partial shortcuts along geodesics (`manifold_shortcut.shorten`), pieces checked as in 3."""
+    out, ctx.shortened = shorten(
+        dense,
+        ctx,
+        ctx.settings.shortcut_settings(),
+        np.random.default_rng(seed),
         expired=lambda: time.perf_counter() > deadline,
-        eps=1e-6,
     )
-    return np.array(out)
+    return out
 
 
 def _clearance_sweeps(ctx: _Manifold, dense: np.ndarray, deadline: float) -> np.ndarray:
