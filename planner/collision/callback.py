@@ -74,8 +74,10 @@ _warmed = False  # the call back is built once per process
 
 
 def warm_up(checker) -> None:
-    """Set up the call back once per process (on its first use, numba builds the way out of
-    compiled code)."""
+    """Set up the call back once per process.
+
+    On its first use numba builds the way out of compiled code.
+    """
     global _warmed
     if _warmed:
         return

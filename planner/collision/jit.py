@@ -37,6 +37,7 @@ import re
 import sys
 import time
 from collections.abc import Callable, Iterator
+from typing import Any
 
 import numpy as np
 from llvmlite import binding as llvm
@@ -290,7 +291,7 @@ def compiled(fn: Callable | None = None, **options):
 CLOCK = time.CLOCK_MONOTONIC
 _CLOCK_SYMBOL = "planner_clock_gettime"
 llvm.add_symbol(_CLOCK_SYMBOL, ctypes.cast(ctypes.CDLL(None).clock_gettime, ctypes.c_void_p).value)
-_clock_gettime = types.ExternalFunction(_CLOCK_SYMBOL, types.int32(types.int32, types.voidptr))
+_clock_gettime: Any = types.ExternalFunction(_CLOCK_SYMBOL, types.int32(types.int32, types.voidptr))
 
 
 @compiled

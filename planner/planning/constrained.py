@@ -291,8 +291,11 @@ class _Manifold:
         return self.projector.newton(x)
 
     def screen(self, xa: np.ndarray, xb: np.ndarray) -> bool:
-        """The straight chord's coarse check: where it collides, the geodesic next to it
-        most often does too, and finding that out costs a few checks, not a walk."""
+        """The straight chord's coarse check, before the geodesic next to it is walked.
+
+        Where the chord collides the geodesic most often does too, and finding that out
+        costs a few checks, not a walk.
+        """
         n = self.n
         return not self.screen_chords or self.coarse_margin.check(xa[:n], xb[:n])
 
@@ -421,7 +424,9 @@ def _plan(ctx: _Manifold, problem: Problem, settings: PlanSettings) -> PlanResul
     """The pipeline of the module docstring on `ctx`'s manifold."""
     checker = ctx.checker
     xs = ctx.on_manifold(problem.start, "start")
-    xg = ctx.on_manifold(problem.goal.q, "goal")
+    goal = problem.goal
+    assert isinstance(goal, JointGoal)  # plan_constrained refuses the others
+    xg = ctx.on_manifold(goal.q, "goal")
     ctx.ends = [xs[: ctx.n].copy(), xg[: ctx.n].copy()]
     seed_ompl(settings.seed)
     cset = settings.constrained
