@@ -2,11 +2,11 @@
 
 Scenes: the bundled constrained scenes (scenes/panda_glass_upright.yaml,
 panda_table_slide.yaml, panda_wipe_upright.yaml) and, when ../shared/mbm/panda is
-there, the MotionBenchMaker shelf (bookshelf_small), cage, table_pick,
-table_under_pick and box problems with the hand's axis kept within 2 degrees of
-straight down (start and goal re-solved upright by IK at
-the request's hand positions, raised by up to 15 cm where the upright hand does not fit
-there; problems where that fails are skipped). Run k of an MBM
+there, the MotionBenchMaker shelf (bookshelf_small), bookshelf_tall, bookshelf_thin,
+cage, table_pick, table_under_pick and box problems with the hand's axis kept within 2
+degrees of straight down (start and goal re-solved upright by IK at the request's hand
+positions, raised by up to 15 cm where the upright hand does not fit there; problems
+where that fails are skipped). Run k of an MBM
 family plans its k-th upright problem with seed k; run k of a bundled scene plans it
 with seed k.
 
@@ -57,6 +57,8 @@ ROOT = os.path.join(os.path.dirname(__file__), "..")
 SCENES = ["panda_glass_upright", "panda_table_slide", "panda_wipe_upright"]
 MBM_FAMILIES = {
     "mbm_shelf_upright": "bookshelf_small_panda",
+    "mbm_bookshelf_tall_upright": "bookshelf_tall_panda",
+    "mbm_bookshelf_thin_upright": "bookshelf_thin_panda",
     "mbm_cage_upright": "cage_panda",
     "mbm_table_pick_upright": "table_pick_panda",
     "mbm_table_under_pick_upright": "table_under_pick_panda",
@@ -91,7 +93,7 @@ class Run:
     path_length: float | None
     delta: str = "default"  # OMPL's geodesic step: "default" (the space's) or a number [rad]
     shortcut: str = "default"  # a SHORTCUTS variant
-    checker: str = "coal"  # the collision checker of the constrained plan (CHECKERS)
+    checker: str = "plan"  # the collision checker of the constrained plan (--checkers)
     within_tolerance: bool | None = None
     unconstrained_length: float | None = None  # [rad] the same problem without the constraint
     length_ratio: float | None = None  # path_length / unconstrained_length
@@ -195,7 +197,7 @@ def run_one(
     delta="default",
     free=None,
     shortcut="default",
-    checker_name="coal",
+    checker_name="plan",
 ) -> Run:
     robot = problem.robot
     run = dict(
@@ -311,9 +313,10 @@ def main() -> int:
     ap.add_argument(
         "--checkers",
         nargs="*",
-        default=["coal"],
-        choices=["coal", "hierarchy"],
-        help="collision checkers of the constrained plans: coal alone, or behind sphere covers",
+        default=["plan"],
+        choices=["plan", "coal", "hierarchy"],
+        help="collision checkers of the constrained plans: plan()'s (the settings': sphere "
+        "covers in front of coal by default), coal alone, or behind sphere covers",
     )
     ap.add_argument(
         "--shortcut-attempts",

@@ -1,7 +1,9 @@
 """Benchmark on the MotionBenchMaker Panda problems: solve rate, verified paths, planning times.
 
 Every returned path is re-checked independently (python-fcl, exact meshes, 0.005 rad
-steps). Prints a per-scene table; `--json OUT` writes the summary.
+steps). Prints a per-scene table (`returned ms`: the median over problems of planning +
+simplification, the time to the path a user receives); `--json OUT` writes the summary
+and every problem's outcome.
 
     python scripts/bench_mbm.py --mbm ../shared/mbm/panda --per-scene 100 --planner RRTConnect
 """
@@ -197,6 +199,8 @@ def _stats(rows: list[Row]) -> dict:
         "median_planning_time": float(np.median(times)),
         "p95_planning_time": float(np.percentile(times, 95)),
         "median_simplify_time": float(np.median(simp)),
+        # what the user waits for: the median over problems of planning + simplification
+        "median_returned_time": float(np.median(times + simp)),
         "median_solve_time": float(np.median([r.solve_time for r in solved])) if solved else 0.0,
         "median_path_length": float(np.median(lengths)),
         "median_validity_checks": float(np.median([r.checks for r in solved])) if solved else 0.0,
@@ -241,6 +245,8 @@ def summarise(rows: list[Row], args, wall: float) -> dict:
             "certified": r.certified,
             "planning_time": None if np.isnan(r.planning_time) else r.planning_time,
             "solve_time": None if np.isnan(r.solve_time) else r.solve_time,
+            "simplify_time": None if np.isnan(r.simplify_time) else r.simplify_time,
+            "path_length": None if np.isnan(r.path_length) else r.path_length,
             "checks": r.checks,
         }
         for r in rows
@@ -251,7 +257,7 @@ def summarise(rows: list[Row], args, wall: float) -> dict:
 def print_table(s: dict) -> None:
     head = (
         f"{'scene':<24}{'total':>6}{'solved':>8}{'valid':>7}{'cert':>6}{'median ms':>11}"
-        f"{'p95 ms':>10}{'simp ms':>9}{'length':>8}"
+        f"{'p95 ms':>10}{'simp ms':>9}{'returned ms':>13}{'length':>8}"
     )
     print(head)
     print("-" * len(head))
@@ -259,7 +265,8 @@ def print_table(s: dict) -> None:
         print(
             f"{name:<24}{st['total']:>6}{st['solved']:>8}{st['valid']:>7}{st['certified']:>6}"
             f"{st['median_planning_time'] * 1e3:>11.1f}{st['p95_planning_time'] * 1e3:>10.1f}"
-            f"{st['median_simplify_time'] * 1e3:>9.1f}{st['median_path_length']:>8.2f}"
+            f"{st['median_simplify_time'] * 1e3:>9.1f}{st['median_returned_time'] * 1e3:>13.1f}"
+            f"{st['median_path_length']:>8.2f}"
         )
 
 

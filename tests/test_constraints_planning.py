@@ -381,3 +381,79 @@ def test_an_error_inside_a_constraint_callback_surfaces_after_solve(panda):
                 bounded(constrained=ConstrainedSettings(space=space)),
                 checker=checker,
             )
+
+
+def test_states_where_the_hulls_fail_the_margin_are_judged_by_the_meshes_distances(glass):
+    """A state between the ends needs 2 mm to obstacles: on the hulls, else on the meshes.
+
+    States where the hulls just fail the margin are found by bisection between a state
+    the hulls clear and a colliding one, then moved up to 6 mrad further in; each verdict
+    is checked against the meshes' distances (coal distance queries, not the margin
+    queries the check asks), leaving out states within 0.2 mm of the margin. (In this
+    scene such states lack the margin on the meshes too; the next test has one that
+    keeps it.)
+    """
+    from planner.planning.constrained import _Manifold
+
+    checker = make_checker(glass.robot, glass.world)
+    ctx = _Manifold(glass.problem, plan_settings(glass), checker)
+    margins = ctx._m_obstacles
+    pairs = np.flatnonzero(margins > 0)
+    margin = float(margins[pairs[0]])
+    space = glass.robot.space
+    rng = np.random.default_rng(0)
+
+    def hulls_clear(q):
+        return checker.is_valid_with_margins(q, margins)
+
+    kept = refused = 0
+    for _ in range(60):
+        q0, q1 = space.random_configuration(rng), space.random_configuration(rng)
+        if not (checker.is_valid(q0) and hulls_clear(q0)) or checker.is_valid(q1):
+            continue
+        lo, hi = 0.0, 1.0  # hulls clear at lo, not at hi
+        for _ in range(30):
+            mid = 0.5 * (lo + hi)
+            lo, hi = (mid, hi) if hulls_clear(q0 + mid * (q1 - q0)) else (lo, mid)
+        for extra in np.linspace(0.0, 6e-3, 7):
+            t = hi + extra / max(np.abs(q1 - q0).max(), 1e-9)
+            q = q0 + min(t, 1.0) * (q1 - q0)
+            if hulls_clear(q) or not checker.is_valid(q):
+                continue
+            distance = checker.pairs_distance_bounds(q, pairs, exact=True).min()
+            if abs(distance - margin) < 2e-4:
+                continue
+            assert ctx.valid(q) == (distance > margin), (q.tolist(), distance)
+            kept += distance > margin
+            refused += distance < margin
+    assert refused >= 20, (kept, refused)
+
+
+def test_a_block_inside_a_links_hull_but_clear_of_its_mesh_leaves_the_state_valid(panda):
+    """A 1 cm block by the Panda's wrist: within 2 mm of the links' convex hulls.
+
+    3.6 cm from the meshes the state keeps its margin there (the hulls alone would
+    refuse it); 8 cm along x the block is 1.3 mm from `panda_link5`'s mesh and takes it.
+    """
+    from planner.planning.constrained import _Manifold
+
+    q = panda.space.neutral()
+    hand_down = AxisConstraint(panda, "panda_hand", [0, 0, 1], [0, 0, -1], angle=1.5)
+    inside = q.copy()
+    inside[6] += 1e-3  # not an end (the ends are only checked for collisions); turns the hand
+
+    def verdicts(x):
+        pose = pose_from_xyz_rpy([x, 0.0, 0.771], [0, 0, 0])
+        world = World((Obstacle("block", Box((0.01, 0.01, 0.01)), pose),))
+        checker = make_checker(panda, world)
+        problem = Problem(panda, world, q, q + 0.3, constraints=(hand_down,))
+        ctx = _Manifold(problem, PlanSettings(), checker)
+        pairs = np.flatnonzero(ctx._m_obstacles > 0)
+        distance = checker.pairs_distance_bounds(inside, pairs, exact=True).min()
+        on_hulls = checker.is_valid_with_margins(inside, ctx._m_obstacles)
+        return distance, on_hulls, checker.is_valid(inside), ctx.valid(inside)
+
+    distance, on_hulls, free, valid = verdicts(0.546)
+    assert distance > 0.03 and not on_hulls and free and valid
+    distance, on_hulls, free, valid = verdicts(0.466)
+    assert 0.0 < distance < 0.002 and not on_hulls and free and not valid

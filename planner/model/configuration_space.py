@@ -3,7 +3,7 @@
 The planning vector `q` (shape `(dof,)`) holds one value per group joint, in the model's
 joint order: an angle [rad] for revolute and continuous joints, a distance [m] for
 prismatic ones. A continuous joint is a circle: it is unbounded, sampled in [-pi, pi),
-and differences between two values take the shorter way round (the configuration space
+and differences between two values take the shorter way (the configuration space
 as a product of lines and circles, Lozano-Perez 1983; LaValle, Planning Algorithms, 2006,
 ch. 4). Pinocchio stores such a joint as (cos, sin): `q_pin` and `q_from_pin` map between
 the two.
@@ -143,7 +143,7 @@ class ConfigurationSpace:
         return q
 
     def difference(self, q0: np.ndarray, q1: np.ndarray) -> np.ndarray:
-        """q1 - q0, the shorter way round for continuous joints; (..., dof)."""
+        """q1 - q0, the shorter way for continuous joints; (..., dof)."""
         d = np.asarray(q1, dtype=float) - np.asarray(q0, dtype=float)
         if not self.same_as_pin:
             d[..., self.continuous] = (d[..., self.continuous] + np.pi) % (2 * np.pi) - np.pi

@@ -198,18 +198,24 @@ class _Manifold:
             dtype=bool,
         )
         self._m_obstacles = np.where(moving_obstacle, cset.clearance_margin, -1.0)
+        # the meshes' query takes no negative margin: 0 there asks no more than `is_valid`
+        self._m_obstacles_exact = np.maximum(self._m_obstacles, 0.0)
         self._margins = cset.clearance_margin > 0
 
     # -- checks --------------------------------------------------------------------------
 
     def valid(self, q: np.ndarray) -> bool:
-        """Collision-free, `clearance_margin` (hulls) from obstacles unless q is an end."""
+        """Collision-free, `clearance_margin` from obstacles unless q is an end."""
         checker = self.checker
         if not self._margins or any(q[0] == e[0] and (q == e).all() for e in self.ends):
             return checker.is_valid(q)
-        # hull distance to obstacles first (self pairs ignored: link hulls often overlap
-        # where the meshes do not), then the plain check (hulls, then meshes where they touch)
-        return checker.is_valid_with_margins(q, self._m_obstacles) and checker.is_valid(q)
+        # the margin on the hulls first (self pairs ignored: link hulls often overlap where
+        # the meshes do not), on the meshes where a hull is too coarse (a hand's or wrist's
+        # hull reaches into a narrow shelf its meshes clear), then the plain check
+        clear = checker.is_valid_with_margins(q, self._m_obstacles) or (
+            checker.is_valid_with_margins(q, self._m_obstacles_exact, exact=True)
+        )
+        return clear and checker.is_valid(q)
 
     def valid_ambient(self, x: np.ndarray) -> bool:
         """OMPL's state validity on x = [q; slacks]: limits, slack regions, collisions."""

@@ -189,7 +189,7 @@ class ConstrainedSettings:
     shortcut_min_gain: float = 0.003  # of the path's length: a chord gaining less is skipped
     smoothing_passes: int = 0  # corner cutting on the manifold after the shortcuts
     ompl_simplify_fraction: float = 0.5  # of the simplification budget, for OMPL's simplifier
-    clearance_margin: float = 0.002  # [m] hull distance to obstacles of states between the ends
+    clearance_margin: float = 0.002  # [m] states between the ends to obstacles: hulls, else meshes
     repair_space: Space = Space.ATLAS  # re-plans a segment failing verification
 
     def __post_init__(self):
