@@ -257,13 +257,8 @@ def test_self_filter_removes_voxels_inside_a_link(panda):
     assert not self_filter(panda, q, centres, res, padding=0.0).any()
 
 
-def test_voxel_margin_bounds_hold_against_every_voxel_cube(panda, rng):
-    """A margin bound on a link-cloud pair never exceeds that link's distance to the cubes."""
-    from planner.collision.coal_backend import HULL_TOLERANCE
-
-    pts = rng.uniform([0.3, -0.3, 0.3], [0.6, 0.3, 0.6], size=(40, 3))
-    res = 0.04
-    centres = voxel_centres(pts, res)
+def _cloud_and_cubes(panda, centres, res):
+    """The hierarchy over an octree of `centres`, and coal over the same voxels as boxes."""
     cloud = make_checker(
         panda, World((Obstacle("cloud", Octree(centres, res), np.eye(4)),)), hierarchy=True
     )
@@ -275,7 +270,17 @@ def test_voxel_margin_bounds_hold_against_every_voxel_cube(panda, rng):
             for i, c in enumerate(centres)
         )
     )
-    truth = make_checker(panda, boxes)
+    return cloud, make_checker(panda, boxes)
+
+
+def test_voxel_margin_bounds_hold_against_every_voxel_cube(panda, rng):
+    """A margin bound on a link-cloud pair never exceeds that link's distance to the cubes."""
+    from planner.collision.coal_backend import HULL_TOLERANCE
+
+    pts = rng.uniform([0.3, -0.3, 0.3], [0.6, 0.3, 0.6], size=(40, 3))
+    res = 0.04
+    centres = voxel_centres(pts, res)
+    cloud, truth = _cloud_and_cubes(panda, centres, res)
     grid = np.flatnonzero(cloud._grid_pairs)
     assert len(grid) and all(cloud.pairs[k].b_is_obstacle for k in grid)
     by_link = {
@@ -310,18 +315,7 @@ def test_wide_voxel_sets_prove_collisions_the_cubes_confirm(panda, rng):
         ]
     )
     centres = voxel_centres(pts, res)
-    cloud = make_checker(
-        panda, World((Obstacle("cloud", Octree(centres, res), np.eye(4)),)), hierarchy=True
-    )
-    boxes = World(
-        tuple(
-            Obstacle(
-                f"v{i}", Box((res, res, res)), np.block([[np.eye(3), c[:, None]], [0, 0, 0, 1]])
-            )
-            for i, c in enumerate(centres)
-        )
-    )
-    truth = make_checker(panda, boxes)
+    cloud, truth = _cloud_and_cubes(panda, centres, res)
     Q = rng.uniform(panda.space.lower, panda.space.upper, size=(400, panda.dof))
     proven = 0
     for q in Q:

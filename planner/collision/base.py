@@ -175,7 +175,9 @@ class PairClearance(MotionCertification):
         """True if every pair k is at least `margins[k]` [m] apart at `q`.
 
         Conservative geometry (convex hulls, spheres) may answer False for a pair that has
-        the margin; with `exact=True` the exact geometry answers.
+        the margin; with `exact=True` the exact geometry answers. A negative margin asks
+        nothing of its pair, except that the exact geometry may still check it for
+        collision (coal's mesh queries take no negative margin).
         """
 
     @abstractmethod

@@ -166,11 +166,14 @@ class CoalChecker(CollisionChecker, PairClearance):
 
         With margins this is a clearance certificate: the distance of pair k exceeds
         `margins[k]` wherever the answer is True. The query runs on the convex hulls
-        (cheap, conservative), or on the exact geometry with `exact=True`.
+        (cheap, conservative), or on the exact geometry with `exact=True`, where a
+        negative margin is raised to 0 (coal's mesh queries take none), so that pair is
+        checked for collision only.
         """
         self.checks += 1
         if exact:
             (data, manager), model = self._exact_margin_query, self.geometry_model
+            margins = np.maximum(margins, 0.0)
         else:
             (data, manager), model = self._margin_query, self._hull_model
         self._set_margins(model, data, margins + self.padding if self._padded else margins)

@@ -198,8 +198,6 @@ class _Manifold:
             dtype=bool,
         )
         self._m_obstacles = np.where(moving_obstacle, cset.clearance_margin, -1.0)
-        # the meshes' query takes no negative margin: 0 there asks no more than `is_valid`
-        self._m_obstacles_exact = np.maximum(self._m_obstacles, 0.0)
         self._margins = cset.clearance_margin > 0
 
     # -- checks --------------------------------------------------------------------------
@@ -212,8 +210,9 @@ class _Manifold:
         # the margin on the hulls first (self pairs ignored: link hulls often overlap where
         # the meshes do not), on the meshes where a hull is too coarse (a hand's or wrist's
         # hull reaches into a narrow shelf its meshes clear), then the plain check
-        clear = checker.is_valid_with_margins(q, self._m_obstacles) or (
-            checker.is_valid_with_margins(q, self._m_obstacles_exact, exact=True)
+        m = self._m_obstacles  # on the meshes the skipped pairs' -1 asks no more than is_valid
+        clear = checker.is_valid_with_margins(q, m) or checker.is_valid_with_margins(
+            q, m, exact=True
         )
         return clear and checker.is_valid(q)
 
