@@ -121,7 +121,8 @@ def mbm_upright_problems(root: str, family: str, count: int, seed: int = 0) -> l
 
     suite = MbmSuite(root)
     robot = suite.robot
-    ik = IkSolver(robot, MBM_FRAME, IkSettings(time_budget=0.05, seed=seed))
+    # bounded by iterations, not the clock: the same problems on a loaded machine
+    ik = IkSolver(robot, MBM_FRAME, IkSettings(time_budget=5.0, iteration_budget=10_000, seed=seed))
     rng = np.random.default_rng(seed)
     out = []
     for index in suite.indices(family):

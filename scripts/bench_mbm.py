@@ -72,6 +72,12 @@ def main() -> int:
         "--planning-step", type=float, default=None, help="[m] (default: from geometry)"
     )
     ap.add_argument("--verify-step", type=float, default=0.002, help="[m]")
+    ap.add_argument(
+        "--exact-margin",
+        type=float,
+        default=MotionCheckSettings.exact_margin,
+        help="[m] largest certificate margin asked of the exact meshes (0: none)",
+    )
     ap.add_argument("--no-simplify", action="store_true")
     ap.add_argument("--planning-margins", action="store_true", help="margin queries while planning")
     ap.add_argument(
@@ -123,6 +129,7 @@ def main() -> int:
             verify_step=args.verify_step,
             planning_margins=args.planning_margins,
             certify=not args.discrete_verify,
+            exact_margin=args.exact_margin,
         ),
     )
     rows: list[Row] = []

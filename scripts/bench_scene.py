@@ -35,6 +35,8 @@ class Row:
     valid: bool
     planning_time: float
     checks: int
+    simplify_time: float = 0.0
+    path_length: float | None = None
 
 
 def main() -> int:
@@ -64,10 +66,13 @@ def main() -> int:
                     problem.robot, problem.world, res.path, step=args.recheck_step, checker=recheck
                 ).valid
             )
-            rows.append(Row(name, seed, res.solved, valid, res.planning_time, res.validity_checks))
+            length = res.path_length if res.solved else None
+            row = Row(name, seed, res.solved, valid, res.planning_time, res.validity_checks)
+            rows.append(replace(row, simplify_time=res.simplify_time, path_length=length))
             print(
                 f"{name:<10} seed {seed:3d} solved={res.solved} valid={valid} "
-                f"t={res.planning_time * 1e3:.1f} ms checks={res.validity_checks}",
+                f"t={res.planning_time * 1e3:.1f} ms simp={res.simplify_time * 1e3:.1f} ms "
+                f"checks={res.validity_checks}",
                 flush=True,
             )
     summary = {
@@ -79,13 +84,18 @@ def main() -> int:
         "runs": [asdict(r) for r in rows],
     }
     print(f"\n{spec.name} ({problem.robot.dof} joints), {base.planner}, {base.time_limit:g} s")
-    head = f"{'variant':<12}{'seeds':>6}{'solved':>8}{'valid':>7}{'median ms':>11}{'p95 ms':>10}"
+    head = (
+        f"{'variant':<12}{'seeds':>6}{'solved':>8}{'valid':>7}{'median ms':>11}{'p95 ms':>10}"
+        f"{'simp ms':>9}{'returned ms':>13}{'length':>8}"
+    )
     print(head)
     print("-" * len(head))
     for name, st in summary["variants"].items():
         print(
             f"{name:<12}{st['total']:>6}{st['solved']:>8}{st['valid']:>7}"
             f"{st['median_planning_time'] * 1e3:>11.1f}{st['p95_planning_time'] * 1e3:>10.1f}"
+            f"{st['median_simplify_time'] * 1e3:>9.1f}{st['median_returned_time'] * 1e3:>13.1f}"
+            f"{st['median_path_length']:>8.2f}"
         )
     if args.json:
         with open(args.json, "w") as f:
@@ -94,7 +104,10 @@ def main() -> int:
 
 
 def _stats(rows: list[Row]) -> dict:
-    times = np.array([r.planning_time for r in rows if r.solved] or [np.nan])
+    solved = [r for r in rows if r.solved]
+    times = np.array([r.planning_time for r in solved] or [np.nan])
+    simp = np.array([r.simplify_time for r in solved] or [np.nan])
+    lengths = np.array([r.path_length for r in solved] or [np.nan], dtype=float)
     return {
         "total": len(rows),
         "solved": sum(r.solved for r in rows),
@@ -102,6 +115,10 @@ def _stats(rows: list[Row]) -> dict:
         "median_planning_time": float(np.median(times)),
         "p95_planning_time": float(np.percentile(times, 95)),
         "median_validity_checks": float(np.median([r.checks for r in rows])),
+        "median_simplify_time": float(np.median(simp)),
+        # the time to the path a user receives: the median of planning + simplification
+        "median_returned_time": float(np.median(times + simp)),
+        "median_path_length": float(np.median(lengths)),
     }
 
 

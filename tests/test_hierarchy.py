@@ -413,3 +413,20 @@ def test_distance_bounds_lie_below_the_mesh_distances(shelf):
             compared += 1
             near += truth < 0.05
     assert compared >= 200 and near >= 5
+
+
+def test_call_back_lists_the_marked_pairs_as_numpy_would():
+    """The compiled listing handed to the exact level: deepest first for OPEN_VALID (ties
+    in index order, as a stable sort), index order for the distance kinds."""
+    from planner.collision import callback
+    from planner.collision.hierarchy import _deepest_first
+
+    rng = np.random.default_rng(7)
+    for _ in range(200):
+        P = int(rng.integers(1, 60))
+        marks = np.where(rng.random(P) < 0.3, rng.choice([0.5, 1.0, 2.0], P), 0.0)
+        marks[rng.random(P) < 0.1] = -1.0  # below zero: not marked
+        listed = callback.marked_pairs(callback.OPEN_VALID, marks)
+        assert np.array_equal(listed, _deepest_first(marks))
+        for kind in (callback.DISTANCES, callback.EXACT_DISTANCES):
+            assert np.array_equal(callback.marked_pairs(kind, marks), np.flatnonzero(marks > 0))

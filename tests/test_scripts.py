@@ -199,3 +199,18 @@ def test_bench_peers_rechecks_both_planners(tmp_path):
     assert report["ours"]["problems"] == report["roboplan"]["problems"] == 1
     assert report["ours"]["valid"] == 1  # ours is re-checked and must pass
     assert {r["planner"] for r in report["runs"]} == {"ours", "roboplan"}
+
+
+@needs_mbm
+def test_bench_simplify_compares_variants_on_the_same_raw_paths(tmp_path):
+    out = str(tmp_path / "simplify.json")
+    args = ["--per-scene", "1", "--scenes", "table_pick_panda", "box_panda", "--recheck"]
+    args += ["--variants", "{}", '{"max_attempts": 0}']
+    report = _run("bench_simplify.py", *args, out=out)
+    default, reduce_only = report["variants"]
+    assert default["problems"] == reduce_only["problems"] == 2
+    assert default["valid"] == reduce_only["valid"] == 2  # certified paths re-check clean
+    # shortcuts after the vertex reduction never lengthen a path
+    for run in report["runs"]:
+        a, b = run["variants"]
+        assert a["length"] <= b["length"] + 1e-9

@@ -249,5 +249,8 @@ class CompiledDecisions(ABC):
         """(jf, ji, sp, ix, of, ot, og, pr, wf, wb, need, bound): see `kernels`."""
 
     @abstractmethod
-    def exact_query(self, kind: int, q: np.ndarray, marks: np.ndarray) -> int:
-        """The answer (1 pass, 0 fail) to a call back of `kind` (`callback`) at q."""
+    def exact_query(self, kind: int, q: np.ndarray, marks: np.ndarray, pairs: np.ndarray) -> int:
+        """The answer (1 pass, 0 fail) to a call back of `kind` (`callback`) at q.
+
+        `pairs` lists the pairs `marks` marks (> 0), in the order the kind asks for.
+        """

@@ -12,6 +12,10 @@ under `token` (`CompiledDecisions.exact_query`):
   marks[k] > 0 (hulls, or the exact geometry), written into marks; marks[k] is the
   clearance wanted (a bound may stop there).
 
+The marked pairs are listed in compiled code and handed over with the marks (`pairs`:
+for OPEN_VALID the largest mark first, otherwise in index order), so the Python side
+does no numpy selection or sorting per query: about 3-5 us of a 10-20 us query.
+
 Pairs are numbered as the checker's `pairs`. The kinds are compiled into the callers'
 caches; the package-wide cache stamp (`planner.collision.jit`) recompiles them when this
 file changes.
@@ -38,8 +42,8 @@ VALID, OPEN_VALID, DISTANCES, EXACT_DISTANCES = 0, 1, 2, 3
 class ExactQuery(Protocol):
     """What a token answers: `CompiledDecisions.exact_query`, or a wrapper of it."""
 
-    def exact_query(self, kind: int, q: np.ndarray, marks: np.ndarray) -> int:
-        """The answer of query `kind` at q (see the kinds above)."""
+    def exact_query(self, kind: int, q: np.ndarray, marks: np.ndarray, pairs: np.ndarray) -> int:
+        """The answer of query `kind` at q (see the kinds above); `pairs` the marked pairs."""
         ...
 
 
@@ -58,15 +62,36 @@ def registered(checker: ExactQuery) -> Iterator[int]:
         del _CHECKERS[token]
 
 
-def _answer(token: int, kind: int, q: np.ndarray, marks: np.ndarray) -> int:
-    return int(_CHECKERS[token].exact_query(kind, q, marks))
+def _answer(token: int, kind: int, q: np.ndarray, marks: np.ndarray, pairs: np.ndarray) -> int:
+    return int(_CHECKERS[token].exact_query(kind, q, marks, pairs))
+
+
+@compiled
+def marked_pairs(kind, marks):  # pragma: no cover - compiled
+    """The pairs k with marks[k] > 0, in the order `call` hands them over.
+
+    For OPEN_VALID the largest mark first (ties in index order), otherwise in index order.
+    """
+    out = np.empty(marks.shape[0], dtype=np.int64)
+    n = 0
+    for k in range(marks.shape[0]):
+        if marks[k] > 0.0:
+            j = n
+            if kind == OPEN_VALID:  # insertion: few pairs are ever open at once
+                while j > 0 and marks[out[j - 1]] < marks[k]:
+                    out[j] = out[j - 1]
+                    j -= 1
+            out[j] = k
+            n += 1
+    return out[:n]
 
 
 @compiled
 def call(token, kind, q, marks):  # pragma: no cover - compiled
     """1 if the query `kind` passes at q for the checker under `token`, else 0."""
+    pairs = marked_pairs(kind, marks)
     with numba.objmode(v="int64"):
-        v = _answer(token, kind, q, marks)
+        v = _answer(token, kind, q, marks, pairs)
     return v
 
 

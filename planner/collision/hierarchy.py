@@ -493,6 +493,7 @@ class HierarchicalChecker(CollisionChecker, PairClearance, CompiledDecisions):
         self._grid_pairs = np.array(
             [p.b_is_obstacle and self.ot[p.b] == K.GRID for p in self.pairs], dtype=bool
         )
+        self._any_grid = bool(self._grid_pairs.any())
         self._sp, self._ix = s.packed
         nf, nb = K.scratch_sizes(len(s.jf), len(s.so), len(s.go), len(s.gb))
         self._wf = np.zeros(nf)
@@ -721,6 +722,8 @@ class HierarchicalChecker(CollisionChecker, PairClearance, CompiledDecisions):
         `wanted` or -inf) instead of a distance query, which costs milliseconds there.
         """
         self.exact_checks += 1
+        if not self._any_grid:
+            return self.exact.pairs_distance_bounds(q, pairs, exact=exact)
         grid = self._grid_pairs[pairs]
         if not grid.any():
             return self.exact.pairs_distance_bounds(q, pairs, exact=exact)
@@ -785,16 +788,16 @@ class HierarchicalChecker(CollisionChecker, PairClearance, CompiledDecisions):
 
     # -- the exact call back of compiled code ----------------------------------------------
 
-    def exact_query(self, kind: int, q: np.ndarray, marks: np.ndarray) -> int:
+    def exact_query(self, kind: int, q: np.ndarray, marks: np.ndarray, pairs: np.ndarray) -> int:
         """The exact level's answer to a compiled call back (`callback`)."""
-        if kind == callback.OPEN_VALID:
-            return int(self.open_valid(q, marks))
+        if kind == callback.OPEN_VALID:  # `pairs` deepest overlap first, as `open_valid`
+            self.exact_checks += 1
+            return int(self.exact.pairs_valid(q, pairs))
         if kind == callback.VALID:
             self.exact_checks += 1
             return int(self.exact.is_valid(q))
-        pairs = np.flatnonzero(marks > 0.0)
-        wanted = marks[pairs].copy()
-        marks[pairs] = self._distances(q, pairs, wanted, exact=kind == callback.EXACT_DISTANCES)
+        exact = kind == callback.EXACT_DISTANCES
+        marks[pairs] = self._distances(q, pairs, marks[pairs], exact=exact)
         return 1
 
     def colliding_pairs(self, q: np.ndarray) -> list[tuple[str, str]]:
@@ -805,6 +808,8 @@ class HierarchicalChecker(CollisionChecker, PairClearance, CompiledDecisions):
 def _deepest_first(overlap: np.ndarray) -> np.ndarray:
     """Indices of the pairs with overlap > 0, the largest first (a collision shows early)."""
     i = np.flatnonzero(overlap > 0.0)
+    if len(i) < 2:
+        return i
     return i[np.argsort(-overlap[i], kind="stable")]
 
 

@@ -5,8 +5,11 @@ shortcuts between points anywhere on the path, Chaikin corner cutting), with eac
 candidate segment checked without leaving compiled code:
 
 - coarsely first, as the compiled RRT-Connect checks its motions (`rrt_connect`: the
-  spheres decide the states at the planning step in bisection order, the exact check
-  the states they leave open); most failing candidates stop here after a few states;
+  spheres decide the states in bisection order, the exact check the states they leave
+  open), at `coarse_steps` planning steps: only a filter, since the certificate decides
+  every candidate that passes it, so a coarser one changes no path, only which check
+  rejects a colliding candidate (MBM Panda 700: 8 planning steps took a fifth off the
+  simplification, the same paths);
 - then certified by the kernels' conservative advancement (`kernels.certify_motion`,
   the rule of `planner.collision.certificate`, with the request's `CertificateRule`).
 
@@ -22,7 +25,9 @@ the rule in full.
 
 The work is set by path quality, not by the clock: a random shortcut is checked only
 if it would shorten the path by at least `min_gain` of its length, and the shortcuts
-stop once `patience` attempts in a row have not, or after `max_attempts` (shortcuts
+stop once `patience` attempts in a row have not (or `patience_per_vertex` per vertex
+the vertex reduction left, if more: MBM Fetch paths keep 10 where the Panda's keep 4,
+and with the Panda's 20 attempts came out 7 % longer), or after `max_attempts` (shortcuts
 between points anywhere on the path: Geraerts and Overmars, "Creating high-quality paths
 for motion planning", IJRR 2007; corner cutting: Chaikin 1974). Random numbers are
 numba's generator seeded by the plan's seed: the same seed gives the same path.
@@ -50,15 +55,17 @@ EPS = 1e-9  # [rad] a shortcut shorter by less than this is no gain
 class ShortcutSettings:
     """Knobs of the compiled simplification (`simplify`)."""
 
-    max_attempts: int = 200  # random shortcuts at most
-    patience: int = 20  # stop after this many attempts in a row that gained nothing
-    min_gain: float = 0.003  # of the path's length: a shortcut gaining less is not checked
+    max_attempts: int = 300  # random shortcuts at most
+    patience: int = 30  # stop after this many attempts in a row that gained nothing,
+    patience_per_vertex: float = 6.0  # or this many per vertex left by vertex reduction
+    min_gain: float = 0.004  # of the path's length: a shortcut gaining less is not checked
     smoothing_passes: int = 0  # Chaikin passes (each doubles the interior vertices)
     min_segment: float = 0.02  # [rad] corners closer than this to a neighbour are not cut
     exact_budget: int = 16  # exact queries one candidate's certificate may spend
     state_budget: int = 256  # states one candidate's certificate may bound
     budget_gain: float = 0.005  # of the path's length: a shortcut gaining k times this
     # may spend k times the budgets
+    coarse_steps: float = 8.0  # the coarse filter's step, in planning steps (see the module)
 
     def __post_init__(self):
         for name in (
@@ -71,10 +78,13 @@ class ShortcutSettings:
             v = getattr(self, name)
             if isinstance(v, bool) or not isinstance(v, int) or v < 0:
                 raise ValueError(f"shortcut {name} must be an integer >= 0, got {v!r}")
-        for name in ("min_gain", "min_segment", "budget_gain"):
+        for name in ("min_gain", "min_segment", "budget_gain", "patience_per_vertex"):
             v = getattr(self, name)
             if isinstance(v, bool) or not isinstance(v, int | float) or not v >= 0:
                 raise ValueError(f"shortcut {name} must be a number >= 0, got {v!r}")
+        v = self.coarse_steps
+        if isinstance(v, bool) or not isinstance(v, int | float) or not v >= 1:
+            raise ValueError(f"shortcut coarse_steps must be a number >= 1, got {v!r}")
 
 
 class _BudgetedExact:
@@ -88,15 +98,15 @@ class _BudgetedExact:
         self.checker = checker
         self.left = left
 
-    def exact_query(self, kind: int, q: np.ndarray, marks: np.ndarray) -> int:
+    def exact_query(self, kind: int, q: np.ndarray, marks: np.ndarray, pairs: np.ndarray) -> int:
         """The checker's answer while the budget lasts (`CompiledDecisions.exact_query`)."""
         if self.left[0] <= 0:
             if kind == callback.DISTANCES or kind == callback.EXACT_DISTANCES:
-                marks[marks > 0.0] = 0.0
+                marks[pairs] = 0.0
                 return 1
             return 0
         self.left[0] -= 1
-        return self.checker.exact_query(kind, q, marks)
+        return self.checker.exact_query(kind, q, marks, pairs)
 
 
 # -- the checks of one candidate -------------------------------------------------------
@@ -241,7 +251,9 @@ def _shortcuts(path, n, opts, coarse, work, fine, counters):  # pragma: no cover
     The pieces p1 -> path[k1 + 1] and path[k2] -> p2 lie on certified segments: only the
     chord p1 -> p2 is new. Returns (path, count).
     """
-    max_attempts, patience, min_gain = int(opts[0]), int(opts[1]), opts[2]
+    max_attempts, min_gain = int(opts[0]), opts[2]
+    # a path with more corners takes more random draws to find its shortcuts
+    patience = max(int(opts[1]), int(np.ceil(opts[6] * n)))
     dof = path.shape[1]
     p1, p2 = np.empty(dof), np.empty(dof)
     stall = 0
@@ -319,7 +331,8 @@ def _smooth(path, n, passes, min_segment, coarse, work, fine, counters):  # prag
 def run(path, opts, seed, coarse, work, fine, counters):  # pragma: no cover - compiled
     """Vertex reduction, random shortcuts, smoothing (see the module); returns the path.
 
-    `opts` = (max_attempts, patience, min_gain, smoothing_passes, min_segment).
+    `opts` = (max_attempts, patience, min_gain, smoothing_passes, min_segment,
+    budget_gain, patience_per_vertex).
     """
     np.random.seed(seed)
     n = path.shape[0]
@@ -366,7 +379,8 @@ def simplify(
 
     `checker` offers compiled decisions and pair clearance (its `motion_weights`); the
     robot has no continuous joints. `path` (N, dof) must be certified segment by segment
-    under `rule`; `step` [m] of point motion is the coarse check's (`speed_bounds` as for
+    under `rule`; `step` [m] of point motion is the planning step (the coarse check's is
+    `settings.coarse_steps` of them; `speed_bounds` as for
     `rrt_connect.solve`), `refine_cap` the sphere refinement cap of the checker's
     certificates. The checker's counters count the checks.
     """
@@ -379,6 +393,7 @@ def simplify(
     counters = np.zeros(NCOUNTERS, dtype=np.int64)
     # no chord moves a point farther than the whole path does (triangle inequality)
     motion = float(np.sum(np.abs(np.diff(path, axis=0)) @ r))
+    step = float(step) * settings.coarse_steps
     nb = int(np.ceil(motion / step)) + 2
     npairs = len(checker.pairs)
     dof = robot.dof
@@ -400,6 +415,7 @@ def simplify(
             settings.smoothing_passes,
             settings.min_segment,
             settings.budget_gain,
+            settings.patience_per_vertex,
         ],
         dtype=float,
     )

@@ -13,7 +13,7 @@ from __future__ import annotations
 
 import time
 from collections.abc import Callable
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 
@@ -183,11 +183,29 @@ class CompiledChecks:
             or not isinstance(coarse, SegmentValidator)
         ):
             return None
-        return CompiledChecks(checker, fine.rule, coarse.step, checks.speed_bounds)
+        # no exact distances for candidates: a chord that needs them grazes an obstacle
+        # and is given up sooner (MBM Panda 700: 8 % less simplification, same lengths)
+        rule = replace(fine.rule, exact_margin=0.0)
+        return CompiledChecks(checker, rule, coarse.step, checks.speed_bounds)
 
     def warm_up(self) -> None:
         """Load (or compile) the compiled simplifier, outside any timed call."""
         compiled_shortcut.warm_up(self.checker, self.rule, self.refine_cap)
+
+    def simplify(
+        self, path: np.ndarray, seed: int, settings: ShortcutSettings | None = None
+    ) -> tuple[np.ndarray, compiled_shortcut.ShortcutReport]:
+        """`shortcut.simplify` of `path` with these checks: (path, what it spent)."""
+        return compiled_shortcut.simplify(
+            self.checker,
+            path,
+            self.rule,
+            speed_bounds=self.speed_bounds,
+            step=self.step,
+            refine_cap=self.refine_cap,
+            seed=seed,
+            settings=settings,
+        )
 
 
 def simplify_path(
@@ -209,16 +227,7 @@ def simplify_path(
     `settings.time_limit`.
     """
     if compiled is not None:
-        out, _ = compiled_shortcut.simplify(
-            compiled.checker,
-            path,
-            compiled.rule,
-            speed_bounds=compiled.speed_bounds,
-            step=compiled.step,
-            refine_cap=compiled.refine_cap,
-            seed=seed,
-            settings=shortcut_settings,
-        )
+        out, _ = compiled.simplify(path, seed, shortcut_settings)
         return robot.space.wrap(out)
     settings = settings or SimplifySettings()
     ok = _Checks(coarse, fine, time.perf_counter() + settings.time_limit)
