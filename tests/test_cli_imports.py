@@ -23,6 +23,7 @@ UNUSED = (
     "meshcat",
     "IPython",
     "tornado",
+    "scipy.linalg",  # numba's array maths probes BLAS with it at import (jit skips that)
     "scipy.ndimage",
     "scipy.spatial",
     "scipy.sparse",

@@ -149,3 +149,21 @@ def test_compiled_code_reads_the_clock_of_perf_counter():
     now = jit.perf_counter()
     after = time.perf_counter()
     assert before <= now <= after
+
+
+def test_numba_still_finds_blas_after_the_import_without_its_probe():
+    """The array maths import skips numba's BLAS probe (`jit`), not BLAS: np.dot compiles."""
+    import numba
+    import numba.np.linalg
+    import numpy as np
+
+    import planner.collision.jit  # noqa: F401 - the import under test
+
+    assert numba.np.linalg.ensure_blas.__name__ == "ensure_blas"
+    assert numba.np.linalg.ensure_blas.__module__ == "numba.np.linalg"
+
+    @numba.njit
+    def dot(x):
+        return np.dot(x, x)
+
+    assert dot(np.arange(3.0)) == 5.0

@@ -49,6 +49,41 @@ from numba.core.registry import CPUDispatcher
 MARKERS = re.compile(rb"numba|@compiled|jit\.compiled")
 
 
+def _array_maths_without_blas_probe() -> None:
+    """Import numba's array maths without its BLAS probe, which imports `scipy.linalg`.
+
+    `numba.np.arraymath` calls `numba.np.linalg.ensure_blas()` once at import, only to
+    choose how `np.convolve` and `np.correlate` compute their inner products; the probe
+    imports `scipy.linalg` (0.18 s of a warm `planner plan`, nothing else imports it).
+    No kernel of this package calls those two or any BLAS routine. The probe is skipped
+    for that one import and restored at once, so `np.dot` and `np.linalg` in compiled
+    code (ours or a user's) still find BLAS as numba means them to; on a numba without
+    these names the import is plain.
+    """
+    if "numba.np.arraymath" in sys.modules:
+        return
+    try:
+        import numba.np.linalg as linalg
+
+        probe = linalg.ensure_blas
+    except (ImportError, AttributeError):
+        return
+
+    def no_blas() -> None:
+        raise ImportError("BLAS probe skipped at import")
+
+    linalg.ensure_blas = no_blas
+    try:
+        import numba.np.arraymath as arraymath
+    finally:
+        linalg.ensure_blas = probe
+    if getattr(arraymath, "ensure_blas", None) is no_blas:
+        arraymath.ensure_blas = probe
+
+
+_array_maths_without_blas_probe()
+
+
 def cache_root() -> pathlib.Path:
     """`$PLANNER_CACHE`, default `~/.cache/planner`: the project's on-disk caches."""
     base = os.environ.get("PLANNER_CACHE") or os.path.join(
