@@ -43,7 +43,7 @@ from planner.planning import plan  # noqa: E402
 from planner.planning.goals import PoseGoal  # noqa: E402
 from planner.planning.planners import RRTConnectSettings  # noqa: E402
 from planner.planning.problem import Problem  # noqa: E402
-from planner.planning.settings import PlanSettings
+from planner.planning.settings import MotionCheckSettings, PlanSettings  # noqa: E402
 from planner.planning.verify import recheck_path  # noqa: E402
 
 STRATEGIES = ("joint", "single", "restarts", "families", "families-python-ik", "families-ompl")
@@ -109,6 +109,12 @@ def main() -> int:
     )
     ap.add_argument("--strategies", nargs="*", default=list(DEFAULT_STRATEGIES), choices=STRATEGIES)
     ap.add_argument("--seed", type=int, default=0)
+    ap.add_argument(
+        "--exact-margin",
+        type=float,
+        default=MotionCheckSettings.exact_margin,
+        help="[m] largest certificate margin asked of the exact meshes (0: none)",
+    )
     ap.add_argument("--json", default=None, help="write the summary here")
     ap.add_argument("--quiet", action="store_true")
     args = ap.parse_args()
@@ -120,7 +126,12 @@ def main() -> int:
             if "fetch" in os.path.basename(os.path.abspath(args.mbm))
             else "panda_link8"
         )
-    settings = PlanSettings(planner=args.planner, time_limit=args.time_limit, seed=args.seed)
+    settings = PlanSettings(
+        planner=args.planner,
+        time_limit=args.time_limit,
+        seed=args.seed,
+        motion=MotionCheckSettings(exact_margin=args.exact_margin),
+    )
     sampling = settings.goal_sampling
     python_ik = replace(
         settings, goal_sampling=replace(sampling, ik=replace(sampling.ik, compiled=False))

@@ -45,6 +45,12 @@ def main() -> int:
     ap.add_argument("--seeds", type=int, default=20, help="seeds 0 .. N-1")
     ap.add_argument("--time-limit", type=float, default=None, help="[s] (default: the scene's)")
     ap.add_argument("--exact", action="store_true", help="also plan with the exact check alone")
+    ap.add_argument(
+        "--exact-margin",
+        type=float,
+        default=None,
+        help="[m] largest certificate margin asked of the exact meshes (default: the scene's)",
+    )
     ap.add_argument("--recheck-step", type=float, default=0.005, help="[rad]")
     ap.add_argument("--json", default=None, help="write the summary here")
     args = ap.parse_args()
@@ -52,6 +58,8 @@ def main() -> int:
     spec = load_scene(args.scene)
     problem = spec.problem
     base = plan_settings(spec, time_limit=args.time_limit)
+    if args.exact_margin is not None:
+        base = replace(base, motion=replace(base.motion, exact_margin=args.exact_margin))
     variants = {"hierarchy": True} | ({"exact": False} if args.exact else {})
     recheck = make_checker(problem.robot, problem.world, "python-fcl")
     rows: list[Row] = []
