@@ -50,6 +50,7 @@ from planner.collision import (  # noqa: E402
 from planner.io.mbm import MbmSuite  # noqa: E402
 from planner.io.scene import load_scene  # noqa: E402
 from planner.model.robot import Robot  # noqa: E402
+from planner.planning.settings import MotionCheckSettings  # noqa: E402
 from planner.world.shapes import Box  # noqa: E402
 from planner.world.world import Obstacle, World  # noqa: E402
 
@@ -585,7 +586,8 @@ def main() -> int:
         args.panda = args.mbm
         args.fetch = os.path.join(os.path.dirname(os.path.abspath(args.mbm)), "fetch")
     warnings.simplefilter("ignore", DeprecationWarning)
-    rule = CertificateRule()
+    motion = MotionCheckSettings()  # the rule planning certifies with
+    rule = CertificateRule(motion.certify_tolerance, exact_margin=motion.exact_margin)
     log: list[dict] = []
     if args.merge:
         runs = []

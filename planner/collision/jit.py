@@ -31,6 +31,7 @@ import contextlib
 import ctypes
 import functools
 import hashlib
+import importlib
 import os
 import pathlib
 import re
@@ -39,6 +40,7 @@ import time
 from collections.abc import Callable, Iterator
 from typing import Any
 
+import numba.np.linalg as numba_linalg
 import numpy as np
 from llvmlite import binding as llvm
 from numba.core import types
@@ -49,8 +51,8 @@ from numba.core.registry import CPUDispatcher
 MARKERS = re.compile(rb"numba|@compiled|jit\.compiled")
 
 
-def _array_maths_without_blas_probe() -> None:
-    """Import numba's array maths without its BLAS probe, which imports `scipy.linalg`.
+def _import_without_blas_probe(name: str) -> None:
+    """Import numba's array maths (`name`) without its BLAS probe, which imports `scipy.linalg`.
 
     `numba.np.arraymath` calls `numba.np.linalg.ensure_blas()` once at import, only to
     choose how `np.convolve` and `np.correlate` compute their inner products; the probe
@@ -58,30 +60,28 @@ def _array_maths_without_blas_probe() -> None:
     No kernel of this package calls those two or any BLAS routine. The probe is skipped
     for that one import and restored at once, so `np.dot` and `np.linalg` in compiled
     code (ours or a user's) still find BLAS as numba means them to; on a numba without
-    these names the import is plain.
+    the probe the import is plain.
     """
-    if "numba.np.arraymath" in sys.modules:
+    if name in sys.modules:
         return
-    try:
-        import numba.np.linalg as linalg
-
-        probe = linalg.ensure_blas
-    except (ImportError, AttributeError):
+    probe = getattr(numba_linalg, "ensure_blas", None)
+    if probe is None:
+        importlib.import_module(name)
         return
 
     def no_blas() -> None:
         raise ImportError("BLAS probe skipped at import")
 
-    linalg.ensure_blas = no_blas
+    numba_linalg.ensure_blas = no_blas
     try:
-        import numba.np.arraymath as arraymath
+        module = importlib.import_module(name)
     finally:
-        linalg.ensure_blas = probe
-    if getattr(arraymath, "ensure_blas", None) is no_blas:
-        arraymath.ensure_blas = probe
+        numba_linalg.ensure_blas = probe
+    if getattr(module, "ensure_blas", None) is no_blas:
+        setattr(module, "ensure_blas", probe)  # noqa: B010 - a module's name, not an attribute mypy knows
 
 
-_array_maths_without_blas_probe()
+_import_without_blas_probe("numba.np.arraymath")
 
 
 def cache_root() -> pathlib.Path:
