@@ -35,8 +35,8 @@ class Row:
     valid: bool
     planning_time: float
     checks: int
-    simplify_time: float = 0.0
-    path_length: float | None = None
+    simplify_time: float
+    path_length: float | None
 
 
 def main() -> int:
@@ -75,8 +75,18 @@ def main() -> int:
                 ).valid
             )
             length = res.path_length if res.solved else None
-            row = Row(name, seed, res.solved, valid, res.planning_time, res.validity_checks)
-            rows.append(replace(row, simplify_time=res.simplify_time, path_length=length))
+            rows.append(
+                Row(
+                    name,
+                    seed,
+                    res.solved,
+                    valid,
+                    res.planning_time,
+                    res.validity_checks,
+                    res.simplify_time,
+                    length,
+                )
+            )
             print(
                 f"{name:<10} seed {seed:3d} solved={res.solved} valid={valid} "
                 f"t={res.planning_time * 1e3:.1f} ms simp={res.simplify_time * 1e3:.1f} ms "

@@ -722,10 +722,8 @@ class HierarchicalChecker(CollisionChecker, PairClearance, CompiledDecisions):
         `wanted` or -inf) instead of a distance query, which costs milliseconds there.
         """
         self.exact_checks += 1
-        if not self._any_grid:
-            return self.exact.pairs_distance_bounds(q, pairs, exact=exact)
-        grid = self._grid_pairs[pairs]
-        if not grid.any():
+        grid = self._grid_pairs[pairs] if self._any_grid else None  # no lookup without voxels
+        if grid is None or not grid.any():
             return self.exact.pairs_distance_bounds(q, pairs, exact=exact)
         out = np.empty(len(pairs))
         out[grid] = self.exact.pairs_margin_bounds(q, pairs[grid], wanted[grid], exact=exact)
