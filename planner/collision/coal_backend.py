@@ -225,9 +225,11 @@ class CoalChecker(CollisionChecker, PairClearance):
         else:
             model, data = self._hull_model, self._pair_hull_data
         pin.updateGeometryPlacements(self._model, self._data, model, data, self._q_pin(q))
+        distance = pin.computeDistance
         ks = pairs.tolist()
-        out = np.array([pin.computeDistance(model, data, k).min_distance for k in ks])
-        out -= HULL_TOLERANCE
+        out = np.fromiter(
+            (distance(model, data, k).min_distance - HULL_TOLERANCE for k in ks), float, len(ks)
+        )
         if self._padded:
             out -= self.padding[pairs]
         return out

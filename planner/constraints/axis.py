@@ -52,6 +52,7 @@ class AxisConstraint(Constraint):
         self.angle = float(angle)
         self.e1, self.e2 = perpendicular_basis(self.direction)
         self._P = np.array([self.e1, self.e2])  # (2, 3)
+        self._DP = np.array([self.direction, self.e1, self.e2])  # (3, 3): d . z, then P z
         # z x v = -[v]x z: the cross products of the Jacobian as matrix products
         self._K = -np.vstack([skew(self.e1), skew(self.e2)])  # (6, 3)
         self._Kd = -skew(self.direction)
@@ -83,9 +84,9 @@ class AxisConstraint(Constraint):
 
     def error(self, kin: Kinematics) -> np.ndarray:
         """The tilt rotation vector (2,); its norm is the angle [rad]."""
-        z = kin.placement(self.frame_id).rotation.dot(self.axis)
-        f, _ = self._f(float(self.direction.dot(z)))
-        return f * self._P.dot(z)
+        w = self._DP.dot(kin.placement(self.frame_id).rotation.dot(self.axis))
+        f, _ = self._f(float(w[0]))
+        return f * w[1:]
 
     def jacobian(self, kin: Kinematics) -> np.ndarray:
         """(2, nv)."""

@@ -48,15 +48,17 @@ class Kinematics:
         return f"Kinematics({self.robot.name!r})"
 
     def update(self, q: np.ndarray) -> None:
-        """Run FK, frame placements and joint Jacobians for `q` (dof,), unless `q` is unchanged."""
-        if (q == self._q).all():
-            return
+        """Run FK, frame placements and joint Jacobians for `q` (dof,).
+
+        Always: Pinocchio's pass (about 1.3 us for a 7-joint arm) costs less than
+        comparing `q` with the last one to skip it (1.7 us).
+        """
         pin.computeJointJacobians(self.model, self.data, self._q_pin(q))
         pin.updateFramePlacements(self.model, self.data)
         self._q[:] = q
 
     def invalidate(self) -> None:
-        """Forget the cached configuration: call after writing into `data` directly."""
+        """Forget the last configuration (`q` reads NaN), after writing into `data` directly."""
         self._q[:] = np.nan
 
     @property
