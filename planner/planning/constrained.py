@@ -37,7 +37,7 @@ from dataclasses import replace
 
 import numpy as np
 
-from planner.collision import CertificateRule, CollisionChecker, PairClearance
+from planner.collision import CertificateRule, CollisionChecker, PairClearance, make_checker
 from planner.constraints.base import Constraint
 from planner.constraints.stack import StackedConstraint
 from planner.errors import ConstraintNotSatisfied, InvalidValue, warn
@@ -65,7 +65,7 @@ from planner.planning.result import (
     PlanResult,
     PlanStatus,
 )
-from planner.planning.separation import explore_separation
+from planner.planning.separation import ObstacleProbe, explore_separation
 from planner.planning.settings import ConstrainedSettings, PlanSettings, Projection, Space
 
 RESIDUAL_STEP = 0.005  # [rad] the step of the reported `max_residual` (as verify.recheck_path)
@@ -487,9 +487,9 @@ def _plan(ctx: _Manifold, problem: Problem, settings: PlanSettings) -> PlanResul
 
 
 def _separation(ctx: _Manifold, xs: np.ndarray, xg: np.ndarray, settings: PlanSettings):
-    """Evidence of what separates start and goal, within the simplification budget."""
+    """What separates start and goal: explorations (simplification budget), then probes."""
     deadline = time.perf_counter() + settings.simplify_time
-    return explore_separation(
+    found = explore_separation(
         ctx.projector,
         xs,
         xg,
@@ -500,6 +500,35 @@ def _separation(ctx: _Manifold, xs: np.ndarray, xg: np.ndarray, settings: PlanSe
         seed=settings.seed,
         expired=lambda: time.perf_counter() > deadline,
     )
+    if found.connected or not settings.constrained.separation_probes:
+        return found
+    world = ctx.problem.world
+    names = found.blocking_obstacles({o.name for o in world.obstacles})
+    first = names[: settings.constrained.separation_probes]
+    return replace(found, probes=tuple(_probe(ctx.problem, settings, name) for name in first))
+
+
+def _probe(problem: Problem, settings: PlanSettings, obstacle: str) -> ObstacleProbe:
+    """The problem planned again without `obstacle`, unsimplified, on the probe budget.
+
+    A path found then says the obstacle separates start and goal (with it, no path was
+    found in the time limit: evidence, not a proof); the probe itself probes no further.
+    """
+    cset = settings.constrained
+    quick = replace(
+        settings,
+        time_limit=cset.separation_probe_time,
+        simplify=False,
+        constrained=replace(cset, separation_probes=0),
+    )
+    t0 = time.perf_counter()
+    without = replace(problem, world=problem.world.without(obstacle))
+    m = settings.motion
+    checker = make_checker(
+        problem.robot, without.world, m.backend, convex_hulls=m.convex_hulls, hierarchy=m.hierarchy
+    )
+    r = plan_constrained(without, quick, checker)
+    return ObstacleProbe(obstacle, r.solved, time.perf_counter() - t0)
 
 
 def _solve(

@@ -45,12 +45,31 @@ class EndExploration:
 
 
 @dataclass(frozen=True)
+class ObstacleProbe:
+    """The same problem planned again without one obstacle, on a short budget."""
+
+    obstacle: str
+    solved: bool
+    seconds: float  # the probe's wall time
+
+    def summary(self) -> str:
+        """One clause: what the probe found."""
+        if self.solved:
+            return (
+                f"without {self.obstacle} a constrained path exists (planned in "
+                f"{self.seconds:.2f} s): {self.obstacle} separates start and goal"
+            )
+        return f"without {self.obstacle} still no path in {self.seconds:.2f} s"
+
+
+@dataclass(frozen=True)
 class Separation:
-    """The evidence: both explorations, and whether they met."""
+    """The evidence: both explorations, whether they met, and the obstacle probes."""
 
     start: EndExploration
     goal: EndExploration
     connected: bool  # an explored start state reached an explored goal state
+    probes: tuple[ObstacleProbe, ...] = ()
 
     def message(self) -> str:
         """The evidence, and what to change, in one sentence per part."""
@@ -59,10 +78,24 @@ class Separation:
                 "start and goal are connected on the manifold (a sampled path joins them): "
                 "the planner ran out of time; raise the time limit"
             )
+        probes = "".join(f"; {p.summary()}" for p in self.probes)
         return (
             f"no sampled path joins start and goal: {self.start.summary()}; "
-            f"{self.goal.summary()} (evidence, not a proof)"
+            f"{self.goal.summary()}{probes} (evidence, not a proof)"
         )
+
+    def blocking_obstacles(self, obstacles: set[str]) -> list[str]:
+        """The obstacles named by the explorations' collisions, most rejections first."""
+        count: Counter = Counter()
+        for end in (self.start, self.goal):
+            for cause, k in end.blocked.items():
+                pair = cause.removeprefix("collision ")  # "a-b", the names sorted
+                if pair == cause:
+                    continue
+                for name in obstacles:  # names may hold "-" themselves
+                    if pair.startswith(name + "-") or pair.endswith("-" + name):
+                        count[name] += k
+        return [name for name, _ in sorted(count.items(), key=lambda kv: (-kv[1], kv[0]))]
 
 
 def _cause(
@@ -142,4 +175,4 @@ def explore_separation(
     return Separation(summary("start", xs), summary("goal", xg), connected)
 
 
-__all__ = ["EndExploration", "Separation", "explore_separation"]
+__all__ = ["EndExploration", "ObstacleProbe", "Separation", "explore_separation"]

@@ -193,6 +193,10 @@ class ConstrainedSettings:
     ompl_simplify_fraction: float = 0.5  # of the simplification budget, for OMPL's simplifier
     clearance_margin: float = 0.002  # [m] states between the ends to obstacles: hulls, else meshes
     repair_space: Space = Space.ATLAS  # re-plans a segment failing verification
+    # unsolved: the problem planned again without each of the first `separation_probes`
+    # obstacles the evidence names, `separation_probe_time` [s] each (planner.planning.separation)
+    separation_probes: int = 2
+    separation_probe_time: float = 0.5
 
     def __post_init__(self):
         object.__setattr__(self, "space", choice(Space, self.space, "constrained space"))
@@ -205,10 +209,15 @@ class ConstrainedSettings:
             "atlas_rho",
             "atlas_epsilon",
             "densify_step",
+            "separation_probe_time",
         ):
             v = getattr(self, name)
             if v is not None:
                 _positive(v, f"constrained setting '{name}'")
+        v = self.separation_probes
+        if isinstance(v, bool) or not isinstance(v, int) or v < 0:
+            name = "constrained setting 'separation_probes'"
+            raise InvalidValue(name, f"must be an integer >= 0, got {quote(v)}")
         self.shortcut_settings()  # raise early on a bad shortcut knob
         lam = self.lambda_
         if isinstance(lam, bool) or not isinstance(lam, int | float) or not 1 < lam < np.inf:
