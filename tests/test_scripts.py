@@ -214,3 +214,23 @@ def test_bench_simplify_compares_variants_on_the_same_raw_paths(tmp_path):
     for run in report["runs"]:
         a, b = run["variants"]
         assert a["length"] <= b["length"] + 1e-9
+
+
+@needs_mbm
+def test_constrained_separators_plans_each_variant_and_rechecks_its_paths(tmp_path):
+    runs = _run(
+        "constrained_separators.py",
+        "--problems",
+        "1",
+        "--cones",
+        "2",
+        "--without",
+        "side_frontB",
+        "--time-limit",
+        "1",
+        out=str(tmp_path / "sep.json"),
+    )
+    assert [r["variant"] for r in runs] == ["cone 2 deg", "cone 2 deg, without side_frontB"]
+    for r in runs:
+        assert r["clean"] == r["solved"]  # every solved path passes the re-check
+        assert r["solved"] or r["error"]  # a failure says why
