@@ -43,7 +43,9 @@ class CertificateRule:
 
     tolerance: float = 1e-4  # [m] pair motion below which an interval is accepted
     handoff: float = 0.02  # [m] interval motion below which midpoints ask the exact level
-    exact_margin: float = 0.02  # [m] largest clearance asked of the exact geometry
+    # [m] largest clearance asked of the exact geometry; a pair whose hulls touch is asked
+    # whatever its need (no split gains a hull bound there)
+    exact_margin: float = 0.02
 
     def __post_init__(self):
         for name in ("tolerance", "handoff", "exact_margin"):

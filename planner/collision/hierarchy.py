@@ -706,7 +706,7 @@ class HierarchicalChecker(CollisionChecker, PairClearance, CompiledDecisions):
         marks = _open_marks(need, c)
         if (marks > 0.0).any() and not self.open_valid(q, marks):
             return False
-        short = (need > 0.0) & (c < need) & (need <= exact_margin)
+        short = (need > 0.0) & (c < need) & ((need <= exact_margin) | (c < K.PROVEN))
         if short.any():
             idx = np.flatnonzero(short)
             c[idx] = np.maximum(c[idx], self._distances(q, idx, need[idx], exact=True))

@@ -556,8 +556,13 @@ def _asked(need, c):  # pragma: no cover - compiled
 
 @compiled(inline="always")
 def _exact_short(need, c, exact_margin):  # pragma: no cover - compiled
-    """A pair still short of a need small enough to ask of the exact geometry."""
-    return need > 0.0 and c < need and need <= exact_margin
+    """A pair short of a need it asks of the exact geometry.
+
+    A need up to `exact_margin`, or any need of a pair whose hulls touch (c < PROVEN
+    after the hull distance): no split gains a hull bound there, and without the exact
+    distance the halves would split down to the tolerance.
+    """
+    return need > 0.0 and c < need and (need <= exact_margin or c < PROVEN)
 
 
 @compiled

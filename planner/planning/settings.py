@@ -104,8 +104,9 @@ class MotionCheckSettings:
     planning_margins: bool = False
     certify: bool = True  # certify returned paths (coal backend); else discrete at verify_step
     certify_tolerance: float = 1e-4  # [m] motion below which a certified interval stops splitting
-    # [m] largest certificate margin asked of the exact meshes (0: none; docs/benchmarks.md,
-    # "Choices behind the defaults": behind the sphere covers none is faster)
+    # [m] largest certificate margin asked of the exact meshes (0: none, but of the pairs
+    # whose hulls touch; docs/benchmarks.md, "Choices behind the defaults": behind the
+    # sphere covers none is faster)
     exact_margin: float = 0.0
     verify_step: float = 0.002  # [m] discrete verification step (python-fcl, or certify=False)
     backend: Backend = Backend.COAL
