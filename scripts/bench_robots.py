@@ -10,11 +10,12 @@ Every returned path is re-checked by python-fcl at 0.005 rad. Prints per robot a
 the solved count and the median and p95 planning time, and each robot's median over all
 its problems against the first robot's; `--json OUT` writes the table and every run.
 
-    python scripts/bench_robots.py --robots panda /tmp/ur5_robotiq/ur5_robotiq.urdf --seeds 10
+    python scripts/bench_robots.py --robots panda ur5 \
+        /tmp/ur5_robotiq/ur5_robotiq.urdf:/tmp/ur5_robotiq/ur5_robotiq.srdf --seeds 10
 
-A URDF path is a robot too (`scripts/make_ur5_robotiq.py` writes the UR5 with a Robotiq
-2F-85 gripper); `--flange NAME` per robot sets the frame the regions hold (default: the
-frame of the last joint).
+A URDF path is a robot too, and URDF:SRDF with its SRDF (`scripts/make_ur5_robotiq.py`
+writes the UR5 with a Robotiq 2F-85 gripper, and the UR5's SRDF next to it); `--flange
+NAME` per robot sets the frame the regions hold (default: the last joint's frame).
 """
 
 from __future__ import annotations
@@ -109,8 +110,8 @@ def main() -> int:
     ap.add_argument("--json", metavar="OUT", help="write the table and every run here")
     args = ap.parse_args()
 
-    robots = [Robot(r) if r.endswith(".urdf") else Robot.from_name(r) for r in args.robots]
-    labels = [os.path.basename(r).removesuffix(".urdf") for r in args.robots]
+    robots = [_robot(r) for r in args.robots]
+    labels = [_label(r) for r in args.robots]
     kins = [Kinematics(r) for r in robots]
     flanges = [
         r.frame_id(args.flange[i]) if i < len(args.flange) else _last_joint_frame(r)
@@ -128,7 +129,7 @@ def main() -> int:
                 run = dict(robot=label, scene=kind, seed=seed, solved=False, valid=False)
                 if start is None or goal is None:
                     runs.append(dict(run, error="no start or goal in the regions"))
-                    print(f"{label:<14} {kind:<6} {seed:3d}  no start or goal", flush=True)
+                    print(f"{label:<20} {kind:<6} {seed:3d}  no start or goal", flush=True)
                     continue
                 problem = Problem(robot, world, start, goal, name=f"{kind}/{seed}")
                 t0 = time.perf_counter()
@@ -138,7 +139,7 @@ def main() -> int:
                 run.update(solved=r.solved, valid=valid, planning_time=r.planning_time, wall=wall)
                 runs.append(run)
                 print(
-                    f"{label:<14} {kind:<6} {seed:3d}  {'solved' if r.solved else 'unsolved'}"
+                    f"{label:<20} {kind:<6} {seed:3d}  {'solved' if r.solved else 'unsolved'}"
                     f"  valid={valid}  {r.planning_time * 1e3:8.1f} ms",
                     flush=True,
                 )
@@ -148,6 +149,20 @@ def main() -> int:
         with open(args.json, "w") as f:
             json.dump({"table": table, "runs": runs}, f, indent=1)
     return 0
+
+
+def _robot(spec: str) -> Robot:
+    """A robot by example-robot-data name, URDF path, or URDF:SRDF paths."""
+    urdf, _, srdf = spec.partition(":")
+    if urdf.endswith(".urdf"):
+        return Robot(urdf, srdf or None)
+    return Robot.from_name(spec)
+
+
+def _label(spec: str) -> str:
+    urdf, _, srdf = spec.partition(":")
+    name = os.path.basename(urdf).removesuffix(".urdf")
+    return name + ("+srdf" if srdf else "")
 
 
 def _last_joint_frame(robot: Robot) -> int:
@@ -183,11 +198,11 @@ def _table(runs: list[dict], labels: list[str], scenes: list[str]) -> list[dict]
 
 
 def _print(table: list[dict]) -> None:
-    head = f"{'robot':<16}{'scene':<7}{'solved':>8}{'valid':>7}{'median ms':>11}{'p95 ms':>9}"
+    head = f"{'robot':<22}{'scene':<7}{'solved':>8}{'valid':>7}{'median ms':>11}{'p95 ms':>9}"
     print(f"\n{head}  x first")
     for t in table:
         print(
-            f"{t['robot']:<16}{t['scene']:<7}{t['solved']:>4}/{t['problems']:<3}{t['valid']:>7}"
+            f"{t['robot']:<22}{t['scene']:<7}{t['solved']:>4}/{t['problems']:<3}{t['valid']:>7}"
             f"{t['median_planning_time'] * 1e3:>11.1f}{t['p95_planning_time'] * 1e3:>9.1f}"
             f"  {t['median_over_first']:.2f}"
         )

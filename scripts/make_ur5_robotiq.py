@@ -7,6 +7,10 @@ each body collides with its own mesh, the pads with the model's boxes. The gripp
 many small mesh parts (about 80,000 triangles in all) are what a new robot brings.
 
     python scripts/make_ur5_robotiq.py --menagerie DIR/robotiq_2f85 --out /tmp/ur5_robotiq
+
+Next to the URDF goes `ur5_robotiq.srdf`, the UR5's SRDF (example-robot-data's: its
+groups and disabled pairs, such as the forearm and wrist 2, which stay 1-15 mm apart);
+every pair of the gripper is checked.
 """
 
 from __future__ import annotations
@@ -111,6 +115,12 @@ def main() -> int:
     with open(urdf, "w") as f:
         f.write(text)
     print(urdf)
+    # the SRDF a MoveIt user has: the UR5's (its groups and disabled pairs; the gripper's
+    # pairs stay checked)
+    srdf = os.path.join(args.out, "ur5_robotiq.srdf")
+    with open(srdf, "w") as f:
+        f.write(open(src.srdf).read())
+    print(srdf)
     return 0
 
 

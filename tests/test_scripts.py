@@ -234,3 +234,19 @@ def test_constrained_separators_plans_each_variant_and_rechecks_its_paths(tmp_pa
     for r in runs:
         assert r["clean"] == r["solved"]  # every solved path passes the re-check
         assert r["solved"] or r["error"]  # a failure says why
+
+
+def test_bench_robots_plans_each_robot_on_each_scene_and_rechecks(tmp_path):
+    out = str(tmp_path / "robots.json")
+    cmd = [sys.executable, os.path.join(ROOT, "scripts", "bench_robots.py"), "--robots", "panda"]
+    cmd += ["ur5", "--scenes", "table", "--seeds", "1", "--json", out]
+    done = subprocess.run(cmd, capture_output=True, text=True, timeout=600, check=False)
+    assert done.returncode == 0, done.stderr[-2000:]
+    with open(out) as f:
+        report = json.load(f)
+    ran = [(r["robot"], r["scene"]) for r in report["runs"]]
+    assert ran == [("panda", "table"), ("ur5", "table")]
+    for r in report["runs"]:
+        assert r["valid"] == r["solved"]  # every solved path passes the re-check
+    rows = {(t["robot"], t["scene"]) for t in report["table"]}
+    assert rows == {("panda", "table"), ("ur5", "table"), ("panda", "all"), ("ur5", "all")}

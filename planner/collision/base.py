@@ -28,6 +28,7 @@ from functools import cached_property
 
 import numpy as np
 
+from planner.collision.apart_pairs import never_in_contact
 from planner.collision.certificate import CertificateRule, MotionVerdict, advance, segment
 from planner.model.reach import pair_motion_weights
 from planner.model.robot import Robot
@@ -51,7 +52,7 @@ class BodyPair:
     names: tuple[str, str]  # (link, link or obstacle) names
 
 
-def body_pairs(robot: Robot, world: World) -> list[BodyPair]:
+def body_pairs(robot: Robot, world: World, *, drop_apart: bool = True) -> list[BodyPair]:
     """Every pair that can collide and is not allowed to.
 
     Self pairs skip geometries on one rigid body (same Pinocchio joint: their relative
@@ -64,6 +65,10 @@ def body_pairs(robot: Robot, world: World) -> list[BodyPair]:
     but those its derived robot disables (its own link and its touch links), whatever
     joint carries them: a grasped box can hit the wrist that holds it. Two attached
     bodies on one rigid body are not checked against each other.
+
+    With `drop_apart`, self pairs proven never to collide over the one joint between them
+    are left out (`planner.collision.apart_pairs`); the independent second backend keeps
+    them (python-fcl checks every pair).
     """
     gm = robot.collision_model
     geoms = gm.geometryObjects
@@ -90,6 +95,9 @@ def body_pairs(robot: Robot, world: World) -> list[BodyPair]:
             if world.is_allowed(links[i], o.name):
                 continue
             pairs.append(BodyPair(i, k, True, (links[i], o.name)))
+    if drop_apart:
+        apart = never_in_contact(robot, pairs)
+        pairs = [p for p in pairs if p.b_is_obstacle or (p.a, p.b) not in apart]
     return pairs
 
 

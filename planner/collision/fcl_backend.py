@@ -12,7 +12,7 @@ import fcl
 import numpy as np
 import pinocchio as pin
 
-from planner.collision.base import CollisionChecker
+from planner.collision.base import CollisionChecker, body_pairs
 from planner.collision.shapes import coal_shape, local_box
 from planner.collision.sphere_set import mesh_triangles
 from planner.errors import InvalidValue
@@ -72,7 +72,8 @@ class FclChecker(CollisionChecker):
     backend = "python-fcl"
 
     def __init__(self, robot: Robot, world: World):
-        super().__init__(robot, world)
+        # every pair, those proven apart too: the second opinion takes no proof on trust
+        super().__init__(robot, world, body_pairs(robot, world, drop_apart=False))
         gm = robot.collision_model
         self._gm = gm
         self._gd = pin.GeometryData(gm)
