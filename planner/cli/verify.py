@@ -9,7 +9,7 @@ import time
 
 from planner.cli._common import check_output_file, write_json
 from planner.cli.problem_options import add_moveit_arguments, problem_input
-from planner.collision import CertificateRule, MotionCertification, make_checker
+from planner.collision import CertificateRule, MotionCertification
 from planner.errors import InvalidValue
 from planner.io.path_file import read_path_file
 from planner.io.problems import read_problem
@@ -63,13 +63,7 @@ def certify(
         if not step > 0:
             raise InvalidValue("--step", f"expected a positive step [rad], got {step:g}")
         return recheck_segments(robot, world, path, step=step)
-    checker = make_checker(
-        robot,
-        world,
-        motion.backend,
-        convex_hulls=motion.convex_hulls,
-        hierarchy=motion.hierarchy,
-    )
+    checker = motion.checker(robot, world)
     if not isinstance(checker, MotionCertification):
         raise InvalidValue(
             "collision backend",

@@ -37,7 +37,7 @@ from dataclasses import replace
 
 import numpy as np
 
-from planner.collision import CertificateRule, CollisionChecker, PairClearance, make_checker
+from planner.collision import CertificateRule, CollisionChecker, PairClearance
 from planner.constraints.base import Constraint
 from planner.constraints.stack import StackedConstraint
 from planner.errors import ConstraintNotSatisfied, InvalidValue, warn
@@ -523,11 +523,7 @@ def _probe(problem: Problem, settings: PlanSettings, obstacle: str) -> ObstacleP
     )
     t0 = time.perf_counter()
     without = replace(problem, world=problem.world.without(obstacle))
-    m = settings.motion
-    checker = make_checker(
-        problem.robot, without.world, m.backend, convex_hulls=m.convex_hulls, hierarchy=m.hierarchy
-    )
-    r = plan_constrained(without, quick, checker)
+    r = plan_constrained(without, quick, settings.motion.checker(problem.robot, without.world))
     return ObstacleProbe(obstacle, r.solved, time.perf_counter() - t0)
 
 

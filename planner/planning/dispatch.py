@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from planner.collision import CollisionChecker, make_checker
+from planner.collision import CollisionChecker
 from planner.planning.constrained import plan_constrained
 from planner.planning.joint_space import plan_joint_space
 from planner.planning.problem import Problem
@@ -24,14 +24,7 @@ def plan(
     """
     settings = settings or PlanSettings()
     if checker is None:
-        m = settings.motion
-        checker = make_checker(
-            problem.robot,
-            problem.world,
-            m.backend,
-            convex_hulls=m.convex_hulls,
-            hierarchy=m.hierarchy,
-        )
+        checker = settings.motion.checker(problem.robot, problem.world)
     if problem.constraints:
         return plan_constrained(problem, settings, checker)
     return plan_joint_space(problem, settings, checker)

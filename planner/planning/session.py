@@ -13,7 +13,7 @@ from collections.abc import Sequence
 
 import numpy as np
 
-from planner.collision import CertificateRule, CollisionChecker, MotionCertification, make_checker
+from planner.collision import CertificateRule, CollisionChecker, MotionCertification
 from planner.constraints.base import Constraint
 from planner.errors import InvalidValue
 from planner.model.robot import Robot
@@ -62,13 +62,7 @@ class PlanningSession:
         m = motion or self.settings.motion
         key = (m.backend, m.convex_hulls, m.hierarchy)
         if key not in self._checkers:
-            self._checkers[key] = make_checker(
-                self.robot,
-                self._world,
-                m.backend,
-                convex_hulls=m.convex_hulls,
-                hierarchy=m.hierarchy,
-            )
+            self._checkers[key] = m.checker(self.robot, self._world)
         return self._checkers[key]
 
     # -- the world -----------------------------------------------------------------------

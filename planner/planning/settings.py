@@ -12,14 +12,15 @@ from typing import TypeVar
 
 import numpy as np
 
-from planner.collision import Backend, backend
+from planner.collision import Backend, CollisionChecker, backend, make_checker
 from planner.errors import InvalidValue, quote, warn
+from planner.model.robot import Robot
 from planner.planning.goal_sampling import GoalSamplingSettings
 from planner.planning.manifold import NullSpaceStepSettings
 from planner.planning.manifold_shortcut import ManifoldShortcutSettings
 from planner.planning.planners import OMPL_EXPLORATION, Exploration, PlannerSettings, planner_spec
 from planner.planning.problem import Problem
-from planner.world.world import min_feature_size
+from planner.world.world import World, min_feature_size
 
 E = TypeVar("E", bound=enum.Enum)
 
@@ -136,6 +137,12 @@ class MotionCheckSettings:
         for name in ("hierarchy", "planning_margins", "certify", "convex_hulls"):
             _flag(getattr(self, name), f"motion setting '{name}'")
         object.__setattr__(self, "backend", backend(self.backend))
+
+    def checker(self, robot: Robot, world: World) -> CollisionChecker:
+        """The collision checker these settings ask for, built for `robot` in `world`."""
+        return make_checker(
+            robot, world, self.backend, convex_hulls=self.convex_hulls, hierarchy=self.hierarchy
+        )
 
     def resolved_planning_step(self, problem: Problem) -> float:
         """The planning step for this problem's world [m]."""
