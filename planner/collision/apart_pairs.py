@@ -16,6 +16,8 @@ pairs it can prove.
 
 from __future__ import annotations
 
+import weakref
+
 import numpy as np
 import pinocchio as pin
 
@@ -27,7 +29,8 @@ from planner.world.world import World
 MAX_STEPS = 400  # exact distances per pair at most
 TOLERANCE = 1e-4  # [m] taken off every distance (GJK's and the meshes' rounding)
 
-_PROVEN: dict[Robot, frozenset[tuple[int, int]]] = {}
+# per robot, dropped with it (a grasp derives a robot per attached object)
+_PROVEN: weakref.WeakKeyDictionary[Robot, frozenset[tuple[int, int]]] = weakref.WeakKeyDictionary()
 
 
 def never_in_contact(robot: Robot, pairs: list) -> frozenset[tuple[int, int]]:
