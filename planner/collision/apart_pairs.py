@@ -41,11 +41,11 @@ def never_in_contact(robot: Robot, pairs: list) -> frozenset[tuple[int, int]]:
 
 
 def _prove(robot: Robot, pairs: list) -> frozenset[tuple[int, int]]:
-    W = pair_motion_weights(robot, pairs) if pairs else np.zeros((0, robot.dof))
-    one = [p for k, p in enumerate(pairs) if np.count_nonzero(W[k]) == 1]
-    if not one:
+    W = pair_motion_weights(robot, pairs)
+    rows = [k for k in range(len(pairs)) if np.count_nonzero(W[k]) == 1]
+    if not rows:
         return frozenset()
-    W1 = pair_motion_weights(robot, one)
+    one, W1 = [pairs[k] for k in rows], W[rows]
     empty = World(())
     # hulls hold the meshes: a hull distance bounds the meshes' for a tenth of its cost;
     # the meshes are asked only where the hulls touch
