@@ -115,6 +115,11 @@ def _upright_target(robot, q: np.ndarray) -> np.ndarray:
     return out
 
 
+def hand_down(robot, angle: float = MBM_CONE) -> AxisConstraint:
+    """The MBM upright constraint: the hand's z axis within `angle` [rad] of straight down."""
+    return AxisConstraint(robot, MBM_FRAME, [0, 0, 1], [0, 0, -1], angle=angle, name="hand_down")
+
+
 def mbm_upright_problems(root: str, family: str, count: int, seed: int = 0) -> list[Problem]:
     """Up to `count` problems of an MBM family with upright start and goal (IK), in order."""
     from planner.io.mbm import MbmSuite
@@ -146,9 +151,7 @@ def mbm_upright_problems(root: str, family: str, count: int, seed: int = 0) -> l
             ends.append(found)
         if ends[0] is None or ends[1] is None:
             continue
-        cone = AxisConstraint(
-            robot, MBM_FRAME, [0, 0, 1], [0, 0, -1], angle=MBM_CONE, name="hand_down"
-        )
+        cone = hand_down(robot)
         out.append(Problem(robot, p.world, ends[0], ends[1], name=p.name, constraints=[cone]))
     return out
 

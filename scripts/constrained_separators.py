@@ -27,9 +27,8 @@ import pinocchio as pin
 sys.path.insert(0, os.path.join(os.path.dirname(__file__), ".."))
 sys.path.insert(0, os.path.dirname(__file__))
 
-from bench_constrained import MBM_FAMILIES, MBM_FRAME, mbm_upright_problems  # noqa: E402
+from bench_constrained import MBM_FAMILIES, hand_down, mbm_upright_problems  # noqa: E402
 
-from planner.constraints import AxisConstraint  # noqa: E402
 from planner.errors import PlannerError  # noqa: E402
 from planner.planning import plan  # noqa: E402
 from planner.planning.problem import Problem  # noqa: E402
@@ -94,9 +93,7 @@ def main() -> int:
             world = p.world
             for name in drop:
                 world = world.without(name)
-            axis = AxisConstraint(
-                p.robot, MBM_FRAME, [0, 0, 1], [0, 0, -1], angle=np.deg2rad(cone), name="hand_down"
-            )
+            axis = hand_down(p.robot, np.deg2rad(cone))
             problem = Problem(p.robot, world, p.start, p.goal, name=p.name, constraints=(axis,))
             t = time.perf_counter()
             try:
