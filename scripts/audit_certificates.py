@@ -586,8 +586,7 @@ def main() -> int:
         args.panda = args.mbm
         args.fetch = os.path.join(os.path.dirname(os.path.abspath(args.mbm)), "fetch")
     warnings.simplefilter("ignore", DeprecationWarning)
-    motion = MotionCheckSettings()  # the rule planning certifies with
-    rule = CertificateRule(motion.certify_tolerance, exact_margin=motion.exact_margin)
+    rule = MotionCheckSettings().certificate_rule  # the rule planning certifies with
     log: list[dict] = []
     if args.merge:
         runs = []

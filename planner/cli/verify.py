@@ -9,7 +9,7 @@ import time
 
 from planner.cli._common import check_output_file, write_json
 from planner.cli.problem_options import add_moveit_arguments, problem_input
-from planner.collision import CertificateRule, MotionCertification
+from planner.collision import MotionCertification
 from planner.errors import InvalidValue
 from planner.io.path_file import read_path_file
 from planner.io.problems import read_problem
@@ -69,8 +69,7 @@ def certify(
             "collision backend",
             f"{checker.backend} does not certify motion: use coal, or --independent",
         )
-    rule = CertificateRule(motion.certify_tolerance, exact_margin=motion.exact_margin)
-    return certify_path(robot, path, checker, rule)
+    return certify_path(robot, path, checker, motion.certificate_rule)
 
 
 def _timed(fn, *args, **kwargs):

@@ -37,7 +37,7 @@ from dataclasses import replace
 
 import numpy as np
 
-from planner.collision import CertificateRule, CollisionChecker, PairClearance
+from planner.collision import CollisionChecker, PairClearance
 from planner.constraints.base import Constraint
 from planner.constraints.stack import StackedConstraint
 from planner.errors import ConstraintNotSatisfied, InvalidValue, warn
@@ -157,9 +157,7 @@ class _Manifold:
         self.planning_step = m.resolved_planning_step(problem)
         self.delta = float(cset.delta if cset.delta is not None else DELTA[cset.space])
         self.step = min(cset.densify_step, self.delta)
-        self.fine = CertifiedSegmentValidator(
-            robot, checker, CertificateRule(m.certify_tolerance, exact_margin=m.exact_margin)
-        )
+        self.fine = CertifiedSegmentValidator(robot, checker, m.certificate_rule)
         self._nullspace(problem, cset)
         self._obstacle_margins(cset)
         self.ends: list[np.ndarray] = []  # start and goal: only plain validity is asked of them

@@ -90,8 +90,7 @@ class MotionChecks:
         self.certified = bool(certifying is not None and m.certify)
         self.fine: SegmentValidator | CertifiedSegmentValidator
         if certifying is not None and m.certify:
-            rule = CertificateRule(m.certify_tolerance, exact_margin=m.exact_margin)
-            self.fine = CertifiedSegmentValidator(robot, certifying, rule)
+            self.fine = CertifiedSegmentValidator(robot, certifying, m.certificate_rule)
             self.verify_step = float(m.certify_tolerance)
         else:
             self.fine = self.discrete(m.verify_step)

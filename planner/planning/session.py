@@ -121,7 +121,7 @@ class PlanningSession:
             raise InvalidValue(
                 "collision backend", f"{checker.backend} does not certify motion: use coal"
             )
-        rule = rule or CertificateRule(m.certify_tolerance, exact_margin=m.exact_margin)
+        rule = rule or m.certificate_rule
         return certify_path(self.robot, np.asarray(path, dtype=float), checker, rule)
 
 

@@ -12,7 +12,7 @@ from typing import TypeVar
 
 import numpy as np
 
-from planner.collision import Backend, CollisionChecker, backend, make_checker
+from planner.collision import Backend, CertificateRule, CollisionChecker, backend, make_checker
 from planner.errors import InvalidValue, quote, warn
 from planner.model.robot import Robot
 from planner.planning.goal_sampling import GoalSamplingSettings
@@ -137,6 +137,11 @@ class MotionCheckSettings:
         for name in ("hierarchy", "planning_margins", "certify", "convex_hulls"):
             _flag(getattr(self, name), f"motion setting '{name}'")
         object.__setattr__(self, "backend", backend(self.backend))
+
+    @property
+    def certificate_rule(self) -> CertificateRule:
+        """The rule returned paths are certified by (`certify_tolerance`, `exact_margin`)."""
+        return CertificateRule(self.certify_tolerance, exact_margin=self.exact_margin)
 
     def checker(self, robot: Robot, world: World) -> CollisionChecker:
         """The collision checker these settings ask for, built for `robot` in `world`."""
