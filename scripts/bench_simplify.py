@@ -84,13 +84,13 @@ def main() -> int:
         # one untimed run on this path first: the first call on a problem pays its misses
         cc.simplify(res.path, settings.seed + 1, settings_of[0])
         run = dict(scene=scene, index=index, plan=res.planning_time, variants=[])
+        fcl = make_checker(problem.robot, problem.world, "python-fcl") if args.recheck else None
         for st in settings_of:
             t = time.perf_counter()
             out, rep = cc.simplify(res.path, settings.seed, st)
             dt = time.perf_counter() - t
             valid = None
-            if args.recheck:
-                fcl = make_checker(problem.robot, problem.world, "python-fcl")
+            if fcl is not None:
                 valid = recheck_path(
                     problem.robot, problem.world, out, step=0.005, checker=fcl
                 ).valid
